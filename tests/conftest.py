@@ -5,7 +5,7 @@ import functools
 import pytest
 
 from drake_masonry import PLANNING_DIR
-from drake_masonry.inputs import load_inputs
+from drake_masonry.cli.inputs import load_inputs
 
 WALLS = ("running_bond_21", "nonstandard_28")
 CELLS = ("ur10e_cell", "irb4600_cell")
@@ -20,7 +20,7 @@ def shipped(wall: str, cell: str):
 @functools.lru_cache(maxsize=None)
 def shipped_plan(wall: str, cell: str):
     """The validated plan of a shipped wall in a shipped cell (computed once per session)."""
-    from drake_masonry.planner import Planner
+    from drake_masonry.planner.planner import Planner
 
     w, c = shipped(wall, cell)
     planner = Planner(w, c)

@@ -17,10 +17,23 @@ import math
 import numpy as np
 
 from drake_masonry import PLANNING_DIR
-from drake_masonry.kinematics import arm_kinematics
-from drake_masonry.plan import (BrickTask, BuildPlan, CheckResult, Failure, Grip, JointMove,
-                                LinearMove, Project, Release, Scan, Timing, WaitForOperator)
-from drake_masonry.workcell import Workcell
+from drake_masonry.kinematics.arm import arm_kinematics
+from drake_masonry.plan import (
+    BrickTask,
+    BuildPlan,
+    CheckResult,
+    Failure,
+    Grip,
+    JointMove,
+    LinearMove,
+    Project,
+    Release,
+    Scan,
+    Timing,
+    WaitForOperator,
+)
+from drake_masonry.sensing.projector import Projector
+from drake_masonry.spec.cell import Workcell
 
 DT = 0.004  # [s] timing sample period
 PEAK_JOINT_TCP = 0.20  # [m/s] peak TCP speed the joint moves are sized for
@@ -112,7 +125,7 @@ class _Builder:
                           laser_on=laser_on)
 
     def project(self, label, q, brick_id) -> Project:
-        projector = self.cell.tool.projector.to_projector()
+        projector = Projector.from_spec(self.cell.tool.projector)
         X_WP = self.X_WT(q) @ projector.X_TP
         d = self.cell.tool.projector.standoff
         p_P = np.array([[-0.1, -0.05, d], [0.1, -0.05, d], [0.1, 0.05, d], [-0.1, 0.05, d]])

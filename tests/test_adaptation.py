@@ -11,11 +11,18 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform
 
-import drake_masonry.adaptation as mut
-from drake_masonry.design import running_bond, shipped_walls
-from drake_masonry.poses import yaw_transform
-from drake_masonry.scene import PlacedBrick
-from drake_masonry.workcell import shipped_ur10e_cell
+from drake_masonry.spec.cell import shipped_ur10e_cell
+from drake_masonry.spec.poses import yaw_transform
+from drake_masonry.spec.wall import running_bond, shipped_walls
+from drake_masonry.state import PlacedBrick
+from drake_masonry.tolerance.correction import (
+    Corrector,
+    course_links,
+    rect_distance,
+    rect_penetration,
+    rect_xy,
+)
+from drake_masonry.tolerance.physics import descent_boxes, recheck_descent
 
 
 def _design_estimates(wall, upto=None):
@@ -24,21 +31,21 @@ def _design_estimates(wall, upto=None):
 
 
 def test_rect_distance_and_penetration():
-    A = mut.rect_xy(RigidTransform(), [2.0, 1.0, 1.0])
-    B = mut.rect_xy(RigidTransform([2.5, 0.0, 0.0]), [2.0, 1.0, 1.0])
-    assert mut.rect_distance(A, B) == pytest.approx(0.5)
-    C = mut.rect_xy(RigidTransform([1.9, 0.0, 0.0]), [2.0, 1.0, 1.0])
-    assert mut.rect_penetration(A, C) == pytest.approx(0.1)
-    assert mut.rect_distance(A, C) == pytest.approx(-0.1)
+    A = rect_xy(RigidTransform(), [2.0, 1.0, 1.0])
+    B = rect_xy(RigidTransform([2.5, 0.0, 0.0]), [2.0, 1.0, 1.0])
+    assert rect_distance(A, B) == pytest.approx(0.5)
+    C = rect_xy(RigidTransform([1.9, 0.0, 0.0]), [2.0, 1.0, 1.0])
+    assert rect_penetration(A, C) == pytest.approx(0.1)
+    assert rect_distance(A, C) == pytest.approx(-0.1)
     # corner to corner at 45°: distance is the diagonal gap
-    D = mut.rect_xy(yaw_transform(0.0, [3.0, 2.0, 0.0]), [2.0, 1.0, 1.0])
-    assert mut.rect_distance(A, D) == pytest.approx(math.hypot(1.0, 1.0))
+    D = rect_xy(yaw_transform(0.0, [3.0, 2.0, 0.0]), [2.0, 1.0, 1.0])
+    assert rect_distance(A, D) == pytest.approx(math.hypot(1.0, 1.0))
 
 
 @pytest.mark.parametrize("name", ["running_bond_21", "nonstandard_28"])
 def test_nominal_measurements_reproduce_the_design(name):
     wall = shipped_walls()[name]
-    dut = mut.Corrector(wall)
+    dut = Corrector(wall)
     for b in wall.in_build_order():
         est = _design_estimates(wall, b.order)
         corr = dut.correct(b, b.size, est)
@@ -47,7 +54,7 @@ def test_nominal_measurements_reproduce_the_design(name):
 
 def test_course_links_of_running_bond():
     wall = running_bond(3, 3)
-    links = mut.course_links(wall)
+    links = course_links(wall)
     assert links.previous["c0b0"] is None and links.previous["c0b1"] == "c0b0"
     assert links.previous["c1b0"] is None and links.previous["c1b2"] == "c1b1"
     assert sorted(links.supports["c1b0"]) == ["c0b0", "c0b1"]
@@ -56,7 +63,7 @@ def test_course_links_of_running_bond():
 
 def test_lateral_correction_of_oversize_bricks():
     wall = running_bond(2, 3)
-    dut = mut.Corrector(wall)
+    dut = Corrector(wall)
     L, w, h = wall.bricks[0].size
     est = {}
     shifts = []
@@ -66,20 +73,20 @@ def test_lateral_correction_of_oversize_bricks():
         est[b.id] = PlacedBrick(b.id, corr.X_WOtarget, s)
         shifts.append(corr.dxy)
         # the long face stays on the face plane (y = 0), the start face after the gap
-        P = mut.rect_xy(corr.X_WOtarget, s)
+        P = rect_xy(corr.X_WOtarget, s)
         assert P[:, 1].min() == pytest.approx(0.0, abs=1e-12)
     np.testing.assert_allclose([d[0] for d in shifts], [0.002, 0.006, 0.010], atol=1e-9)
     np.testing.assert_allclose([d[1] for d in shifts], [0.001] * 3, atol=1e-12)
     ids = [b.id for b in wall.course(0)]
     for a, b in zip(ids, ids[1:]):
-        d = mut.rect_distance(mut.rect_xy(est[a].X_WO, est[a].size),
-                              mut.rect_xy(est[b].X_WO, est[b].size))
+        d = rect_distance(rect_xy(est[a].X_WO, est[a].size),
+                              rect_xy(est[b].X_WO, est[b].size))
         assert d == pytest.approx(wall.gap, abs=1e-9)
 
 
 def test_rotated_bricks_keep_the_gap_to_the_estimated_previous_brick():
     wall = shipped_walls()["nonstandard_28"]
-    dut = mut.Corrector(wall)
+    dut = Corrector(wall)
     rng = np.random.default_rng(3)
     est = {}
     for b in wall.in_build_order():
@@ -88,8 +95,8 @@ def test_rotated_bricks_keep_the_gap_to_the_estimated_previous_brick():
         est[b.id] = PlacedBrick(b.id, corr.X_WOtarget, s)
         prev = dut.links.previous[b.id]
         if prev is not None:
-            d = mut.rect_distance(mut.rect_xy(est[prev].X_WO, est[prev].size),
-                                  mut.rect_xy(corr.X_WOtarget, s))
+            d = rect_distance(rect_xy(est[prev].X_WO, est[prev].size),
+                                  rect_xy(corr.X_WOtarget, s))
             assert d == pytest.approx(wall.gap, abs=1e-9), b.id
         # yaw is the design's; the height is the highest support + h + adhesive
         assert abs(corr.X_WOtarget.rotation().ToAngleAxis().angle()
@@ -107,12 +114,12 @@ def test_vertical_support_vs_course_mean():
     est["c0b1"] = PlacedBrick("c0b1", RigidTransform(tall.X_WO.rotation(), p), tall.size)
     b = wall.brick("c1b0")  # rests on c0b0 and c0b1
     mean = float(np.mean([e.X_WO.translation()[2] for e in est.values()]))
-    sup = mut.Corrector(wall, "support").correct(b, b.size, est, mean)
-    crs = mut.Corrector(wall, "course").correct(b, b.size, est, mean)
+    sup = Corrector(wall, "support").correct(b, b.size, est, mean)
+    crs = Corrector(wall, "course").correct(b, b.size, est, mean)
     assert sup.z_support == pytest.approx(p[2], abs=1e-12)
     assert crs.z_support == pytest.approx(mean, abs=1e-12)
     with pytest.raises(ValueError, match="vertical"):
-        mut.Corrector(wall, "median")
+        Corrector(wall, "median")
 
 
 def test_descent_boxes_geometry():
@@ -120,7 +127,7 @@ def test_descent_boxes_geometry():
     X_OT = cell.tool.X_OT.to_rigid_transform()
     X_WO = RigidTransform([0.3, 0.05, 0.5])
     size = [0.194, 0.092, 0.057]
-    boxes = mut.descent_boxes(X_WO, size, X_OT, cell, rise=0.1)
+    boxes = descent_boxes(X_WO, size, X_OT, cell, rise=0.1)
     held, f1, f2 = boxes
     lo, hi = held.aabb()
     np.testing.assert_allclose(lo, [0.3 - 0.097, 0.05 - 0.046, 0.5 - 0.057], atol=1e-12)
@@ -144,7 +151,7 @@ def test_recheck_at_the_clearance_boundary(factor):
     # neighbour `factor × clearance` away from the held brick's end face
     shift = wall.gap - factor * c
     X_t = RigidTransform(b.X_WOdesign.translation() - [shift, 0.0, 0.0])
-    r = mut.recheck_descent(X_t, b.size, [PlacedBrick(a.id, a.X_WOdesign,
+    r = recheck_descent(X_t, b.size, [PlacedBrick(a.id, a.X_WOdesign,
                                                       np.asarray(a.size))], cell)
     if factor <= 1.0:
         assert r.min_distance == pytest.approx(factor * c, abs=1e-7)
@@ -159,7 +166,7 @@ def test_recheck_reports_penetration_depth():
     wall = running_bond(1, 2)
     a, b = wall.in_build_order()
     X_t = RigidTransform(b.X_WOdesign.translation() - [wall.gap + 0.002, 0.0, 0.0])
-    r = mut.recheck_descent(X_t, b.size, [PlacedBrick(a.id, a.X_WOdesign,
+    r = recheck_descent(X_t, b.size, [PlacedBrick(a.id, a.X_WOdesign,
                                                       np.asarray(a.size))], cell)
     assert r.min_distance == pytest.approx(-0.002, abs=1e-6)
     assert not r.ok(0.0)

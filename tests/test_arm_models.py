@@ -15,11 +15,11 @@ from pydrake.multibody.parsing import (
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 
-import drake_masonry.kinematics as kin
-import drake_masonry.models as mut
+import drake_masonry.kinematics.arm as kin
+import drake_masonry.scene.models as mut
 from drake_masonry import MODELS_DIR
-from drake_masonry.errors import InputError
-from drake_masonry.poses import pose_error
+from drake_masonry.spec.errors import InputError
+from drake_masonry.spec.poses import pose_error
 
 ARMS = ["ur10e", "irb4600"]
 # Flange pose at q = 0 in the base frame, as stated by the manufacturers' conventions.

@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 import yaml
 
-import drake_masonry.calibration as mut
-from drake_masonry.errors import InputError
-from drake_masonry.io import load_yaml_model, model_to_yaml
-from drake_masonry.poses import PoseSpec
+import drake_masonry.sensing.calibration as mut
+from drake_masonry.spec.errors import InputError
+from drake_masonry.spec.io import load_yaml_model, model_to_yaml
+from drake_masonry.spec.poses import PoseSpec
 
 
 def test_zero_noise_recovery_exact():
@@ -134,7 +134,7 @@ def test_one_distance_error_and_alike_warnings():
 
 def test_cli_on_shipped_example(tmp_path, capsys):
     from drake_masonry import PLANNING_DIR
-    from drake_masonry.cli import main
+    from drake_masonry.cli.main import main
     example = PLANNING_DIR / "calibration" / "example_calibration.yaml"
     out = tmp_path / "result.yaml"
     assert main(["calibrate", str(example), "--bootstrap", "50", "-o", str(out)]) == 0

@@ -4,8 +4,8 @@ import subprocess
 import sys
 
 from drake_masonry import PLANNING_DIR
-from drake_masonry.cli import main
-from drake_masonry.design import running_bond
+from drake_masonry.cli.main import main
+from drake_masonry.spec.wall import running_bond
 
 WALL = PLANNING_DIR / "walls" / "nonstandard_28.yaml"
 

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 from PIL import Image
 
-import drake_masonry.coverage as mut
-from drake_masonry.cli import main
-from drake_masonry.errors import InputError
+import drake_masonry.reports.coverage as mut
+from drake_masonry.cli.main import main
+from drake_masonry.spec.errors import InputError
 
 H, W = 120, 160
 BRICK = (150, 60, 40)  # red-brown: not adhesive under the default rule

@@ -3,9 +3,9 @@ import json
 import numpy as np
 import pytest
 
-import drake_masonry.cyclelog as mut
-from drake_masonry.cli import main
-from drake_masonry.errors import InputError
+import drake_masonry.reports.cyclelog as mut
+from drake_masonry.cli.main import main
+from drake_masonry.spec.errors import InputError
 
 LOG = """brick_id,event,start,end
 b1,traversal,0,10

@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-import drake_masonry.design as mut
+import drake_masonry.spec.wall as mut
 from drake_masonry import PLANNING_DIR
-from drake_masonry.errors import InputError
-from drake_masonry.io import model_to_yaml
+from drake_masonry.spec.errors import InputError
+from drake_masonry.spec.io import model_to_yaml
 
 
 def test_running_bond_counts_and_gaps():

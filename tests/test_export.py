@@ -14,21 +14,21 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.common.eigen_geometry import AngleAxis, Quaternion
+from pydrake.math import RigidTransform, RotationMatrix
 
 sys.path.insert(0, str(Path(__file__).parent))
 import export_fixtures as fx  # noqa: E402
 
 import drake_masonry.export as mut  # noqa: E402
 from drake_masonry import PLANNING_DIR  # noqa: E402
-from drake_masonry.cli import main as cli_main  # noqa: E402
-from drake_masonry.errors import InputError  # noqa: E402
+from drake_masonry.cli.main import main as cli_main
 from drake_masonry.export import names, rapid  # noqa: E402
-from drake_masonry.kinematics import IRB4600_OPW, arm_kinematics  # noqa: E402
-from drake_masonry.plan import (Grip, JointMove, LinearMove, Project, Release, Scan,  # noqa: E402
-                                WaitForOperator)
-from drake_masonry.poses import pose_error  # noqa: E402
+from drake_masonry.kinematics.arm import arm_kinematics
+from drake_masonry.kinematics.opw import IRB4600_OPW
+from drake_masonry.plan import Grip, JointMove, LinearMove, Project, Release, Scan, WaitForOperator
+from drake_masonry.spec.errors import InputError
+from drake_masonry.spec.poses import pose_error
 
 NUM = r"-?\d+(?:\.\d+)?(?:E[+-]?\d+)?"
 CAP = 0.25  # [m/s] the shipped cells' tcp_speed_max (asserted below, not used for output)
@@ -635,7 +635,7 @@ def test_export_into_existing_folder_replaces_files(irb, tmp_path):
 
 # ----------------------------------------------------------------------------- CLI
 def _cli(monkeypatch, plan, *extra):
-    import drake_masonry.commands.export as cmd
+    import drake_masonry.cli.commands.export as cmd
 
     monkeypatch.setattr(cmd, "make_plan", lambda wall, cell: plan)
     return cli_main(["export", str(PLANNING_DIR / "walls" / "running_bond_21.yaml"), *extra])
@@ -745,8 +745,8 @@ def test_rate_must_be_positive(ur, tmp_path):
 @pytest.fixture(scope="module")
 def real_plans():
     """Validated plans of a small rotated wall in both shipped cells (numbers from the plan)."""
-    from drake_masonry.design import rotated_bond
-    from drake_masonry.planner import plan_build
+    from drake_masonry.planner.planner import plan_build
+    from drake_masonry.spec.wall import rotated_bond
 
     wall = rotated_bond(2, 2)
     out = {}

@@ -13,10 +13,14 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.multibody.tree import FixedOffsetFrame
 from pydrake.systems.framework import DiagramBuilder
 
-import drake_masonry.kinematics as mut
-from drake_masonry.errors import InputError
-from drake_masonry.models import add_package, arm_model_url
-from drake_masonry.poses import pose_error
+from drake_masonry.kinematics.arm import arm_kinematics
+from drake_masonry.kinematics.common import wrap_pi, wrap_to_limits
+from drake_masonry.kinematics.drake_ik import solve_pose_ik
+from drake_masonry.kinematics.opw import opw_fk, opw_ik
+from drake_masonry.kinematics.ur import UR10E_DH, DHParameters, ur_fk, ur_ik
+from drake_masonry.scene.models import add_package, arm_model_url
+from drake_masonry.spec.errors import InputError
+from drake_masonry.spec.poses import pose_error
 
 ARMS = ["ur10e", "irb4600"]
 GENERIC_POSES_DEG = {
@@ -28,12 +32,12 @@ GENERIC_POSES_DEG = {
 
 def angle_distance(q_a, q_b):
     """Largest joint difference modulo 2π [rad]."""
-    return float(np.max(np.abs(mut._wrap_pi(np.asarray(q_a) - np.asarray(q_b)))))
+    return float(np.max(np.abs(wrap_pi(np.asarray(q_a) - np.asarray(q_b)))))
 
 
 @pytest.mark.parametrize("name", ARMS)
 def test_ik_round_trip_every_branch(name):
-    dut = mut.arm_kinematics(name)
+    dut = arm_kinematics(name)
     rng = np.random.default_rng(0)
     counts = []
     for _ in range(60):
@@ -61,7 +65,7 @@ def test_ik_round_trip_every_branch(name):
 
 @pytest.mark.parametrize("name", ARMS)
 def test_generic_poses_have_eight_branches(name):
-    dut = mut.arm_kinematics(name)
+    dut = arm_kinematics(name)
     for q_deg in GENERIC_POSES_DEG[name]:
         solutions = dut.ik_raw(dut.fk(np.deg2rad(q_deg)))
         assert len(solutions) == 8
@@ -72,26 +76,26 @@ def test_generic_poses_have_eight_branches(name):
 
 def test_free_functions_and_known_branches():
     q = np.deg2rad([0, -90, 90, -90, -90, 0])
-    X_BF = mut.ur_fk(q)
-    assert mut.ur_fk(q, mut.UR10E_DH).IsNearlyEqualTo(X_BF, 0.0)
-    assert any(angle_distance(s.q, q) < 1e-9 for s in mut.ur_ik(X_BF))
-    assert mut.arm_kinematics("ur10e").branch_of(q) == "front/up/flip"
+    X_BF = ur_fk(q)
+    assert ur_fk(q, UR10E_DH).IsNearlyEqualTo(X_BF, 0.0)
+    assert any(angle_distance(s.q, q) < 1e-9 for s in ur_ik(X_BF))
+    assert arm_kinematics("ur10e").branch_of(q) == "front/up/flip"
     q_abb = np.deg2rad([0, 30, 0, 0, 60, 0])
-    assert any(angle_distance(s.q, q_abb) < 1e-9 for s in mut.opw_ik(mut.opw_fk(q_abb)))
-    assert mut.arm_kinematics("irb4600").branch_of(q_abb) == "front/up/noflip"
+    assert any(angle_distance(s.q, q_abb) < 1e-9 for s in opw_ik(opw_fk(q_abb)))
+    assert arm_kinematics("irb4600").branch_of(q_abb) == "front/up/noflip"
     # ABB signs: q2 > 0 moves the flange forward (+x) and down; q3 > 0 moves it down.
-    p0 = mut.opw_fk(np.zeros(6)).translation()
-    p2 = mut.opw_fk(np.deg2rad([0, 10, 0, 0, 0, 0])).translation()
-    p3 = mut.opw_fk(np.deg2rad([0, 0, 10, 0, 0, 0])).translation()
+    p0 = opw_fk(np.zeros(6)).translation()
+    p2 = opw_fk(np.deg2rad([0, 10, 0, 0, 0, 0])).translation()
+    p3 = opw_fk(np.deg2rad([0, 0, 10, 0, 0, 0])).translation()
     assert p2[0] > p0[0] - 1e-3 and p2[2] < p0[2] and p3[2] < p0[2]
     # Unreachable poses give no solutions.
     far = RigidTransform([5.0, 0.0, 0.0])
-    assert mut.ur_ik(far) == [] and mut.opw_ik(far) == []
+    assert ur_ik(far) == [] and opw_ik(far) == []
 
 
 @pytest.mark.parametrize("name", ARMS)
 def test_reach_bounds_sampled_flange_distances(name):
-    dut = mut.arm_kinematics(name)
+    dut = arm_kinematics(name)
     rng = np.random.default_rng(2)
     d = [np.linalg.norm(dut.fk(rng.uniform(-np.pi, np.pi, 6)).translation() - dut.p_B_shoulder)
          for _ in range(2000)]
@@ -104,7 +108,7 @@ def test_reach_bounds_sampled_flange_distances(name):
 
 
 def test_wrist_singularity_uses_reference():
-    dut = mut.arm_kinematics("irb4600")
+    dut = arm_kinematics("irb4600")
     q = np.deg2rad([10, 20, -30, 40, 0, 25])  # q5 = 0: only q4 + q6 is determined
     X_BF = dut.fk(q)
     solutions = dut.ik_raw(X_BF, q_ref=q)
@@ -118,11 +122,11 @@ def test_wrap_to_limits():
     lower, upper = np.array([-2 * math.pi, -math.pi]), np.array([2 * math.pi, math.pi / 2])
     q = np.array([3.0, 2.0])
     lower[1], upper[1] = -5.0, 1.5
-    assert mut.wrap_to_limits(q, lower, upper) == pytest.approx([3.0, 2.0 - 2 * math.pi])
-    assert mut.wrap_to_limits(q, lower, upper, q_ref=[-3, 0]) == pytest.approx(
+    assert wrap_to_limits(q, lower, upper) == pytest.approx([3.0, 2.0 - 2 * math.pi])
+    assert wrap_to_limits(q, lower, upper, q_ref=[-3, 0]) == pytest.approx(
         [3.0 - 2 * math.pi, 2.0 - 2 * math.pi])
-    assert mut.wrap_to_limits([0.0, 2.0], [-0.5, -0.5], [0.5, 0.5]) is None
-    dut = mut.arm_kinematics("ur10e")
+    assert wrap_to_limits([0.0, 2.0], [-0.5, -0.5], [0.5, 0.5]) is None
+    dut = arm_kinematics("ur10e")
     q_ref = np.deg2rad([350, 0, 0, -350, 0, 0])
     q_wrapped = dut.wrap_to_limits(np.deg2rad([-10, 0, 0, 10, 0, 0]), q_ref)
     assert q_wrapped == pytest.approx(np.deg2rad([350, 0, 0, -350, 0, 0]))
@@ -130,7 +134,7 @@ def test_wrap_to_limits():
 
 @pytest.mark.parametrize("name", ARMS)
 def test_limits_margin_and_manipulability(name):
-    dut = mut.arm_kinematics(name)
+    dut = arm_kinematics(name)
     for limits in (dut.velocity_limits, dut.acceleration_limits, dut.jerk_limits):
         assert limits.shape == (6,) and np.all(limits > 0)
     assert np.all(dut.jerk_limits == 10 * dut.acceleration_limits)
@@ -165,15 +169,15 @@ def test_limits_margin_and_manipulability(name):
 
 
 def test_bad_input():
-    dut = mut.arm_kinematics("ur10e")
+    dut = arm_kinematics("ur10e")
     with pytest.raises(InputError, match="6 entries"):
         dut.fk([0.0, 0.0])
     with pytest.raises(InputError, match="finite"):
         dut.fk([0.0, math.nan, 0.0, 0.0, 0.0, 0.0])
     with pytest.raises(InputError, match="unknown arm 'kr6'"):
-        mut.arm_kinematics("kr6")
+        arm_kinematics("kr6")
     with pytest.raises(InputError, match="UR-type"):
-        mut.ur_ik(RigidTransform(), mut.DHParameters(d=(0.1,) * 6, a=(0.1,) * 6, alpha=(0.0,) * 6))
+        ur_ik(RigidTransform(), DHParameters(d=(0.1,) * 6, a=(0.1,) * 6, alpha=(0.0,) * 6))
 
 
 @pytest.fixture(scope="module")
@@ -203,7 +207,7 @@ def test_solve_pose_ik_from_nearby_seed(ur_scene, min_distance):
     q_before = np.deg2rad([0, -90, 90, -90, -90, 0])
     plant.SetPositions(plant_context, model, q_before)
     q_seed = q_goal + np.deg2rad([3, -2, 2, 3, -3, 2])
-    result = mut.solve_pose_ik(plant, plant_context, frame_T, X_WT_target, q_seed, model,
+    result = solve_pose_ik(plant, plant_context, frame_T, X_WT_target, q_seed, model,
                                min_distance=min_distance)
     assert result is not None
     assert result.pos_error <= 1e-6 and result.rot_error <= 1e-6
@@ -214,7 +218,7 @@ def test_solve_pose_ik_from_nearby_seed(ur_scene, min_distance):
     assert result.same_branch is True and result.branch == "front/up/flip"
     # The analytic IK of the flange pose agrees with the Drake solution's branch.
     X_TF = RigidTransform([0.0, 0.0, -0.2])
-    arm = mut.arm_kinematics("ur10e")
+    arm = arm_kinematics("ur10e")
     analytic = arm.ik_all(X_WT_target @ X_TF, q_ref=result.q)
     assert analytic[0].branch == result.branch
     assert np.max(np.abs(analytic[0].q - result.q)) < 1e-4
@@ -225,11 +229,11 @@ def test_solve_pose_ik_unreachable_returns_none(ur_scene):
     context = diagram.CreateDefaultContext()
     plant_context = plant.GetMyContextFromRoot(context)
     q_seed = np.deg2rad([0, -90, 90, -90, -90, 0])
-    result = mut.solve_pose_ik(plant, plant_context, frame_T, RigidTransform([3.0, 0.0, 0.5]),
+    result = solve_pose_ik(plant, plant_context, frame_T, RigidTransform([3.0, 0.0, 0.5]),
                                q_seed, model)
     assert result is None
     with pytest.raises(InputError, match="q_seed"):
-        mut.solve_pose_ik(plant, plant_context, frame_T, RigidTransform(), np.zeros(3), model)
+        solve_pose_ik(plant, plant_context, frame_T, RigidTransform(), np.zeros(3), model)
 
 
 def test_solve_pose_ik_keeps_other_instances_fixed():
@@ -254,7 +258,7 @@ def test_solve_pose_ik_keeps_other_instances_fixed():
     X_WF = plant.CalcRelativeTransform(plant_context, plant.world_frame(), frame_F)
     plant.SetPositions(plant_context, abb, q_abb)
     q_ur = plant.GetPositions(plant_context, ur).copy()
-    result = mut.solve_pose_ik(plant, plant_context, frame_F, X_WF, q_goal + 0.03, abb)
+    result = solve_pose_ik(plant, plant_context, frame_F, X_WF, q_goal + 0.03, abb)
     assert result is not None and result.same_branch and result.branch == "front/up/noflip"
     assert np.max(np.abs(result.q - q_goal)) < 1e-6
     # plant_context is left as it was: the UR (fixed) and the IRB 4600 (restored).
@@ -264,7 +268,7 @@ def test_solve_pose_ik_keeps_other_instances_fixed():
 
 @pytest.mark.parametrize("name", ["ur10e", "irb4600"])
 def test_fk_batch_matches_fk(name):
-    arm = mut.arm_kinematics(name)
+    arm = arm_kinematics(name)
     rng = np.random.default_rng(7)
     Q = rng.uniform(np.maximum(arm.lower, -np.pi), np.minimum(arm.upper, np.pi), size=(40, 6))
     T = arm.fk_batch(Q)

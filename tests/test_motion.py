@@ -12,19 +12,21 @@ from conftest import CELLS, shipped
 from pydrake.geometry import Box, Cylinder
 from pydrake.math import RigidTransform
 
-from drake_masonry import motion as mut
-from drake_masonry.kinematics import arm_kinematics, ur_fk
-from drake_masonry.scene import Scene
+from drake_masonry.kinematics.arm import arm_kinematics
+from drake_masonry.kinematics.line_ik import line_ik
+from drake_masonry.kinematics.ur import ur_fk
+from drake_masonry.scene.diagram import Scene
+from drake_masonry.scene.sweep import PathChecker, sweep_displacement
 
 
 @functools.lru_cache(maxsize=None)
-def checker(cell: str) -> mut.PathChecker:
+def checker(cell: str) -> PathChecker:
     wall, c = shipped("nonstandard_28", cell)
     scene = Scene(c, wall)
-    return mut.PathChecker(scene, arm_kinematics(c.robot.model), step=0.002, far=0.05)
+    return PathChecker(scene, arm_kinematics(c.robot.model), step=0.002, far=0.05)
 
 
-def robot_points_by_level(chk: mut.PathChecker, q, by_geometry=False
+def robot_points_by_level(chk: PathChecker, q, by_geometry=False
                           ) -> dict[int, np.ndarray]:
     """World points (box corners, 16 points on each cylinder rim) of every moving robot
     collision geometry that is active in queries, grouped by geometry level (1..6) or, with
@@ -88,7 +90,7 @@ def test_sweep_bound_covers_every_geometry_point(cell, holding, rng):
             scene.set_q(q_a)
             R, Rc = chk.sweep.radii_by_carrier()
             V = np.abs(dq)
-            bound = float(mut.sweep_displacement(V, R))
+            bound = float(sweep_displacement(V, R))
             static = float(V @ chk.radii)
             travel = true_travel(chk, q_a, dq)
             worst = max(travel.values())
@@ -161,8 +163,8 @@ def test_query_matches_scene_clearance(cell, rng):
                     a.body_a == a.body_b
 
 
-def _static(chk: mut.PathChecker) -> mut.PathChecker:
-    return mut.PathChecker(chk.scene, chk.arm, chk.step, chk.far, tight=False)
+def _static(chk: PathChecker) -> PathChecker:
+    return PathChecker(chk.scene, chk.arm, chk.step, chk.far, tight=False)
 
 
 def _home_and_grasp(cell):
@@ -185,7 +187,7 @@ def test_tight_advancement_same_verdict_fewer_queries(cell):
     chk.scene.set_holding(None)
     static = _static(chk)
     # a joint move and the straight descent onto the brick (close to obstacles)
-    line = mut.line_ik(arm, arm.fk(q_pre), X_BF, q_pre)
+    line = line_ik(arm, arm.fk(q_pre), X_BF, q_pre)
     for path, req in ((np.vstack([q_home, q_pre]), 0.005), (line, 0.0005)):
         a = chk.check_polyline(path, req)
         b = static.check_polyline(path, req)
@@ -214,7 +216,7 @@ def test_line_ik_follows_the_line_and_polyline_deviation_is_small():
     q0 = np.array([0.3, -1.9, 1.6, -1.3, -1.57, 0.2])
     X0 = arm.fk(q0)
     X1 = RigidTransform(X0.rotation(), X0.translation() + [0.25, -0.15, -0.2])
-    path = mut.line_ik(arm, X0, X1, q0)
+    path = line_ik(arm, X0, X1, q0)
     np.testing.assert_array_equal(path[0], q0)
     p0, p1 = X0.translation(), X1.translation()
     u = (p1 - p0) / np.linalg.norm(p1 - p0)

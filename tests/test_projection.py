@@ -4,9 +4,27 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform
 
-import drake_masonry.projection as mut
-from drake_masonry.errors import InputError
-from drake_masonry.poses import PoseSpec, pose
+from drake_masonry.planner.projection_pose import (
+    best_candidate,
+    bounding_box_centre,
+    projection_pose,
+    projection_pose_candidates,
+)
+from drake_masonry.sensing.projector import (
+    Projector,
+    RenderStyle,
+    fit_plane,
+    footprint_distortion,
+    image_margin,
+    pixel_footprint,
+    render_footprint,
+    surface_error,
+    unproject_to_plane,
+    write_footprint_pngs,
+)
+from drake_masonry.spec.cell import ProjectorSpec
+from drake_masonry.spec.errors import InputError
+from drake_masonry.spec.poses import PoseSpec, pose
 
 # A 215 x 102.5 mm brick footprint on a course top at z = 0.3 m.
 Q_W = np.array([[-0.1075, 0.05125, 0.3], [0.1075, 0.05125, 0.3],
@@ -14,7 +32,7 @@ Q_W = np.array([[-0.1075, 0.05125, 0.3], [0.1075, 0.05125, 0.3],
 
 
 def make_projector(X_TP=None):
-    return mut.ProjectorSpec().to_projector().with_X_TP(
+    return Projector.from_spec(ProjectorSpec()).with_X_TP(
         X_TP if X_TP is not None else pose([0.05, 0.0, 0.08], [0, 0, 90]))
 
 
@@ -43,12 +61,12 @@ def test_optical_axis_hits_image_centre_and_fov_edges():
 
 def test_displayable_margin_and_behind():
     dut = make_projector()
-    X_WP = mut.projection_pose(Q_W, 0.35)
-    m = mut.image_margin(dut, Q_W, X_WP)
+    X_WP = projection_pose(Q_W, 0.35)
+    m = image_margin(dut, Q_W, X_WP)
     assert 0.05 < m < 0.2
     assert dut.displayable(Q_W, X_WP, margin=m - 1e-9)
     assert not dut.displayable(Q_W, X_WP, margin=m + 1e-9)
-    X_WPup = mut.projection_pose(Q_W, 0.35) @ RigidTransform(pose([0, 0, 0], [180, 0, 0]))
+    X_WPup = projection_pose(Q_W, 0.35) @ RigidTransform(pose([0, 0, 0], [180, 0, 0]))
     uv, _ = dut.project(Q_W, X_WPup)
     assert np.all(np.isnan(uv))
     assert not dut.displayable(Q_W, X_WPup)
@@ -56,29 +74,29 @@ def test_displayable_margin_and_behind():
 
 def test_projection_pose_points_at_centroid_from_standoff():
     for a, roll in [((0, 0, 1), 0.0), ((0.3, -0.2, 1.0), 0.7), ((1, 0, 0), -1.0)]:
-        X_WP = mut.projection_pose(Q_W, 0.4, a, roll)
-        c = mut.bounding_box_centre(Q_W)
+        X_WP = projection_pose(Q_W, 0.4, a, roll)
+        c = bounding_box_centre(Q_W)
         a = np.asarray(a, float) / np.linalg.norm(a)
         np.testing.assert_allclose(X_WP.translation(), c + 0.4 * a, atol=1e-12)
         np.testing.assert_allclose(X_WP.rotation().col(2), -a, atol=1e-12)
         uv, _ = make_projector().project(c, X_WP)
         np.testing.assert_allclose(uv, [[0.5, 0.5]], atol=1e-12)
-    X0 = mut.projection_pose(Q_W, 0.4, (0, 0, 1), 0.0)
-    X1 = mut.projection_pose(Q_W, 0.4, (0, 0, 1), 0.5)
+    X0 = projection_pose(Q_W, 0.4, (0, 0, 1), 0.0)
+    X1 = projection_pose(Q_W, 0.4, (0, 0, 1), 0.5)
     assert math.isclose((X0.rotation().inverse() @ X1.rotation()).ToAngleAxis().angle(), 0.5)
-    Xv = mut.projection_pose(Q_W, np.array([0.1, 0.0, 0.3]))
+    Xv = projection_pose(Q_W, np.array([0.1, 0.0, 0.3]))
     np.testing.assert_allclose(Xv.translation(), [0.1, 0.0, 0.6], atol=1e-12)
     with pytest.raises(InputError, match="standoff"):
-        mut.projection_pose(Q_W, -0.1)
+        projection_pose(Q_W, -0.1)
     with pytest.raises(InputError, match="approach_direction"):
-        mut.projection_pose(Q_W, 0.3, (0, 0, 0))
+        projection_pose(Q_W, 0.3, (0, 0, 0))
     with pytest.raises(InputError, match="Q_W"):
-        mut.projection_pose(np.full((4, 3), np.nan), 0.3)
+        projection_pose(np.full((4, 3), np.nan), 0.3)
 
 
 def test_candidates_tcp_and_fit():
     dut = make_projector()
-    cands = mut.projection_pose_candidates(Q_W, dut, standoffs=[0.2, 0.35],
+    cands = projection_pose_candidates(Q_W, dut, standoffs=[0.2, 0.35],
                                            approach_dirs=[(0, 0, 1)], n_roll=4, margin=0.05)
     assert len(cands) == 8
     for c in cands:
@@ -89,68 +107,68 @@ def test_candidates_tcp_and_fit():
     assert fits[(0.65, 0.0)] and fits[(0.65, round(math.pi, 3))]
     assert not fits[(0.65, round(math.pi / 2, 3))]
     assert not any(c.fits for c in cands if abs(c.X_WP.translation()[2] - 0.5) < 1e-9)
-    best = mut.best_candidate(cands)
+    best = best_candidate(cands)
     assert best.fits and best.min_margin == max(c.min_margin for c in cands)
 
 
 def test_projector_spec_schema():
-    spec = mut.ProjectorSpec(X_TP=PoseSpec(xyz=[0, 0, 0.1], rpy_deg=[0, 0, 0]))
-    p = spec.to_projector()
+    spec = ProjectorSpec(X_TP=PoseSpec(xyz=[0, 0, 0.1], rpy_deg=[0, 0, 0]))
+    p = Projector.from_spec(spec)
     assert (p.width, p.height) == (1280, 720)
     assert math.isclose(p.fov_x, math.radians(42.0)) and spec.standoff == 0.35
     with pytest.raises(ValueError, match="extra"):
-        mut.ProjectorSpec(fov_deg=3)
+        ProjectorSpec(fov_deg=3)
     with pytest.raises(InputError, match="fov_x"):
-        mut.Projector(fov_x=0.0, fov_y=0.3)
+        Projector(fov_x=0.0, fov_y=0.3)
 
 
 def test_distortion_square_view_is_zero_and_tilt_grows():
     dut = make_projector()
-    X_WP = mut.projection_pose(Q_W, 0.35)
-    d = mut.footprint_distortion(dut, Q_W, X_WP)
+    X_WP = projection_pose(Q_W, 0.35)
+    d = footprint_distortion(dut, Q_W, X_WP)
     fx = dut.K_P[0, 0]
     np.testing.assert_allclose(d.ratio[[0, 2]], fx / 0.35, rtol=1e-12)
     assert d.figure == pytest.approx(dut.K_P[0, 0] / dut.K_P[1, 1] - 1, abs=1e-12)
-    tilted = mut.footprint_distortion(dut, Q_W, mut.projection_pose(Q_W, 0.35, (0.5, 0, 1)))
+    tilted = footprint_distortion(dut, Q_W, projection_pose(Q_W, 0.35, (0.5, 0, 1)))
     assert tilted.figure > d.figure + 0.05
 
 
 def test_surface_error_from_X_TP_error():
     dut = make_projector()
-    X_WP = mut.projection_pose(Q_W, 0.35)
-    zero = mut.surface_error(dut, Q_W, X_WP, dut)
+    X_WP = projection_pose(Q_W, 0.35)
+    zero = surface_error(dut, Q_W, X_WP, dut)
     np.testing.assert_allclose(zero.corner_error, 0.0, atol=1e-12)
     # 1 mm shift of P in T across the axis moves the whole footprint 1 mm.
     shifted = dut.with_X_TP(dut.X_TP @ RigidTransform([0.001, 0.0, 0.0]))
-    e = mut.surface_error(dut, Q_W, X_WP, shifted)
+    e = surface_error(dut, Q_W, X_WP, shifted)
     np.testing.assert_allclose(e.corner_error, 0.001, atol=1e-12)
     # 0.1 deg about P's x at 0.35 m: about 0.35 * tan(0.1 deg) = 0.61 mm, more at the far edge.
     rot = dut.with_X_TP(dut.X_TP @ pose([0, 0, 0], [0.1, 0, 0]))
-    e = mut.surface_error(dut, Q_W, X_WP, rot)
+    e = surface_error(dut, Q_W, X_WP, rot)
     assert 0.55e-3 < e.corner_error.min() < e.corner_error.max() < 0.75e-3
     assert e.edge_error.max() <= e.corner_error.max() + 1e-12
 
 
 def test_rendered_corners_reproject_within_one_pixel():
     dut = make_projector()
-    X_WP = mut.projection_pose(Q_W, 0.35, (0.15, -0.1, 1.0), 0.2)
-    img = mut.render_footprint(dut, Q_W, X_WP, style=mut.RenderStyle(
+    X_WP = projection_pose(Q_W, 0.35, (0.15, -0.1, 1.0), 0.2)
+    img = render_footprint(dut, Q_W, X_WP, style=RenderStyle(
         line_width_px=1, fill_color=(255, 255, 255)))
     lit = np.argwhere(np.asarray(img)[..., 0] > 0)[:, ::-1] + 0.5  # (i, j) pixel centres
     _, px = dut.project(Q_W, X_WP)
     centre = px.mean(axis=0)
-    c, n, _ = mut.fit_plane(Q_W)
-    foot = max(mut.pixel_footprint(dut, 0.35 * 1.05))
+    c, n, _ = fit_plane(Q_W)
+    foot = max(pixel_footprint(dut, 0.35 * 1.05))
     for k in range(4):
         corner_px = lit[np.argmax((lit - centre) @ (px[k] - centre))]
-        p_W = mut.unproject_to_plane(dut, corner_px[None], X_WP, c, n)[0]
+        p_W = unproject_to_plane(dut, corner_px[None], X_WP, c, n)[0]
         assert np.linalg.norm(p_W - Q_W[k]) < math.sqrt(2) * foot
 
 
 def test_render_with_id_and_write(tmp_path):
     dut = make_projector()
-    X_WP = mut.projection_pose(Q_W, 0.35)
-    paths = mut.write_footprint_pngs(dut, [("c0b1", Q_W, X_WP), ("c0b2", Q_W, X_WP)], tmp_path)
+    X_WP = projection_pose(Q_W, 0.35)
+    paths = write_footprint_pngs(dut, [("c0b1", Q_W, X_WP), ("c0b2", Q_W, X_WP)], tmp_path)
     assert [p.name for p in paths] == ["footprint_c0b1.png", "footprint_c0b2.png"]
     from PIL import Image
     with Image.open(paths[0]) as im:
@@ -160,4 +178,4 @@ def test_render_with_id_and_write(tmp_path):
     assert a[340:380, 600:680].sum() > 0  # id text at the centre
     assert a[340:380, 600:680].sum() > 0
     with pytest.raises(InputError, match="brick c0b3: footprint does not fit"):
-        mut.render_footprint(dut, Q_W, mut.projection_pose(Q_W, 0.1), "c0b3")
+        render_footprint(dut, Q_W, projection_pose(Q_W, 0.1), "c0b3")

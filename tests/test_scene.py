@@ -4,17 +4,18 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform
 
-import drake_masonry.scene as mut
-from drake_masonry.design import running_bond
-from drake_masonry.kinematics import arm_kinematics
-from drake_masonry.workcell import shipped_irb4600_cell, shipped_ur10e_cell
+from drake_masonry.kinematics.arm import arm_kinematics
+from drake_masonry.scene.diagram import Scene, cell_directives
+from drake_masonry.spec.cell import shipped_irb4600_cell, shipped_ur10e_cell
+from drake_masonry.spec.wall import running_bond
+from drake_masonry.state import AsBuiltWall, PlacedBrick
 
 
 @pytest.fixture(scope="module")
 def ur_scene():
     cell = shipped_ur10e_cell()
     wall = running_bond(2, 3)
-    dut = mut.Scene(cell, wall)
+    dut = Scene(cell, wall)
     return cell, wall, dut
 
 
@@ -25,7 +26,7 @@ def _q_at(dut, cell, X_WT, q_ref):
 
 
 def test_directives_name_our_package():
-    text = mut.cell_directives(shipped_ur10e_cell())
+    text = cell_directives(shipped_ur10e_cell())
     assert "package://drake_masonry_models/ur10e/ur10e.urdf" in text
     assert "drake_models" not in text
     assert "!Rpy { deg:" in text
@@ -34,7 +35,7 @@ def test_directives_name_our_package():
 def test_home_pose_is_free_with_whole_wall(ur_scene):
     cell, wall, dut = ur_scene
     dut.set_holding(None)
-    dut.set_as_built(mut.AsBuiltWall.from_design(wall))
+    dut.set_as_built(AsBuiltWall.from_design(wall))
     assert not dut.in_collision(cell.robot.q_home)
     assert dut.collision_pairs(cell.robot.q_home) == []
 
@@ -42,7 +43,7 @@ def test_home_pose_is_free_with_whole_wall(ur_scene):
 def test_known_collision_arm_pushed_into_wall(ur_scene):
     cell, wall, dut = ur_scene
     dut.set_holding(None)
-    dut.set_as_built(mut.AsBuiltWall.from_design(wall))
+    dut.set_as_built(AsBuiltWall.from_design(wall))
     b = wall.brick("c0b1")
     # The TCP 10 mm below the top face of a placed brick: fingers inside the neighbours?
     # No: the gripper housing sits 75 mm above the TCP; push the TCP 80 mm into the brick.
@@ -60,7 +61,7 @@ def test_known_free_grasp_pose_and_clearances(ur_scene):
     cell, wall, dut = ur_scene
     dut.set_holding(None)
     X_WO = cell.pickup_pose(0.057)
-    dut.set_as_built(mut.AsBuiltWall(), X_WO)
+    dut.set_as_built(AsBuiltWall(), X_WO)
     X_WT = X_WO @ dut.X_OT
     q = _q_at(dut, cell, X_WT, cell.robot.q_home)
     assert not dut.in_collision(q)
@@ -74,7 +75,7 @@ def _gripped_at_pickup(cell, dut):
     X_WO = cell.pickup_pose(0.057)
     q = _q_at(dut, cell, X_WO @ dut.X_OT, cell.robot.q_home)
     dut.set_holding((0.194, 0.092, 0.057))
-    dut.set_as_built(mut.AsBuiltWall(), None)
+    dut.set_as_built(AsBuiltWall(), None)
     return X_WO, q
 
 
@@ -94,11 +95,11 @@ def test_held_brick_is_filtered_only_while_empty(ur_scene):
 def test_bricks_do_not_collide_with_each_other_or_the_zone(ur_scene):
     cell, wall, dut = ur_scene
     dut.set_holding(None)
-    as_built = mut.AsBuiltWall.from_design(wall)
+    as_built = AsBuiltWall.from_design(wall)
     # Move one brick into its neighbour and into the safety zone: still no collision.
     b = as_built.bricks[0]
-    as_built.bricks[0] = mut.PlacedBrick(b.id, as_built.bricks[1].X_WO, b.size)
-    as_built.bricks.append(mut.PlacedBrick(
+    as_built.bricks[0] = PlacedBrick(b.id, as_built.bricks[1].X_WO, b.size)
+    as_built.bricks.append(PlacedBrick(
         "c1b2", cell.safety_zone.X_WC.to_rigid_transform(), b.size))
     dut.set_as_built(as_built)
     assert not dut.in_collision(cell.robot.q_home)
@@ -107,7 +108,7 @@ def test_bricks_do_not_collide_with_each_other_or_the_zone(ur_scene):
 def test_unknown_brick_rejected(ur_scene):
     _, _, dut = ur_scene
     with pytest.raises(ValueError, match=r"\['nope'\] are not part of this scene's wall"):
-        dut.set_as_built(mut.AsBuiltWall([mut.PlacedBrick("nope", RigidTransform(),
+        dut.set_as_built(AsBuiltWall([PlacedBrick("nope", RigidTransform(),
                                                           np.ones(3))]))
 
 
@@ -128,8 +129,8 @@ def test_ray_blocked_by_held_brick(ur_scene):
 def test_irb4600_scene_home_free():
     cell = shipped_irb4600_cell()
     wall = running_bond(7, 3)
-    dut = mut.Scene(cell, wall)
-    dut.set_as_built(mut.AsBuiltWall.from_design(wall))
+    dut = Scene(cell, wall)
+    dut.set_as_built(AsBuiltWall.from_design(wall))
     assert not dut.in_collision(cell.robot.q_home)
 
 
@@ -137,26 +138,26 @@ def test_bricks_take_their_own_sizes_and_keep_their_filters():
     """Placed and held bricks are reshaped to their real sizes; the filters survive."""
     cell = shipped_ur10e_cell()
     wall = running_bond(1, 2)
-    dut = mut.Scene(cell, wall)
+    dut = Scene(cell, wall)
     X_WO = cell.pickup_pose(0.057)
     q = _q_at(dut, cell, X_WO @ dut.X_OT, cell.robot.q_home)
     # Held brick 2 mm lower than nominal: its bottom clears the pickup platform by 2 mm.
     dut.set_holding((0.194, 0.092, 0.057), actual_size=(0.194, 0.092, 0.055))
-    dut.set_as_built(mut.AsBuiltWall(), None)
+    dut.set_as_built(AsBuiltWall(), None)
     c = dut.clearance(q, max_distance=0.01)
     assert {c.body_a, c.body_b} == {"held_brick", "pickup_platform"}
     assert c.distance == pytest.approx(0.002, abs=1e-9)
     # A placed brick 8 mm wider than nominal where the fingers straddle it: 4 mm left.
     dut.set_holding(None)
-    wide = mut.PlacedBrick("c0b0", X_WO, np.array([0.194, 0.100, 0.057]))
-    dut.set_as_built(mut.AsBuiltWall([wide]))
+    wide = PlacedBrick("c0b0", X_WO, np.array([0.194, 0.100, 0.057]))
+    dut.set_as_built(AsBuiltWall([wide]))
     c = dut.clearance(q, max_distance=0.05)
     assert {c.body_a, c.body_b} & {"finger_left", "finger_right"}
     assert "brick_c0b0" in (c.body_a, c.body_b)
     assert c.distance == pytest.approx(cell.tool.gripper.opening_clearance - 0.004, abs=1e-6)
     # Bricks still never collide with the platforms or each other after a reshape.
-    twin = mut.PlacedBrick("c0b1", X_WO, np.array([0.2, 0.2, 0.06]))
-    dut.set_as_built(mut.AsBuiltWall([wide, twin]))
+    twin = PlacedBrick("c0b1", X_WO, np.array([0.2, 0.2, 0.06]))
+    dut.set_as_built(AsBuiltWall([wide, twin]))
     pairs = dut.collision_pairs(q)
     assert all("pickup_platform" not in p[:2] or not any(x.startswith("brick_")
                                                          for x in p[:2]) for p in pairs)

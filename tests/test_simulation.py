@@ -11,54 +11,57 @@ import json
 import numpy as np
 import pytest
 
-import drake_masonry.simulation as mut
-from drake_masonry.cli import main
-from drake_masonry.design import running_bond, shipped_walls
-from drake_masonry.errors import InputError
-from drake_masonry.workcell import shipped_ur10e_cell
+from drake_masonry.cli.main import main
+from drake_masonry.spec.cell import shipped_ur10e_cell
+from drake_masonry.spec.errors import InputError
+from drake_masonry.spec.tolerance import ToleranceConfig, en771_tolerance, load_config
+from drake_masonry.spec.wall import running_bond, shipped_walls
+from drake_masonry.tolerance.study import Simulator
+from drake_masonry.tolerance.summary import summarize
+from drake_masonry.tolerance.world import sample_world
 
 CELL = shipped_ur10e_cell()
 WALLS = shipped_walls()
 
 
-def _cfg(**kw) -> mut.ToleranceConfig:
-    return mut.load_config().model_copy(update=kw)
+def _cfg(**kw) -> ToleranceConfig:
+    return load_config().model_copy(update=kw)
 
 
 def _nominal_world(wall, cfg):
     """A sampled world with every error zeroed and every brick nominal."""
-    w = mut.sample_world(wall, cfg.zero_noise(), np.random.default_rng(0))
+    w = sample_world(wall, cfg.zero_noise(), np.random.default_rng(0))
     w.size = np.array([b.size for b in wall.in_build_order()], float)
     w.adhesive[:] = cfg.adhesive.mean
     return w
 
 
 def test_default_config_loads_and_bad_fields_are_named(tmp_path):
-    cfg = mut.load_config()
+    cfg = load_config()
     assert cfg.sensor == "model" and cfg.modes == ["open-loop", "adaptive"]
     bad = tmp_path / "bad.yaml"
     bad.write_text("seed: 1\nadhesive:\n  sigma: -1\n")
     with pytest.raises(InputError, match=r"bad.yaml: field 'adhesive.sigma'"):
-        mut.ToleranceConfig.load(bad)
+        ToleranceConfig.load(bad)
     bad.write_text("seed: 1\nbrick_dimensions:\n  source: measured\n")
     with pytest.raises(InputError, match="measured_mm or measured_file"):
-        mut.ToleranceConfig.load(bad)
+        ToleranceConfig.load(bad)
 
 
 def test_en771_tolerances_match_the_reference_table():
     d = np.array([0.215, 0.102, 0.065])
-    np.testing.assert_allclose(np.round(mut.en771_tolerance(d, "T1") * 1e3), [6, 4, 3])
-    np.testing.assert_allclose(np.round(mut.en771_tolerance(d, "T2") * 1e3), [4, 3, 2])
+    np.testing.assert_allclose(np.round(en771_tolerance(d, "T1") * 1e3), [6, 4, 3])
+    np.testing.assert_allclose(np.round(en771_tolerance(d, "T2") * 1e3), [4, 3, 2])
     # the minimum applies to small dimensions
-    assert mut.en771_tolerance(np.array([0.02]), "T2")[0] == pytest.approx(0.002)
+    assert en771_tolerance(np.array([0.02]), "T2")[0] == pytest.approx(0.002)
 
 
 def test_measured_sizes_from_a_csv(tmp_path):
     (tmp_path / "sizes.csv").write_text("length,width,height\n195.1,92.4,57.3\n193.2,91.8,56.9\n")
     (tmp_path / "study.yaml").write_text(
         "brick_dimensions:\n  source: measured\n  measured_file: sizes.csv\n")
-    cfg = mut.ToleranceConfig.load(tmp_path / "study.yaml")
-    w = mut.sample_world(WALLS["running_bond_21"], cfg, np.random.default_rng(1))
+    cfg = ToleranceConfig.load(tmp_path / "study.yaml")
+    w = sample_world(WALLS["running_bond_21"], cfg, np.random.default_rng(1))
     rows = {tuple(np.round(r * 1e3, 6)) for r in w.size}
     assert rows <= {(195.1, 92.4, 57.3), (193.2, 91.8, 56.9)} and len(rows) == 2
 
@@ -67,14 +70,14 @@ def test_measured_sizes_from_a_csv(tmp_path):
 def test_zero_noise_adaptive_heights_equal_targets(name):
     wall = WALLS[name]
     cfg = _cfg(seed=11).zero_noise()
-    sim = mut.Simulator(wall, CELL, cfg)
+    sim = Simulator(wall, CELL, cfg)
     for trial in range(3):
         r = sim.run_trial("adaptive", trial)
         assert r.status == "completed", r.message()
         assert len(r.height_error) == len(wall.bricks)
         assert max(abs(e) for e in r.height_error.values()) < 1e-9
     # the brick sizes did vary, so this is not the trivial nominal case
-    w = mut.sample_world(wall, cfg, np.random.default_rng([11, 0]))
+    w = sample_world(wall, cfg, np.random.default_rng([11, 0]))
     assert np.ptp(w.size[:, 2]) > 1e-4
 
 
@@ -93,7 +96,7 @@ def test_open_loop_error_grows_with_course_and_adaptive_does_not():
     """
     wall = WALLS["running_bond_21"]
     cfg = _cfg(seed=2024, stop_at_first_collision=False)
-    s = mut.summarize(wall, mut.Simulator(wall, CELL, cfg).run(trials=30))
+    s = summarize(wall, Simulator(wall, CELL, cfg).run(trials=30))
     ol = np.array(s["open-loop"]["course_height_mae_m"]["mean"])
     ad = np.array(s["adaptive"]["course_height_mae_m"]["mean"])
     assert ol[6] > 3.0 * ol[0]
@@ -114,7 +117,7 @@ def test_a_4mm_oversize_brick_collides_open_loop_not_adaptively(dim, expected):
     world.size[0, dim] += 0.004
     if dim == 0:
         world.size[1, dim] += 0.004
-    sim = mut.Simulator(wall, CELL, cfg)
+    sim = Simulator(wall, CELL, cfg)
     ol = sim.run_trial("open-loop", 0, world)
     assert ol.status == "collision"
     c = ol.first_failure
@@ -136,7 +139,7 @@ def test_a_4mm_oversize_brick_collides_open_loop_not_adaptively(dim, expected):
 def test_nominal_world_open_loop_is_exact():
     wall = WALLS["running_bond_21"]
     cfg = _cfg().zero_noise()
-    r = mut.Simulator(wall, CELL, cfg).run_trial("open-loop", 0, _nominal_world(wall, cfg))
+    r = Simulator(wall, CELL, cfg).run_trial("open-loop", 0, _nominal_world(wall, cfg))
     assert r.status == "completed" and not r.drops
     for b in r.placed:
         assert b.X_WO.IsNearlyEqualTo(wall.brick(b.id).X_WOdesign, 1e-12)
@@ -147,14 +150,14 @@ def test_a_low_command_drops_and_records_it():
     cfg = _cfg().zero_noise()
     world = _nominal_world(wall, cfg)
     world.size[0, 2] -= 0.001  # 1 mm short: released 1 mm above the bed
-    r = mut.Simulator(wall, CELL, cfg).run_trial("open-loop", 0, world)
+    r = Simulator(wall, CELL, cfg).run_trial("open-loop", 0, world)
     assert r.status == "completed"
     assert not r.drops
     # open-loop grasps with the bottom on the pickup platform, so a short brick's bottom
     # is still commanded to the design bed: it lands exactly there, its top 1 mm low.
     assert r.height_error["c0b0"] == pytest.approx(-0.001, abs=1e-12)
     world.slip[0, 2] = 0.001  # slipped 1 mm up in the fingers: released 1 mm high
-    r = mut.Simulator(wall, CELL, cfg).run_trial("open-loop", 0, world)
+    r = Simulator(wall, CELL, cfg).run_trial("open-loop", 0, world)
     assert r.drops and r.drops[0][1] == pytest.approx(0.001, abs=1e-12)
     # it falls onto the bed: the same final pose as without the slip
     assert r.height_error["c0b0"] == pytest.approx(-0.001, abs=1e-12)
@@ -162,9 +165,9 @@ def test_a_low_command_drops_and_records_it():
 
 def test_same_seed_same_results_and_other_seed_differs():
     wall = WALLS["nonstandard_28"]
-    a = mut.summarize(wall, mut.Simulator(wall, CELL, _cfg(seed=5)).run(trials=4))
-    b = mut.summarize(wall, mut.Simulator(wall, CELL, _cfg(seed=5)).run(trials=4))
-    c = mut.summarize(wall, mut.Simulator(wall, CELL, _cfg(seed=6)).run(trials=4))
+    a = summarize(wall, Simulator(wall, CELL, _cfg(seed=5)).run(trials=4))
+    b = summarize(wall, Simulator(wall, CELL, _cfg(seed=5)).run(trials=4))
+    c = summarize(wall, Simulator(wall, CELL, _cfg(seed=6)).run(trials=4))
     assert json.dumps(a) == json.dumps(b)
     assert json.dumps(a) != json.dumps(c)
 
@@ -174,10 +177,10 @@ def test_course_mean_vertical_is_caught_by_the_recheck():
     descent re-check against the estimated wall stops those cycles safely instead."""
     wall = WALLS["running_bond_21"]
     cfg = _cfg(seed=3, vertical="course")
-    s = mut.summarize(wall, mut.Simulator(wall, CELL, cfg).run(modes=["adaptive"], trials=10))
+    s = summarize(wall, Simulator(wall, CELL, cfg).run(modes=["adaptive"], trials=10))
     assert s["adaptive"]["rejection_rate"] > 0.5
     assert s["adaptive"]["collision_rate"] == 0.0
-    s = mut.summarize(wall, mut.Simulator(wall, CELL, cfg.model_copy(
+    s = summarize(wall, Simulator(wall, CELL, cfg.model_copy(
         update={"recheck": "none"})).run(modes=["adaptive"], trials=10))
     assert s["adaptive"]["collision_rate"] > 0.5
     det = s["adaptive"]["trials_detail"]
@@ -188,7 +191,7 @@ def test_course_mean_vertical_is_caught_by_the_recheck():
 def test_raycast_sensor_one_trial():
     wall = running_bond(3, 3)
     cfg = _cfg(seed=1, sensor="raycast")
-    r = mut.Simulator(wall, CELL, cfg).run_trial("adaptive", 0)
+    r = Simulator(wall, CELL, cfg).run_trial("adaptive", 0)
     assert r.status == "completed", r.message()
     assert max(abs(e) for e in r.height_error.values()) < 3e-4
 
@@ -197,7 +200,7 @@ def test_raycast_sensor_one_trial():
 def test_raycast_zero_noise_heights_equal_targets():
     wall = WALLS["nonstandard_28"]
     cfg = _cfg(seed=4, sensor="raycast").zero_noise()
-    r = mut.Simulator(wall, CELL, cfg).run_trial("adaptive", 0)
+    r = Simulator(wall, CELL, cfg).run_trial("adaptive", 0)
     assert r.status == "completed", r.message()
     assert max(abs(e) for e in r.height_error.values()) < 1e-9
 
@@ -214,7 +217,7 @@ def test_full_recheck_accepts_corrected_cycles():
     world = _nominal_world(wall, cfg)
     world.size[:, 0] += 0.002
     world.size[:, 2] -= 0.0015
-    r = mut.Simulator(wall, CELL, cfg).run_trial("adaptive", 0, world)
+    r = Simulator(wall, CELL, cfg).run_trial("adaptive", 0, world)
     assert r.status == "completed", r.message()
     assert r.placed[1].X_WO.translation()[0] - wall.bricks[1].X_WO.xyz[0] == pytest.approx(
         0.003, abs=1e-9)

@@ -16,9 +16,17 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.solvers import Solve
 
-import drake_masonry.timing as mut
-from drake_masonry.errors import InputError, PlanningError
+import drake_masonry.planner.timing.path_move as path_move
 from drake_masonry.plan import Timing
+from drake_masonry.planner.timing.joint_move import (
+    joint_line_deviation,
+    joint_line_gain,
+    time_joint_move,
+)
+from drake_masonry.planner.timing.limits import JointLimits, PlantTcpModel
+from drake_masonry.planner.timing.path_move import time_path
+from drake_masonry.planner.timing.verify import sample_times, static_timing, verify
+from drake_masonry.spec.errors import InputError, PlanningError
 
 _LINK = """
   <link name="{name}">
@@ -64,9 +72,9 @@ def make_arm():
     return plant, plant.GetFrameByName("tcp")
 
 
-def ur10e_limits() -> mut.JointLimits:
+def ur10e_limits() -> JointLimits:
     deg = math.pi / 180.0
-    return mut.JointLimits(lower=LOWER, upper=UPPER,
+    return JointLimits(lower=LOWER, upper=UPPER,
                            velocity=np.array([120, 120, 180, 180, 180, 180]) * deg,
                            acceleration=np.full(6, 5.0), jerk=np.full(6, 50.0))
 
@@ -108,7 +116,7 @@ def dense_line_ik(plant, frame_T, q_seed, dp_W, step=2.5e-3):
 @pytest.fixture(scope="module")
 def arm():
     plant, frame_T = make_arm()
-    return plant, frame_T, mut.PlantTcpModel(plant, frame_T)
+    return plant, frame_T, PlantTcpModel(plant, frame_T)
 
 
 @pytest.fixture(scope="module")
@@ -135,10 +143,10 @@ def check_rest_to_rest(timing: Timing, q0, q1):
 def test_joint_move_far_is_tcp_capped(arm):
     _, _, tcp = arm
     limits = ur10e_limits()
-    dut = mut.time_joint_move(Q_A, Q_B, limits, tcp)
+    dut = time_joint_move(Q_A, Q_B, limits, tcp)
     assert dut.method == "ruckig"
     check_rest_to_rest(dut, Q_A, Q_B)
-    report = mut.verify(dut, limits, tcp, v_tcp_max=0.25, dt=1e-3)
+    report = verify(dut, limits, tcp, v_tcp_max=0.25, dt=1e-3)
     assert report.ok and report.finite and report.within_position_limits
     assert report.max_tcp_speed <= 0.25
     assert 0.23 <= report.max_tcp_speed <= 0.24 + 1e-9  # runs at the target, not far below
@@ -150,15 +158,15 @@ def test_joint_move_far_is_tcp_capped(arm):
         Q_B - Q_A, limits.velocity, limits.acceleration, limits.jerk))
     assert dut.duration > lower
     # Straight line in joint space, dense check at 1 ms.
-    ts = mut.sample_times(dut.duration, 1e-3)
-    assert mut.joint_line_deviation(dut.trajectory.q(ts), Q_A, Q_B - Q_A) <= 1e-9
+    ts = sample_times(dut.duration, 1e-3)
+    assert joint_line_deviation(dut.trajectory.q(ts), Q_A, Q_B - Q_A) <= 1e-9
 
 
 def test_joint_move_wrist_uses_joint_limits(arm):
     _, _, tcp = arm
     limits = ur10e_limits()
     q1 = Q_A + np.array([0, 0, 0, 0, 0, 2.5])  # joint 6 only: the TCP stays on its axis
-    dut = mut.time_joint_move(Q_A, q1, limits, tcp)
+    dut = time_joint_move(Q_A, q1, limits, tcp)
     check_rest_to_rest(dut, Q_A, q1)
     assert dut.max_tcp_speed < 1e-6
     assert dut.max_joint_speed_ratio >= 0.95
@@ -171,8 +179,8 @@ def test_joint_move_short_multi_joint_not_capped(arm):
     _, _, tcp = arm
     limits = ur10e_limits()
     q1 = Q_A + np.array([0, 0, 0, 0.02, 0.2, 1.5])  # wrist move, small TCP travel
-    dut = mut.time_joint_move(Q_A, q1, limits, tcp)
-    report = mut.verify(dut, limits, tcp, 0.25)
+    dut = time_joint_move(Q_A, q1, limits, tcp)
+    report = verify(dut, limits, tcp, 0.25)
     assert report.ok and report.max_tcp_speed < 0.2
     # Phase sync: the slowest joint sets the pace; the duration is the max of the analytic
     # single-joint minima within a few per cent.
@@ -184,13 +192,13 @@ def test_joint_move_short_multi_joint_not_capped(arm):
 def test_joint_move_scalar_fallback_matches_phase_sync(arm):
     _, _, tcp = arm
     limits = ur10e_limits()
-    phase = mut.time_joint_move(Q_A, Q_B, limits, tcp)
-    scalar = mut.time_joint_move(Q_A, Q_B, limits, tcp, force_scalar=True)
+    phase = time_joint_move(Q_A, Q_B, limits, tcp)
+    scalar = time_joint_move(Q_A, Q_B, limits, tcp, force_scalar=True)
     assert not scalar.trajectory.phase_synchronised
     assert scalar.duration == pytest.approx(phase.duration, rel=1e-3)
-    ts = mut.sample_times(scalar.duration, 1e-3)
-    assert mut.joint_line_deviation(scalar.trajectory.q(ts), Q_A, Q_B - Q_A) <= 1e-12
-    assert mut.verify(scalar, limits, tcp, 0.25).ok
+    ts = sample_times(scalar.duration, 1e-3)
+    assert joint_line_deviation(scalar.trajectory.q(ts), Q_A, Q_B - Q_A) <= 1e-12
+    assert verify(scalar, limits, tcp, 0.25).ok
 
 
 @pytest.mark.parametrize("scale", [0.1, 1.0, 10.0])
@@ -198,14 +206,14 @@ def test_joint_move_cap_boundaries(arm, scale):
     _, _, tcp = arm
     limits = ur10e_limits()
     cap = 0.25 * scale
-    dut = mut.time_joint_move(Q_A, Q_B, limits, tcp, v_tcp_max=cap, v_tcp_target=0.96 * cap)
-    report = mut.verify(dut, limits, tcp, cap)
+    dut = time_joint_move(Q_A, Q_B, limits, tcp, v_tcp_max=cap, v_tcp_target=0.96 * cap)
+    report = verify(dut, limits, tcp, cap)
     assert report.ok and report.max_tcp_speed <= cap
-    free = mut.time_joint_move(Q_A, Q_B, limits, tcp, v_tcp_max=100.0, v_tcp_target=100.0)
+    free = time_joint_move(Q_A, Q_B, limits, tcp, v_tcp_max=100.0, v_tcp_target=100.0)
     if scale < 10.0:
         # TCP-limited: the path parameter cruises at v_target / G (G = max ‖dp/ds‖), with
         # joint-limited ramps: G / v_target ≤ duration ≤ G / v_target + the free move's time.
-        G = mut.joint_line_gain(Q_A, Q_B, tcp)
+        G = joint_line_gain(Q_A, Q_B, tcp)
         cruise = G / (0.96 * cap)
         assert cruise <= dut.duration <= cruise + free.duration
         assert report.max_tcp_speed >= 0.9 * 0.96 * cap  # it really runs at the cap
@@ -217,13 +225,13 @@ def test_joint_move_cap_boundaries(arm, scale):
 def test_callable_tcp_and_stored_samples(arm):
     plant, frame_T, tcp = arm
     limits = ur10e_limits()
-    f = mut.PlantTcpModel(plant, frame_T).p_WT
-    dut = mut.time_joint_move(Q_A, Q_B, limits, f)
+    f = PlantTcpModel(plant, frame_T).p_WT
+    dut = time_joint_move(Q_A, Q_B, limits, f)
     assert dut.max_tcp_speed <= 0.24
     # Verification from the stored 10 ms samples only (as after a JSON round trip).
     stored = Timing(dut.method, dut.duration, dut.t, dut.q, dut.qd, dut.max_tcp_speed,
                     dut.max_joint_speed_ratio, dut.verify_dt)
-    report = mut.verify(stored, limits, tcp, 0.25)
+    report = verify(stored, limits, tcp, 0.25)
     assert report.max_tcp_speed == pytest.approx(dut.max_tcp_speed, abs=2e-3)
 
 
@@ -231,15 +239,15 @@ def test_line_move_toppra(arm, line):
     plant, frame_T, tcp = arm
     path_q, X_WT0 = line
     limits = ur10e_limits()
-    dut = mut.time_path(path_q, limits, tcp, plant=plant, frame_T=frame_T)
+    dut = time_path(path_q, limits, tcp, plant=plant, frame_T=frame_T)
     assert dut.method == "toppra"
     check_rest_to_rest(dut, path_q[0], path_q[-1])
-    report = mut.verify(dut, limits, tcp, 0.25)
+    report = verify(dut, limits, tcp, 0.25)
     assert report.ok
     assert report.max_tcp_speed <= 0.25
     assert report.max_joint_speed_ratio <= 1.0 + 1e-6
     # It really runs near the cap in the middle of the line.
-    ts = mut.sample_times(dut.duration, 1e-3)
+    ts = sample_times(dut.duration, 1e-3)
     p = tcp.p_WT(dut.trajectory.q(ts))
     speed = np.linalg.norm(np.gradient(p, ts, axis=0), axis=1)
     mid = (ts > 0.4 * dut.duration) & (ts < 0.6 * dut.duration)
@@ -258,7 +266,7 @@ def test_line_move_toppra_from_plant_only(arm, line):
     plant, frame_T, _ = arm
     path_q, _ = line
     limits = ur10e_limits()
-    dut = mut.time_path(path_q, limits, plant=plant, frame_T=frame_T)
+    dut = time_path(path_q, limits, plant=plant, frame_T=frame_T)
     assert dut.method == "toppra" and dut.max_tcp_speed <= 0.25
 
 
@@ -266,12 +274,12 @@ def test_line_move_fallback(arm, line):
     plant, frame_T, tcp = arm
     path_q, _ = line
     limits = ur10e_limits()
-    dut = mut.time_path(path_q, limits, tcp, method="ruckig")
+    dut = time_path(path_q, limits, tcp, method="ruckig")
     assert dut.method == "ruckig"
     check_rest_to_rest(dut, path_q[0], path_q[-1])
-    report = mut.verify(dut, limits, tcp, 0.25)
+    report = verify(dut, limits, tcp, 0.25)
     assert report.ok and 0.2 <= report.max_tcp_speed <= 0.25
-    toppra = mut.time_path(path_q, limits, tcp, plant=plant, frame_T=frame_T)
+    toppra = time_path(path_q, limits, tcp, plant=plant, frame_T=frame_T)
     assert toppra.duration <= dut.duration * 1.01
 
 
@@ -281,9 +289,9 @@ def test_line_move_cap_boundaries(arm, line, scale):
     path_q, _ = line
     limits = ur10e_limits()
     cap = 0.25 * scale
-    dut = mut.time_path(path_q, limits, tcp, plant=plant, frame_T=frame_T, v_tcp_max=cap,
+    dut = time_path(path_q, limits, tcp, plant=plant, frame_T=frame_T, v_tcp_max=cap,
                         v_tcp_target=0.96 * cap)
-    report = mut.verify(dut, limits, tcp, cap)
+    report = verify(dut, limits, tcp, cap)
     assert report.ok and report.max_tcp_speed <= cap
     if scale <= 1.0:  # TCP-limited: near 0.3 m / target plus the ramps
         assert 0.3 / cap <= dut.duration <= 1.3 * 0.3 / (0.96 * cap)
@@ -293,7 +301,7 @@ def test_line_move_cap_boundaries(arm, line, scale):
 
 
 def test_static_timing():
-    dut = mut.static_timing(Q_A, 0.5)
+    dut = static_timing(Q_A, 0.5)
     assert dut.method == "static" and dut.duration == 0.5 and dut.max_tcp_speed == 0.0
     np.testing.assert_array_equal(dut.q, np.tile(Q_A, (len(dut.t), 1)))
     assert dut.t[-1] == 0.5
@@ -301,7 +309,7 @@ def test_static_timing():
 
 def test_zero_length_move(arm):
     _, _, tcp = arm
-    dut = mut.time_joint_move(Q_A, Q_A.copy(), ur10e_limits(), tcp)
+    dut = time_joint_move(Q_A, Q_A.copy(), ur10e_limits(), tcp)
     assert dut.duration == 0.0 and dut.max_tcp_speed == 0.0
 
 
@@ -311,29 +319,29 @@ def test_bad_input(arm):
     q_nan = Q_B.copy()
     q_nan[2] = np.nan
     with pytest.raises(InputError, match="q1: contains NaN"):
-        mut.time_joint_move(Q_A, q_nan, limits, tcp)
+        time_joint_move(Q_A, q_nan, limits, tcp)
     with pytest.raises(InputError, match=r"expected shape \(6,\)"):
-        mut.time_joint_move(Q_A, Q_B[:5], limits, tcp)
+        time_joint_move(Q_A, Q_B[:5], limits, tcp)
     with pytest.raises(InputError, match="q1: joint 3"):
-        mut.time_joint_move(Q_A, Q_B + np.array([0, 0, 4.0, 0, 0, 0]), limits, tcp)
+        time_joint_move(Q_A, Q_B + np.array([0, 0, 4.0, 0, 0, 0]), limits, tcp)
     with pytest.raises(InputError, match="at least 2 samples"):
-        mut.time_path(Q_A[None, :], limits, tcp)
+        time_path(Q_A[None, :], limits, tcp)
     path = np.linspace(Q_A, Q_B, 5)
     path[3, 1] = np.nan
     with pytest.raises(InputError, match="sample 3 contains NaN"):
-        mut.time_path(path, limits, tcp)
+        time_path(path, limits, tcp)
     with pytest.raises(InputError, match="v_tcp_target"):
-        mut.time_joint_move(Q_A, Q_B, limits, tcp, v_tcp_max=0.25, v_tcp_target=0.3)
+        time_joint_move(Q_A, Q_B, limits, tcp, v_tcp_max=0.25, v_tcp_target=0.3)
     with pytest.raises(InputError, match="JointLimits.velocity"):
-        mut.JointLimits(LOWER, UPPER, np.zeros(6), np.ones(6), np.ones(6))
+        JointLimits(LOWER, UPPER, np.zeros(6), np.ones(6), np.ones(6))
     with pytest.raises(InputError, match="give tcp"):
-        mut.time_path(path[:3], limits)
+        time_path(path[:3], limits)
 
 
 def test_path_leaving_position_limits_is_a_planning_error(arm):
     _, _, tcp = arm
     limits = ur10e_limits()
-    tight = mut.JointLimits(Q_A - 1e-3, Q_A + np.array([0.0, 0, 0, 0, 0.3, 1.0]) + 1e-3,
+    tight = JointLimits(Q_A - 1e-3, Q_A + np.array([0.0, 0, 0, 0, 0.3, 1.0]) + 1e-3,
                             limits.velocity, limits.acceleration, limits.jerk)
     # Samples within the limits, but the spline through them dips 25 mrad below joint 5's
     # lower limit near the start.
@@ -341,7 +349,7 @@ def test_path_leaving_position_limits_is_a_planning_error(arm):
     path[:, 4] = Q_A[4] + np.linspace(0.0, 0.3, 7)
     path[:, 5] = Q_A[5] + np.array([0, 0.2, 1, 1, 1, 0.2, 0.0])
     with pytest.raises(PlanningError, match="position limits"):
-        mut.time_path(path, tight, tcp, method="ruckig")
+        time_path(path, tight, tcp, method="ruckig")
 
 
 def test_fallback_profile_samples_scale_with_the_path(arm, line, monkeypatch):
@@ -351,10 +359,10 @@ def test_fallback_profile_samples_scale_with_the_path(arm, line, monkeypatch):
     _, _, tcp = arm
     path_q, _ = line
     limits = ur10e_limits()
-    dut = mut.time_path(path_q, limits, tcp, method="ruckig")
-    monkeypatch.setattr(mut, "ARC_SAMPLES_PER_SEGMENT", 10_000)  # capped at 2001 samples
-    dense = mut.time_path(path_q, limits, tcp, method="ruckig")
+    dut = time_path(path_q, limits, tcp, method="ruckig")
+    monkeypatch.setattr(path_move, "ARC_SAMPLES_PER_SEGMENT", 10_000)  # capped at 2001 samples
+    dense = time_path(path_q, limits, tcp, method="ruckig")
     assert dut.duration == pytest.approx(dense.duration, rel=1e-2)
-    report = mut.verify(dut, limits, tcp, 0.25, dt=1e-3)
+    report = verify(dut, limits, tcp, 0.25, dt=1e-3)
     assert report.ok and report.n_samples >= dut.duration / 1e-3
     assert dut.verify_dt == 1e-3

@@ -5,18 +5,17 @@ import math
 
 import numpy as np
 import pytest
+from conftest import CELLS, WALLS, shipped_plan
 from pydrake.math import RigidTransform, RotationMatrix
 
-import drake_masonry.planner as mut
-from drake_masonry import design
-from drake_masonry.cli import main
-from drake_masonry.kinematics import arm_kinematics
+import drake_masonry.planner.planner as mut
+import drake_masonry.spec.wall as design
+from drake_masonry.cli.main import main
+from drake_masonry.kinematics.arm import arm_kinematics
 from drake_masonry.plan import JointMove, LinearMove, Scan
-from drake_masonry.poses import PoseSpec
-from drake_masonry.timing import verify
-from drake_masonry.workcell import shipped_ur10e_cell
-
-from conftest import CELLS, WALLS, shipped_plan
+from drake_masonry.planner.timing.verify import verify
+from drake_masonry.spec.cell import shipped_ur10e_cell
+from drake_masonry.spec.poses import PoseSpec
 
 
 @pytest.mark.parametrize("cell", CELLS)

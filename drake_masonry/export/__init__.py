@@ -34,7 +34,6 @@ import tempfile
 from pathlib import Path
 from typing import Literal
 
-from drake_masonry.errors import InputError
 from drake_masonry.export import names, neutral, rapid, urscript
 from drake_masonry.export.neutral import (
     plan_export_dict,
@@ -50,9 +49,11 @@ from drake_masonry.export.program import (
     check_exportable,
     task_problems,
 )
-from drake_masonry.io import atomic_write_bytes
 from drake_masonry.plan import BrickTask, BuildPlan
-from drake_masonry.workcell import Workcell
+from drake_masonry.sensing.projector import Projector
+from drake_masonry.spec.cell import Workcell
+from drake_masonry.spec.errors import InputError
+from drake_masonry.spec.io import atomic_write_bytes
 
 __all__ = ["FORMATS", "ExportRefused", "check_exportable", "check_format", "export_brick_task",
            "export_plan", "plan_export_dict", "render_brick_images", "render_plan",
@@ -77,9 +78,9 @@ def check_format(fmt: str, cell: Workcell) -> None:
 
 
 def _image_bytes(programs: list[BrickProgram], cell: Workcell) -> dict[str, bytes]:
-    from drake_masonry.projection import render_footprint
+    from drake_masonry.sensing.projector import render_footprint
 
-    projector = cell.tool.projector.to_projector()
+    projector = Projector.from_spec(cell.tool.projector)
     out = {}
     for prog in programs:
         for fname, step in prog.images.items():

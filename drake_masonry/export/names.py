@@ -24,7 +24,7 @@ import hashlib
 import math
 import re
 
-from drake_masonry.errors import InputError
+from drake_masonry.spec.errors import InputError
 
 MAX_IDENTIFIER = 32  #: RAPID identifiers have at most 32 characters
 MAX_STRING = 80  #: RAPID strings have at most 80 characters

@@ -19,17 +19,17 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_masonry.errors import InputError
 from drake_masonry.export.program import (
     BrickProgram,
     ExportRefused,
     build_programs,
     instruction_to_json,
 )
-from drake_masonry.io import atomic_write_text
-from drake_masonry.kinematics import CellTcp
+from drake_masonry.kinematics.tcp import CellTcp
 from drake_masonry.plan import BuildPlan, MotionStep, Scan
-from drake_masonry.workcell import Workcell
+from drake_masonry.spec.cell import Workcell
+from drake_masonry.spec.errors import InputError
+from drake_masonry.spec.io import atomic_write_text
 
 SCHEMA = "drake_masonry.export/1"
 CSV_HEADER = ["t"] + [f"q{i}" for i in range(1, 7)] + [f"qd{i}" for i in range(1, 7)]

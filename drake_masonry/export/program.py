@@ -47,9 +47,8 @@ from typing import Literal, Union
 import numpy as np
 from pydrake.math import RigidTransform
 
-from drake_masonry.errors import PlanningError
 from drake_masonry.export import names
-from drake_masonry.kinematics import CellTcp
+from drake_masonry.kinematics.tcp import CellTcp
 from drake_masonry.plan import (
     BrickTask,
     BuildPlan,
@@ -62,9 +61,10 @@ from drake_masonry.plan import (
     Scan,
     WaitForOperator,
 )
-from drake_masonry.poses import pose_error
-from drake_masonry.timing import joint_line_gain
-from drake_masonry.workcell import Workcell
+from drake_masonry.planner.timing.joint_move import joint_line_gain
+from drake_masonry.spec.cell import Workcell
+from drake_masonry.spec.errors import PlanningError
+from drake_masonry.spec.poses import pose_error
 
 #: Joint continuity between consecutive motions [rad].
 CONTINUITY_TOL = 1e-5

@@ -38,8 +38,9 @@ from drake_masonry.export.program import (
     ShowImage,
     WaitOperator,
 )
-from drake_masonry.kinematics import ArmKinematics, CellTcp
-from drake_masonry.workcell import Workcell
+from drake_masonry.kinematics.arm import ArmKinematics
+from drake_masonry.kinematics.tcp import CellTcp
+from drake_masonry.spec.cell import Workcell
 
 TOOL = "tool_dm"
 WOBJ = "wobj_dm"

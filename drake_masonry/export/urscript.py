@@ -41,8 +41,8 @@ from drake_masonry.export.program import (
     ShowImage,
     WaitOperator,
 )
-from drake_masonry.kinematics import CellTcp
-from drake_masonry.workcell import Workcell
+from drake_masonry.kinematics.tcp import CellTcp
+from drake_masonry.spec.cell import Workcell
 
 _DEFAULT_INDEX = {"grip": 0, "projector": 1, "laser": 2, "confirm": 0}
 _VAR = {"grip": "dm_do_grip", "projector": "dm_do_projector", "laser": "dm_do_laser",

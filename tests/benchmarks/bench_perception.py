@@ -14,9 +14,12 @@ import numpy as np
 import pytest
 import trimesh
 
-import drake_masonry.perception as mut
-from drake_masonry.errors import InputError
-from drake_masonry.poses import pose_error, yaw_transform
+from drake_masonry.sensing.brick_estimate import estimate_brick
+from drake_masonry.sensing.raster import brick_scan_raster, raster_duration
+from drake_masonry.sensing.scan_sim import brick_mesh, simulate_scan
+from drake_masonry.spec.cell import LaserSpec
+from drake_masonry.spec.errors import InputError
+from drake_masonry.spec.poses import pose_error, yaw_transform
 
 SIZE_NOM = np.array([0.240, 0.115, 0.071])  # [m]
 PLATFORM_Z = 0.40  # [m]
@@ -28,11 +31,11 @@ def _platform():
     return trimesh.creation.box(extents=[0.8, 0.6, 0.02], transform=X)
 
 
-def _run(laser: mut.LaserSpec, n: int, seed: int):
+def _run(laser: LaserSpec, n: int, seed: int):
     """(worst translation [m], worst yaw [rad], worst size [m], t_sim [s], t_est [s], rays)."""
     rng = np.random.default_rng(seed)
     platform = _platform()
-    passes = mut.brick_scan_raster(X_WOnom, SIZE_NOM, laser)
+    passes = brick_scan_raster(X_WOnom, SIZE_NOM, laser)
     worst = np.zeros(3)
     t_sim = t_est = 0.0
     rays = 0
@@ -41,18 +44,18 @@ def _run(laser: mut.LaserSpec, n: int, seed: int):
         dxy = rng.uniform(-0.01, 0.01, 2)
         X_WO = X_WOnom @ yaw_transform(rng.uniform(-0.05, 0.05),
                                        [dxy[0], dxy[1], size[2] - SIZE_NOM[2]])
-        mesh = trimesh.util.concatenate([platform, mut.brick_mesh(X_WO, size)])
+        mesh = trimesh.util.concatenate([platform, brick_mesh(X_WO, size)])
         t0 = time.perf_counter()
-        scan = mut.simulate_scan(passes, mesh, laser, np.random.default_rng(i))
+        scan = simulate_scan(passes, mesh, laser, np.random.default_rng(i))
         t1 = time.perf_counter()
-        est = mut.estimate_brick(scan, PLATFORM_Z, X_WOnom, SIZE_NOM, label=f"b{i}")
+        est = estimate_brick(scan, PLATFORM_Z, X_WOnom, SIZE_NOM, label=f"b{i}")
         t2 = time.perf_counter()
         t_sim += t1 - t0
         t_est += t2 - t1
         rays += len(scan)
         dp, da = pose_error(X_WO, est.X_WO)
         worst = np.maximum(worst, [dp, da, float(np.max(np.abs(est.size - size)))])
-    return worst, t_sim / n, t_est / n, rays / n, mut.raster_duration(passes, laser.scan_speed)
+    return worst, t_sim / n, t_est / n, rays / n, raster_duration(passes, laser.scan_speed)
 
 
 @pytest.mark.benchmark
@@ -61,12 +64,12 @@ def test_bench_brick_scan():
     print("setting                      rays/scan  sim [ms]  est [ms]  sim rays/s [M]  "
           "sim+est rays/s [M]  scan time [s]  worst dp [mm]  worst yaw [deg]  "
           "worst size [mm]  (20 seeded poses)")
-    cases = [("default (σ 0.05 mm)", mut.LaserSpec()),
-             ("zero noise", mut.LaserSpec(noise_sigma=0.0)),
-             ("σ 0.5 mm, 5 % dropouts", mut.LaserSpec(noise_sigma=5e-4, dropout_prob=0.05)),
-             ("pass spacing 20 mm", mut.LaserSpec(pass_spacing=0.02)),
-             ("pass spacing 30 mm", mut.LaserSpec(pass_spacing=0.03)),
-             ("scan speed 0.25 m/s", mut.LaserSpec(scan_speed=0.25))]
+    cases = [("default (σ 0.05 mm)", LaserSpec()),
+             ("zero noise", LaserSpec(noise_sigma=0.0)),
+             ("σ 0.5 mm, 5 % dropouts", LaserSpec(noise_sigma=5e-4, dropout_prob=0.05)),
+             ("pass spacing 20 mm", LaserSpec(pass_spacing=0.02)),
+             ("pass spacing 30 mm", LaserSpec(pass_spacing=0.03)),
+             ("scan speed 0.25 m/s", LaserSpec(scan_speed=0.25))]
     for name, laser in cases:
         try:
             worst, t_sim, t_est, rays, dur = _run(laser, 20, seed=2024)

@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 
 from drake_masonry import PLANNING_DIR
-from drake_masonry.inputs import load_inputs
-from drake_masonry.scene import AsBuiltWall, Scene
+from drake_masonry.cli.inputs import load_inputs
+from drake_masonry.scene.diagram import Scene
+from drake_masonry.state import AsBuiltWall
 
 
 @pytest.mark.benchmark

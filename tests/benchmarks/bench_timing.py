@@ -15,8 +15,19 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import test_timing as helpers  # noqa: E402  (the inline arm and limits of the unit tests)
+from pydrake.multibody.optimization import CalcGridPointsOptions, Toppra
 
-import drake_masonry.timing as mut  # noqa: E402
+from drake_masonry.planner.timing.joint_move import time_joint_move
+from drake_masonry.planner.timing.limits import PlantTcpModel
+from drake_masonry.planner.timing.path_move import (
+    path_deviation,
+    spline_path,
+    time_path,
+    toppra_grid,
+    toppra_trajectory,
+)
+from drake_masonry.planner.timing.trajectories import PathTrajectory
+from drake_masonry.planner.timing.verify import verify, verify_trajectory
 
 pytestmark = pytest.mark.benchmark
 REPEATS = 7
@@ -34,7 +45,7 @@ def _median_time(f, repeats=REPEATS):
 @pytest.fixture(scope="module")
 def arm():
     plant, frame_T = helpers.make_arm()
-    return plant, frame_T, mut.PlantTcpModel(plant, frame_T), helpers.ur10e_limits()
+    return plant, frame_T, PlantTcpModel(plant, frame_T), helpers.ur10e_limits()
 
 
 def test_bench_joint_moves(arm):
@@ -45,8 +56,8 @@ def test_bench_joint_moves(arm):
     }
     print()
     for name, (q0, q1) in cases.items():
-        t_med, dut = _median_time(lambda: mut.time_joint_move(q0, q1, limits, tcp))
-        t_ver, rep = _median_time(lambda: mut.verify(dut, limits, tcp, 0.25))
+        t_med, dut = _median_time(lambda: time_joint_move(q0, q1, limits, tcp))
+        t_ver, rep = _median_time(lambda: verify(dut, limits, tcp, 0.25))
         print(f"joint move {name:17s}: {t_med * 1e3:7.1f} ms (median of {REPEATS}), "
               f"verify {t_ver * 1e3:6.1f} ms; duration {dut.duration:.3f} s, "
               f"max |v_WT| {rep.max_tcp_speed:.4f} m/s, joint speed ratio "
@@ -54,7 +65,7 @@ def test_bench_joint_moves(arm):
     # The same joint line timed by TOPP-RA (no jerk limit; TCP cap as a constraint, not by
     # uniform time scaling).
     q0, q1 = cases["far (TCP-capped)"]
-    t_med, dut = _median_time(lambda: mut.time_path(np.linspace(q0, q1, 200), limits, tcp,
+    t_med, dut = _median_time(lambda: time_path(np.linspace(q0, q1, 200), limits, tcp,
                                                     plant=plant, frame_T=frame_T), 3)
     print(f"joint line far by TOPP-RA   : {t_med * 1e3:7.1f} ms (median of 3); duration "
           f"{dut.duration:.3f} s, max |v_WT| {dut.max_tcp_speed:.4f} m/s")
@@ -66,27 +77,27 @@ def test_bench_line_move(arm):
     t_ik, (path_q, _) = _median_time(lambda: helpers.dense_line_ik(
         plant, frame_T, q_seed, helpers.LINE_DP_W), 1)
     print(f"\ndense IK of a 0.3 m line, {len(path_q)} samples: {t_ik * 1e3:.0f} ms")
-    path, breaks = mut._spline_path(path_q)
-    dev_q, dev_tcp = mut._path_deviation(path, breaks, path_q, tcp, n_per_seg=8)
+    path, breaks = spline_path(path_q)
+    dev_q, dev_tcp = path_deviation(path, breaks, path_q, tcp, n_per_seg=8)
     print(f"cubic spline vs sample polyline: {dev_q:.2e} rad, TCP {dev_tcp * 1e3:.2e} mm")
     for n_seg in (None, 150, 300):
         if n_seg is None:
-            grid = np.asarray(mut.Toppra.CalcGridPoints(path, mut.CalcGridPointsOptions()))
+            grid = np.asarray(Toppra.CalcGridPoints(path, CalcGridPointsOptions()))
             grid = grid.reshape(-1)
         else:
-            grid = mut.toppra_grid(path, n_seg)
+            grid = toppra_grid(path, n_seg)
         for target in (0.25, 0.24):
             t_med, s = _median_time(
-                lambda: mut._toppra(path, limits, plant, frame_T, target, grid), 3)
-            traj = mut.PathTrajectory(path, s, s.end_time() - s.start_time())
-            rep = mut._verify_trajectory(traj, limits, tcp, 0.25, 1e-3)
+                lambda: toppra_trajectory(path, limits, plant, frame_T, target, grid), 3)
+            traj = PathTrajectory(path, s, s.end_time() - s.start_time())
+            rep = verify_trajectory(traj, limits, tcp, 0.25, 1e-3)
             print(f"TOPP-RA grid {len(grid):5d} pts, target {target:.2f}: {t_med * 1e3:6.1f} ms;"
                   f" raw max |v_WT| {rep.max_tcp_speed:.5f} m/s, accel ratio "
                   f"{rep.max_joint_accel_ratio:.4f}, duration {traj.duration:.4f} s")
     for method in ("toppra", "ruckig"):
-        t_med, dut = _median_time(lambda: mut.time_path(path_q, limits, tcp, plant=plant,
+        t_med, dut = _median_time(lambda: time_path(path_q, limits, tcp, plant=plant,
                                                         frame_T=frame_T, method=method))
-        rep = mut.verify(dut, limits, tcp, 0.25)
+        rep = verify(dut, limits, tcp, 0.25)
         print(f"time_path({method:6s}) end to end: {t_med * 1e3:6.1f} ms (median of "
               f"{REPEATS}); duration {dut.duration:.4f} s, max |v_WT| "
               f"{rep.max_tcp_speed:.5f} m/s, accel ratio {rep.max_joint_accel_ratio:.4f}")

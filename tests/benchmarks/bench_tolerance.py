@@ -11,14 +11,15 @@ import resource
 
 import pytest
 
-import drake_masonry.simulation as mut
-from drake_masonry.inputs import load_inputs
+from drake_masonry.cli.inputs import load_inputs
+from drake_masonry.spec.tolerance import load_config
+from drake_masonry.tolerance.study import benchmark
 
 
 @pytest.mark.benchmark
 def test_bench_tolerance_trials_per_second():
     wall, cell = load_inputs("planning/walls/nonstandard_28.yaml")
-    base = mut.load_config()
+    base = load_config()
     print(f"\n{wall.name}: {len(wall.bricks)} bricks; target >= 5 adaptive trials/s")
     print("mode        sensor    recheck   trials/s  ms/trial  sense  correct  recheck  "
           "physics  other [ms/trial]  peak traced [KiB]")
@@ -26,7 +27,7 @@ def test_bench_tolerance_trials_per_second():
              ("adaptive", "model", "none", 100), ("adaptive", "raycast", "descent", 10)]
     for mode, sensor, recheck, n in cases:
         cfg = base.model_copy(update={"sensor": sensor, "recheck": recheck})
-        r = mut.benchmark(wall, cell, cfg, mode, n)
+        r = benchmark(wall, cell, cfg, mode, n)
         ms = 1e3 / r["trials_per_s"]
         p = {k: v * 1e3 for k, v in r["parts_s"].items()}
         other = ms - sum(p.values())

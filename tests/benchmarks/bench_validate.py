@@ -10,8 +10,8 @@ import time
 import pytest
 
 from drake_masonry import PLANNING_DIR
-from drake_masonry.inputs import load_inputs
-from drake_masonry.planner import Planner
+from drake_masonry.cli.inputs import load_inputs
+from drake_masonry.planner.planner import Planner
 
 
 @pytest.mark.benchmark

@@ -1,0 +1,2 @@
+"""The command-line interface: ``drake-masonry COMMAND``; commands live in :mod:`.commands`.
+"""

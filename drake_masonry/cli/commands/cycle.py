@@ -1,0 +1,49 @@
+"""``drake-masonry cycle LOG.csv [--plan PLAN.json]``: per-brick cycle time and breakdown.
+
+Units: seconds [s]; shares are fractions of the cycle time. See :mod:`drake_masonry.cyclelog`
+for the log and plan formats.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import drake_masonry.reports.cyclelog as cyclelog
+from drake_masonry.spec.io import atomic_write_text
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("cycle", help="cycle-time breakdown from a process log",
+                              description=__doc__.splitlines()[0])
+    p.add_argument("log", help="CSV: brick_id, event, start, end")
+    p.add_argument("--plan", help="predicted breakdown JSON {bricks: [{id, breakdown}]}")
+    p.add_argument("-o", "--out", default="cycle_out", help="output folder")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    events = cyclelog.read_log(args.log)
+    plan = cyclelog.read_plan(args.plan) if args.plan else None
+    cycles = cyclelog.brick_cycles(events)
+    summary = cyclelog.summarize(cycles)
+    comparison = cyclelog.compare(cycles, plan) if plan else None
+    out = Path(args.out)
+    cyclelog.write_cycles_csv(cycles, out / "cycle_bricks.csv")
+    cyclelog.plot_breakdown(cycles, out / "cycle_breakdown.png", comparison)
+    doc = {"summary": summary, "comparison": comparison}
+    atomic_write_text(out / "cycle_summary.json", json.dumps(doc, indent=2) + "\n")
+    ct = summary["cycle_time_s"]
+    print(f"{summary['n_bricks']} bricks, cycle time {ct['mean']:.2f} ± {ct['std']:.2f} s")
+    for k, e in summary["categories"].items():
+        line = (f"  {k:16s} {e['time_s']['mean']:8.2f} ± {e['time_s']['std']:6.2f} s  "
+                f"share {e['share_of_total'] * 100:5.1f} %")
+        if comparison and comparison["bricks_compared"]:
+            d = comparison["mean_difference_s"][k]
+            line += f"  measured - predicted {d['mean']:+.2f} ± {d['std']:.2f} s"
+        print(line)
+    if comparison:
+        print(f"compared {comparison['bricks_compared']} bricks; only in log: "
+              f"{len(comparison['only_in_log'])}, only in plan: {len(comparison['only_in_plan'])}")
+    print(f"wrote {out}/cycle_summary.json, cycle_bricks.csv, cycle_breakdown.png")
+    return 0

@@ -1,0 +1,51 @@
+"""The TCP of a cell: flange-to-TCP offset and base pose applied to an arm's FK/IK.
+
+Frames: W world, B base, F flange, T TCP. Units: m, rad.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.math import RigidTransform
+
+from drake_masonry.kinematics.arm import ArmKinematics, arm_kinematics
+
+
+@dataclass(frozen=True)
+class CellTcp:
+    """The TCP of an arm in a cell: ``X_BT(q) = fk(q) · X_FT`` and ``X_WT = X_WB · X_BT``.
+
+    ``p_WT(Q)`` is vectorised over joint samples ``Q`` (n, 6) [rad] → (n, 3) [m] (a
+    :class:`drake_masonry.timing.TcpModel`).
+    """
+
+    arm: ArmKinematics
+    X_WB: RigidTransform
+    X_FT: RigidTransform
+
+    @classmethod
+    def of(cls, cell) -> CellTcp:
+        """From a :class:`~drake_masonry.workcell.Workcell`."""
+        return cls(arm_kinematics(cell.robot.model), cell.robot.X_WBase,
+                   cell.tool.X_FT.to_rigid_transform())
+
+    def X_BT(self, q) -> RigidTransform:
+        return self.arm.fk(q) @ self.X_FT
+
+    def X_WT(self, q) -> RigidTransform:
+        return self.X_WB @ self.X_BT(q)
+
+    def p_WT(self, Q) -> np.ndarray:
+        X = self.arm.fk_batch(np.atleast_2d(np.asarray(Q, float)))  # (n, 4, 4) X_BF
+        p_BT = np.einsum("nij,j->ni", X[:, :3, :3], self.X_FT.translation()) + X[:, :3, 3]
+        return p_BT @ self.X_WB.rotation().matrix().T + self.X_WB.translation()
+
+    def tcp_velocity(self, q, qd) -> np.ndarray:
+        """``v_BT`` (3,) [m/s] of the TCP, expressed in B, at ``q`` [rad], ``qd`` [rad/s]."""
+        J = self.arm.jacobian(q)
+        w = J[:3] @ qd
+        v_F = J[3:] @ qd
+        p_FT_B = self.arm.fk(q).rotation().matrix() @ self.X_FT.translation()
+        return v_F + np.cross(w, p_FT_B)

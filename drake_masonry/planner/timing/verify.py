@@ -1,0 +1,148 @@
+"""Dense verification of timed motions: joint limits, TCP speed, no NaN, sampled every 1 ms.
+
+Units: s, rad, m/s.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.trajectories import PiecewisePolynomial
+
+from drake_masonry.plan import Timing
+from drake_masonry.planner.timing.limits import (
+    RATIO_TOL,
+    JointLimits,
+    TcpModel,
+    as_tcp_model,
+    check_q,
+)
+from drake_masonry.planner.timing.trajectories import JointTrajectory, StaticTrajectory
+from drake_masonry.spec.errors import InputError
+
+
+@dataclass
+class VerifyReport:
+    """Outcome of sampling a timed motion every ``dt`` (see :func:`verify`)."""
+
+    max_tcp_speed: float  # [m/s] max ‖v_WT‖ over the samples (central differences)
+    max_joint_speed_ratio: float  # max_i,t |qd_i| / velocity_i
+    max_joint_accel_ratio: float  # max_i,t |qdd_i| / acceleration_i
+    within_position_limits: bool
+    finite: bool
+    n_samples: int = 0
+    v_tcp_max: float = math.inf  # [m/s] the cap checked against
+    speed_error_bound: float = 0.0  # [m/s] estimated bound of the finite-difference error
+
+    @property
+    def ok(self) -> bool:
+        return bool(self.finite and self.within_position_limits
+                    and self.max_tcp_speed <= self.v_tcp_max
+                    and self.max_joint_speed_ratio <= 1.0 + RATIO_TOL
+                    and self.max_joint_accel_ratio <= 1.0 + RATIO_TOL)
+
+
+def sample_times(duration: float, dt: float) -> np.ndarray:
+    """``(n,)`` uniform times [s] from 0 to ``duration`` inclusive with step ≤ ``dt`` [s]."""
+    if duration <= 0.0:
+        return np.zeros(1)
+    n = max(1, math.ceil(duration / dt - 1e-9))
+    return np.linspace(0.0, duration, n + 1)
+
+
+def _storage_times(duration: float, dt: float) -> np.ndarray:
+    """Times every ``dt`` [s] from 0, plus the exact end point."""
+    if duration <= 0.0:
+        return np.zeros(1)
+    t = np.arange(0.0, duration, dt)
+    if duration - t[-1] < 1e-9:
+        t = t[:-1]
+    return np.append(t, duration)
+
+
+def _interp_trajectory(timing: Timing) -> JointTrajectory:
+    """A trajectory from the stored samples only (when ``timing.trajectory`` is absent):
+    cubic Hermite through ``(t, q, qd)``."""
+    if len(timing.t) < 2:
+        return StaticTrajectory(timing.q[0], timing.duration)
+    pp = PiecewisePolynomial.CubicHermite(np.asarray(timing.t), np.asarray(timing.q).T,
+                                          np.asarray(timing.qd).T)
+
+    class _Hermite(JointTrajectory):
+        duration = float(timing.duration)
+        d1, d2 = pp.MakeDerivative(1), pp.MakeDerivative(2)
+
+        def _eval(self, t):
+            return pp.vector_values(t).T, self.d1.vector_values(t).T, self.d2.vector_values(t).T
+
+    return _Hermite()
+
+
+def verify_trajectory(traj: JointTrajectory, limits: JointLimits, tcp: TcpModel,
+                       v_tcp_max: float, dt: float) -> VerifyReport:
+    t = sample_times(traj.duration, dt)
+    h = t[1] - t[0] if len(t) > 1 else dt
+    # One sample beyond each end: the motion is at rest there (q constant).
+    t_ext = np.concatenate(([-h], t, [t[-1] + h]))
+    q, qd, qdd = traj.evaluate(t_ext)
+    qd, qdd = qd[1:-1], qdd[1:-1]
+    finite = bool(np.isfinite(q).all() and np.isfinite(qd).all() and np.isfinite(qdd).all())
+    if not finite:
+        return VerifyReport(math.nan, math.nan, math.nan, False, False, len(t), v_tcp_max,
+                            math.nan)
+    p = tcp.p_WT(q)
+    finite = bool(np.isfinite(p).all())
+    v = (p[2:] - p[:-2]) / (2.0 * h)  # (n, 3) [m/s] central differences at t
+    speed = np.linalg.norm(v, axis=1)
+    if len(p) >= 4:
+        jerk = np.linalg.norm(np.diff(p, n=3, axis=0), axis=1).max() / h ** 3  # [m/s³]
+    else:
+        jerk = 0.0
+    tol = 1e-9  # [rad] rounding slack on position limits
+    within = bool(((q >= limits.lower - tol) & (q <= limits.upper + tol)).all())
+    return VerifyReport(
+        max_tcp_speed=float(speed.max()),
+        max_joint_speed_ratio=float((np.abs(qd) / limits.velocity).max()),
+        max_joint_accel_ratio=float((np.abs(qdd) / limits.acceleration).max()),
+        within_position_limits=within, finite=finite, n_samples=len(t), v_tcp_max=v_tcp_max,
+        speed_error_bound=float(h ** 2 / 6.0 * jerk))
+
+
+def verify(timing: Timing, limits: JointLimits, tcp, v_tcp_max: float = 0.25,
+           dt: float = 1e-3) -> VerifyReport:
+    """Samples ``timing`` every ``dt`` [s] (uniform, both end points included) and reports the
+    max TCP speed ‖v_WT‖ [m/s] (central differences of ``tcp.p_WT``; the motion is at rest
+    before 0 and after the end), the max joint velocity/acceleration ratios (from the
+    trajectory's derivatives), whether the positions stay within ``limits`` and whether
+    everything is finite. ``v_tcp_max`` [m/s] is the cap that ``VerifyReport.ok`` checks.
+
+    Uses ``timing.trajectory`` if present, else a cubic Hermite through the stored
+    ``(t, q, qd)`` samples.
+    """
+    traj = timing.trajectory if timing.trajectory is not None else _interp_trajectory(timing)
+    return verify_trajectory(traj, limits, as_tcp_model(tcp), v_tcp_max, dt)
+
+
+def make_timing(method: str, traj: JointTrajectory, report: VerifyReport, store_dt: float,
+                 verify_dt: float) -> Timing:
+    t = _storage_times(traj.duration, store_dt)
+    q, qd, _ = traj.evaluate(t)
+    return Timing(method=method, duration=float(traj.duration), t=t, q=q,
+                  qd=qd, max_tcp_speed=report.max_tcp_speed,
+                  max_joint_speed_ratio=report.max_joint_speed_ratio, verify_dt=verify_dt,
+                  trajectory=traj)
+
+
+def static_timing(q: np.ndarray, duration: float, store_dt: float = 0.01,
+                  verify_dt: float = 1e-3) -> Timing:
+    """A hold at ``q`` ``(6,)`` [rad] for ``duration`` [s] (grip, wait): TCP speed 0.
+
+    ``store_dt`` [s]: period of the stored samples; ``verify_dt`` [s] is only recorded."""
+    q = check_q(q, "q")
+    if not (np.isfinite(duration) and duration >= 0.0):
+        raise InputError(f"static_timing: duration must be finite and >= 0, got {duration}")
+    traj = StaticTrajectory(q, duration)
+    t = _storage_times(duration, store_dt)
+    return Timing("static", float(duration), t, traj.q(t), traj.qd(t), 0.0, 0.0, verify_dt, traj)

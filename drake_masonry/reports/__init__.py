@@ -1,0 +1,2 @@
+"""Reports: terminal tables, matplotlib figures, Meshcat HTML, adhesive coverage and process logs.
+"""

@@ -1,0 +1,80 @@
+"""The validate table: one row per brick, totals and the time breakdown.
+
+Units: m and s in code; mm, mm/s and s in the table.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from drake_masonry.plan import TIME_CATEGORIES, BuildPlan
+
+CATEGORY_LABELS = {
+    "traversal": "robot traversal",
+    "scanning": "laser scanning",
+    "data_collection": "data collection",
+    "adhesive": "adhesive application",
+    "operator_wait": "operator wait",
+}
+
+
+def _mm(x: float) -> str:
+    return "-" if not np.isfinite(x) else f"{x * 1e3:.1f}"
+
+
+#: Motions allowed closer than the clearance margin (down to ``place_clearance``).
+NEAR_LABELS = frozenset({"place", "retreat"})
+
+
+def _min_clear(task, near: bool):
+    ms = [m for m in task.motions() if m.check and ((m.label in NEAR_LABELS) == near)]
+    if not ms:
+        return float("nan"), ("", "")
+    m = min(ms, key=lambda m: m.check.min_clearance)
+    return m.check.min_clearance, m.check.pair
+
+
+def format_table(plan: BuildPlan) -> str:
+    """One line per brick, then totals and the time breakdown (fits 110 columns).
+
+    Clearances: ``transit`` = smallest clearance of every motion that must keep the
+    clearance margin, with its pair of bodies; ``place`` = of the place descent and the
+    retreat (allowed down to the place clearance: the adhesive bed and the 3 mm gaps).
+    """
+    head = (f"{'brick':<8}{'course':>6}  {'status':<7}{'transit [mm]':>13}  "
+            f"{'closest pair (transit)':<34}{'place [mm]':>11}{'v_max [mm/s]':>13}"
+            f"{'cycle [s]':>10}")
+    lines = [f"plan of '{plan.wall}' in '{plan.cell}' ({plan.robot})", head, "-" * len(head)]
+    for t in plan.tasks:
+        if t.ok:
+            d_far, pair = _min_clear(t, near=False)
+            d_near, _ = _min_clear(t, near=True)
+            pair_s = " <-> ".join(pair)
+            lines.append(f"{t.brick_id:<8}{t.course:>6}  {'ok':<7}{_mm(d_far):>13}  "
+                         f"{pair_s[:33]:<34}{_mm(d_near):>11}{t.max_tcp_speed * 1e3:>13.1f}"
+                         f"{t.cycle_time:>10.1f}")
+        else:
+            lines.append(f"{t.brick_id:<8}{t.course:>6}  {'FAILED':<7} at step "
+                         f"'{t.failure.step}': {t.failure.reason}")
+    lines.append("-" * len(head))
+    ok = sum(t.ok for t in plan.tasks)
+    lines.append(f"bricks buildable: {ok} of {len(plan.tasks)}"
+                 + ("" if plan.ok else f"; failed: {', '.join(t.brick_id for t in plan.failed())}"))
+    total = plan.total_time
+    lines.append(f"total build time: {total:.1f} s ({total / 60:.1f} min), "
+                 f"max TCP speed {plan.max_tcp_speed * 1e3:.1f} mm/s "
+                 f"(cap {plan.settings.get('tcp_speed_max', 0.25) * 1e3:.0f} mm/s, "
+                 "verified by sampling every 1 ms)")
+    oks = [t for t in plan.tasks if t.ok and np.isfinite(t.manipulability_min)]
+    if oks:
+        tm = min(oks, key=lambda t: t.manipulability_min)
+        tj = min(oks, key=lambda t: t.joint_limit_margin_min)
+        lines.append(f"kinematics: lowest manipulability {tm.manipulability_min:.4f} "
+                     f"(brick {tm.brick_id}); smallest joint-limit margin "
+                     f"{np.degrees(tj.joint_limit_margin_min):.1f} deg (brick {tj.brick_id})")
+    bd = plan.breakdown()
+    for k in TIME_CATEGORIES:
+        share = bd[k] / total if total > 0 else 0.0
+        lines.append(f"  {CATEGORY_LABELS[k]:<22}{bd[k]:>9.1f} s  {share * 100:5.1f} %")
+    lines.append(f"collision check: {plan.settings.get('collision_check', '')}")
+    return "\n".join(lines)

@@ -1,0 +1,3 @@
+"""The Drake scene: one diagram per (cell, wall), its collision/clearance/ray queries and the
+conservative sweep checker.
+"""

@@ -1,0 +1,192 @@
+"""Laser scan rasters: straight sensor passes over a brick or a course top.
+
+Frames: W world, S laser sensor (+z along the beam), T TCP, O brick. Units: m, rad, s.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+import trimesh
+from pydrake.math import RigidTransform, RotationMatrix
+from shapely.geometry import LineString, Polygon
+
+from drake_masonry.sensing.course_top import footprint_polygon_of
+from drake_masonry.spec.cell import LaserSpec
+from drake_masonry.spec.errors import InputError
+from drake_masonry.spec.poses import yaw_of
+from drake_masonry.spec.wall import brick_size3
+
+BRICK_PASS_ANGLE = math.pi / 4  # [rad] default angle of brick-scan passes to the brick's +x
+
+
+# --------------------------------------------------------------------------------------------
+# Scan rasters
+# --------------------------------------------------------------------------------------------
+def sensor_down(yaw: float = 0.0) -> RotationMatrix:
+    """``R_WS`` of a sensor with its beam (+z_S) pointing down (−z_W), +x_S at ``yaw`` [rad]."""
+    return RotationMatrix.MakeZRotation(yaw) @ RotationMatrix.MakeXRotation(math.pi)
+
+
+def scan_raster(center_W, yaw: float, extent_xy, working_distance: float, pass_spacing: float,
+                margin: float = 0.0, R_WS: RotationMatrix | None = None,
+                pass_angle: float = 0.0) -> list[tuple[RigidTransform, RigidTransform]]:
+    """Straight boustrophedon passes covering a horizontal rectangle.
+
+    Args:
+      center_W: (3,) float, centre of the rectangle on the scanned surface [m].
+      yaw: rotation of the rectangle's +x about +z_W [rad].
+      extent_xy: (2,) float, rectangle size along its x and y [m].
+      working_distance: height of the sensor origin above the surface [m].
+      pass_spacing: perpendicular distance between neighbouring passes [m].
+      margin: extra coverage added on every side of the rectangle [m].
+      R_WS: sensor orientation for every sample; default :func:`sensor_down` along the passes.
+      pass_angle: direction of the passes relative to the rectangle's +x [rad]; each pass is the
+        chord of the (margin-grown) rectangle along that direction, so the path length is
+        ≈ area / pass_spacing whatever the angle.
+
+    Returns:
+      list of ``(X_WS_start, X_WS_end)`` per pass, in scan order (directions alternate).
+    """
+    c = np.asarray(center_W, dtype=float).reshape(-1)
+    ext = np.asarray(extent_xy, dtype=float).reshape(-1)
+    if c.shape != (3,) or not np.all(np.isfinite(c)):
+        raise InputError(f"scan raster: center_W must be 3 finite numbers, got {center_W!r}")
+    if ext.shape != (2,) or not np.all(np.isfinite(ext)) or np.any(ext < 0):
+        raise InputError(f"scan raster: extent_xy must be 2 non-negative numbers, "
+                         f"got {extent_xy!r}")
+    if not (pass_spacing > 0 and math.isfinite(pass_spacing)):
+        raise InputError(f"scan raster: pass_spacing must be > 0, got {pass_spacing}")
+    if not (margin >= 0 and math.isfinite(margin)):
+        raise InputError(f"scan raster: margin must be ≥ 0, got {margin}")
+    half = ext / 2 + margin
+    if np.any(half <= 0):
+        raise InputError("scan raster: the rectangle (with margin) has zero area")
+    rect = Polygon([(-half[0], -half[1]), (half[0], -half[1]), (half[0], half[1]),
+                    (-half[0], half[1])])
+    u = np.array([math.cos(pass_angle), math.sin(pass_angle)])
+    nrm = np.array([-u[1], u[0]])
+    h_nrm = abs(nrm[0]) * half[0] + abs(nrm[1]) * half[1]
+    n_pass = max(1, math.ceil(2 * h_nrm / pass_spacing - 1e-9))
+    reach = 2 * float(np.sum(half))
+    R_WL = RotationMatrix.MakeZRotation(yaw).matrix()[:2, :2]
+    if R_WS is None:
+        R_WS = sensor_down(yaw + pass_angle)
+    passes = []
+    for j in range(n_pass):
+        o = (j - (n_pass - 1) / 2) * pass_spacing
+        line = LineString([o * nrm - reach * u, o * nrm + reach * u])
+        chord = rect.intersection(line)
+        if chord.is_empty or chord.length <= 1e-9:
+            continue
+        a, b = np.asarray(chord.coords)[[0, -1]]
+        if (b - a) @ u < 0:
+            a, b = b, a
+        if len(passes) % 2:
+            a, b = b, a
+        ends = []
+        for q in (a, b):
+            p = c + np.append(R_WL @ q, working_distance)
+            ends.append(RigidTransform(R_WS, p))
+        passes.append((ends[0], ends[1]))
+    return passes
+
+
+def brick_scan_raster(nominal_X_WO: RigidTransform, nominal_size, laser: LaserSpec,
+                      pass_angle: float = BRICK_PASS_ANGLE
+                      ) -> list[tuple[RigidTransform, RigidTransform]]:
+    """The default raster over a brick on the pickup platform: passes at 45° to its axes.
+
+    Args:
+      nominal_X_WO: nominal brick pose (top-face centre).
+      nominal_size: (3,) float, nominal [length, width, height] [m].
+      laser: sensor and scan settings (working distance, pass spacing, margin).
+      pass_angle: pass direction relative to the brick's +x [rad]; 45° crosses all four edges.
+
+    Returns:
+      list of ``(X_WS_start, X_WS_end)``; see :func:`scan_raster`.
+    """
+    size = brick_size3(nominal_size, "brick scan raster")
+    return scan_raster(nominal_X_WO.translation(), yaw_of(nominal_X_WO.rotation()), size[:2],
+                       laser.working_distance, laser.pass_spacing, laser.scan_margin,
+                       pass_angle=pass_angle)
+
+
+def sensor_poses_to_tcp(X_WS_list, X_TS: RigidTransform):
+    """TCP poses ``X_WT = X_WS · X_TS⁻¹`` for a list of sensor poses or (start, end) pairs."""
+    X_ST = X_TS.inverse()
+    out = []
+    for item in X_WS_list:
+        if isinstance(item, RigidTransform):
+            out.append(item @ X_ST)
+        else:
+            out.append(tuple(X @ X_ST for X in item))
+    return out
+
+
+def raster_duration(passes_X_WS, scan_speed: float) -> float:
+    """Time [s] to run the passes and the straight moves between them at ``scan_speed`` [m/s]."""
+    length = 0.0
+    prev = None
+    for X_a, X_b in passes_X_WS:
+        p_a, p_b = X_a.translation(), X_b.translation()
+        if prev is not None:
+            length += float(np.linalg.norm(p_a - prev))
+        length += float(np.linalg.norm(p_b - p_a))
+        prev = p_b
+    return length / scan_speed
+
+
+def course_top_raster(course_footprints: Sequence, working_distance: float, n_passes: int = 2,
+                      margin: float = 0.01, z_top: float | None = None,
+                      R_WS: RotationMatrix | None = None
+                      ) -> list[tuple[RigidTransform, RigidTransform]]:
+    """Passes along a course: straight lines along the long axis of its minimum-area rectangle.
+
+    Args:
+      course_footprints: list of ``(X_WO, size (3,))`` per brick or shapely Polygons.
+      working_distance: sensor height above the course top [m].
+      n_passes: passes along the course, evenly spread across its width (at (i + ½)/n).
+      margin: run-in/run-out beyond the course ends [m].
+      z_top: nominal course top height [m]; default the highest footprint X_WO height
+        (required for polygons).
+      R_WS: sensor orientation; default :func:`sensor_down` along the course.
+
+    Returns:
+      list of ``(X_WS_start, X_WS_end)``.
+    """
+    who = "course top raster"
+    if not course_footprints:
+        raise InputError(f"{who}: no brick footprints given")
+    if n_passes < 1:
+        raise InputError(f"{who}: n_passes must be ≥ 1, got {n_passes}")
+    polys, zs = zip(*(footprint_polygon_of(f, who) for f in course_footprints))
+    zs = [zz for zz in zs if zz is not None]
+    if z_top is None:
+        if not zs:
+            raise InputError(f"{who}: z_top is required when the footprints are polygons")
+        z_top = max(zs)
+    corners = np.concatenate([np.asarray(p.exterior.coords)[:, :2] for p in polys])
+    T2, ext = trimesh.bounds.oriented_bounds_2D(corners)
+    T_inv = np.linalg.inv(T2)
+    ext = np.asarray(ext, dtype=float)
+    axis_long = 0 if ext[0] >= ext[1] else 1
+    yaw = math.atan2(T_inv[1, axis_long], T_inv[0, axis_long])
+    length, width = ext[axis_long], ext[1 - axis_long]
+    c = T_inv[:2, 2]
+    u = np.array([math.cos(yaw), math.sin(yaw)])
+    nrm = np.array([-u[1], u[0]])
+    if R_WS is None:
+        R_WS = sensor_down(yaw)
+    out = []
+    for i in range(n_passes):
+        o = ((i + 0.5) / n_passes - 0.5) * width
+        a = c + o * nrm - (length / 2 + margin) * u
+        b = c + o * nrm + (length / 2 + margin) * u
+        if i % 2:
+            a, b = b, a
+        z = z_top + working_distance
+        out.append((RigidTransform(R_WS, [a[0], a[1], z]), RigidTransform(R_WS, [b[0], b[1], z])))
+    return out

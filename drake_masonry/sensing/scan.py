@@ -1,0 +1,156 @@
+"""Laser scan data: samples with sensor poses and distances, read from and written to CSV.
+
+Frames: W world, T TCP, S laser sensor. Units: m, s.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from pydrake.math import RigidTransform
+from scipy.spatial.transform import Rotation
+
+from drake_masonry.spec.errors import InputError
+from drake_masonry.spec.io import atomic_output
+
+CSV_COLUMNS = ("t", "x", "y", "z", "qw", "qx", "qy", "qz", "distance")
+
+
+# --------------------------------------------------------------------------------------------
+# Scan data
+# --------------------------------------------------------------------------------------------
+@dataclass
+class ScanData:
+    """One scan: per-sample time, sensor pose, distance and world point.
+
+    Attributes:
+      t: (n,) float, sample times [s].
+      X_WS: (n, 4, 4) float, sensor pose per sample (homogeneous matrices).
+      distance: (n,) float, beam distance [m]; NaN for no return / out of range / dropout.
+      p_W: (n, 3) float, measured point in W [m]; NaN rows where there was no return.
+      pass_index: (n,) int, index of the straight pass (or continuous segment) of each sample.
+      X_WT: (n, 4, 4) float TCP pose per sample, or None when ``X_TS`` is unknown.
+    """
+
+    t: np.ndarray
+    X_WS: np.ndarray
+    distance: np.ndarray
+    p_W: np.ndarray
+    pass_index: np.ndarray
+    X_WT: np.ndarray | None = None
+
+    def __len__(self) -> int:
+        return int(self.t.shape[0])
+
+    @property
+    def p_WS(self) -> np.ndarray:
+        """(n, 3) float, sensor origin per sample [m]."""
+        return self.X_WS[:, :3, 3]
+
+    @property
+    def beam_W(self) -> np.ndarray:
+        """(n, 3) float, unit beam direction (+z_S) per sample, expressed in W."""
+        return self.X_WS[:, :3, 2]
+
+    @classmethod
+    def from_tcp_samples(cls, t, X_WT, distance, X_TS: RigidTransform,
+                         pass_index=None) -> ScanData:
+        """From TCP poses ``X_WT`` (n, 4, 4) and distances (n,) [m], with the sensor ``X_TS``."""
+        t = np.asarray(t, dtype=float)
+        X_WT = np.asarray(X_WT, dtype=float)
+        distance = np.asarray(distance, dtype=float)
+        X_WS = X_WT @ X_TS.GetAsMatrix4()
+        p_W = X_WS[:, :3, 3] + distance[:, None] * X_WS[:, :3, 2]
+        if pass_index is None:
+            pass_index = _segment_passes(t, X_WS[:, :3, 3])
+        return cls(t=t, X_WS=X_WS, distance=distance, p_W=p_W,
+                   pass_index=np.asarray(pass_index, dtype=int), X_WT=X_WT)
+
+    @classmethod
+    def from_csv(cls, path: str | os.PathLike, X_TS: RigidTransform) -> ScanData:
+        """Read a recorded scan (schema in the module docstring); bad rows raise InputError."""
+        from drake_masonry.spec.io import read_text
+
+        p = Path(path)
+        text = read_text(p)
+        reader = csv.reader(text.splitlines())
+        header = next(reader, None)
+        if header is None:
+            raise InputError(f"{p}: empty scan file (expected a header {','.join(CSV_COLUMNS)})")
+        names = [h.strip() for h in header]
+        missing = [c for c in CSV_COLUMNS if c not in names]
+        if missing:
+            raise InputError(f"{p}: missing column(s) {', '.join(repr(m) for m in missing)}")
+        col = {c: names.index(c) for c in CSV_COLUMNS}
+        rows = []
+        for line_no, row in enumerate(reader, start=2):
+            if not row or all(not x.strip() for x in row):
+                continue
+            vals = []
+            for c in CSV_COLUMNS:
+                i = col[c]
+                s = row[i].strip() if i < len(row) else ""
+                if c == "distance" and s.lower() in ("", "nan"):
+                    vals.append(math.nan)
+                    continue
+                try:
+                    v = float(s)
+                except ValueError:
+                    raise InputError(f"{p}: row {line_no}, column '{c}': "
+                                     f"not a number {s!r}") from None
+                if not math.isfinite(v):
+                    raise InputError(f"{p}: row {line_no}, column '{c}': must be finite, got {s}")
+                if c == "distance" and v < 0:
+                    raise InputError(f"{p}: row {line_no}, column 'distance': negative ({v})")
+                vals.append(v)
+            qn = math.sqrt(sum(x * x for x in vals[4:8]))
+            if abs(qn - 1.0) > 1e-3:
+                raise InputError(f"{p}: row {line_no}, columns 'qw,qx,qy,qz': quaternion norm "
+                                 f"{qn:.6g} is not 1")
+            rows.append(vals)
+        if not rows:
+            raise InputError(f"{p}: no samples after the header")
+        a = np.asarray(rows, dtype=float)
+        dt = np.diff(a[:, 0])
+        if np.any(dt < 0):
+            bad = int(np.argmax(dt < 0)) + 3
+            raise InputError(f"{p}: row {bad}, column 't': time goes backwards")
+        q = a[:, 4:8] / np.linalg.norm(a[:, 4:8], axis=1, keepdims=True)
+        X_WT = np.tile(np.eye(4), (len(a), 1, 1))
+        X_WT[:, :3, :3] = Rotation.from_quat(q[:, [1, 2, 3, 0]]).as_matrix()
+        X_WT[:, :3, 3] = a[:, 1:4]
+        return cls.from_tcp_samples(a[:, 0], X_WT, a[:, 8], X_TS)
+
+    def to_csv(self, path: str | os.PathLike) -> None:
+        """Write the scan in the recorded-scan schema (needs ``X_WT``); written atomically."""
+        if self.X_WT is None:
+            raise InputError(f"{path}: scan has no TCP poses (X_WT); "
+                             "build it with X_TS to write CSV")
+        q = Rotation.from_matrix(self.X_WT[:, :3, :3]).as_quat()  # x, y, z, w
+        with atomic_output(path, "w") as f:
+            w = csv.writer(f, lineterminator="\n")
+            w.writerow(CSV_COLUMNS)
+            for i in range(len(self)):
+                p = self.X_WT[i, :3, 3]
+                d = self.distance[i]
+                w.writerow([repr(float(self.t[i])), *(repr(float(x)) for x in p),
+                            repr(float(q[i, 3])), repr(float(q[i, 0])), repr(float(q[i, 1])),
+                            repr(float(q[i, 2])), "nan" if not np.isfinite(d) else repr(float(d))])
+
+
+def _segment_passes(t: np.ndarray, p_WS: np.ndarray) -> np.ndarray:
+    """(n,) int pass index: a new pass starts where the step or time gap exceeds 3× the median."""
+    n = len(t)
+    if n < 2:
+        return np.zeros(n, dtype=int)
+    step = np.linalg.norm(np.diff(p_WS, axis=0), axis=1)
+    dt = np.diff(t)
+    med_step = float(np.median(step))
+    med_dt = float(np.median(dt))
+    brk = (step > 3 * med_step + 1e-12) | (dt > 3 * med_dt + 1e-12)
+    return np.concatenate([[0], np.cumsum(brk)]).astype(int)

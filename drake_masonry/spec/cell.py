@@ -1,0 +1,384 @@
+"""The workcell: what exists in the cell (robot, tool, platforms, safety zone, limits).
+
+Frames: W world, B robot base (the controller's base frame), F robot flange (tool0),
+T tool centre point (TCP), P projector optical frame, S laser sensor, O brick (top-face centre).
+Units: metres [m], radians [rad] and seconds [s] in the code; the YAML stores lengths in
+metres, angles in degrees (``*_deg`` fields and ``rpy_deg``), durations in seconds.
+
+"What exists" is kept apart from "where everything is now" (the :class:`AsBuiltWall` state in
+:mod:`drake_masonry.state`), as compas_fab separates the robot cell from the cell state.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+from pydantic import Field, model_validator
+from pydrake.math import RigidTransform
+
+from drake_masonry.spec.errors import InputError
+from drake_masonry.spec.io import load_yaml_model, save_yaml_model
+from drake_masonry.spec.poses import PoseSpec, Schema, Vector3
+
+RobotModel = Literal["ur10e", "irb4600"]
+
+
+class BoxSpec(Schema):
+    """A box: centre pose ``X_WC`` and full ``size`` [m] (x, y, z)."""
+
+    X_WC: PoseSpec = Field(description="pose of the box centre in W")
+    size: Vector3 = Field(description="full extents [m]")
+
+    @model_validator(mode="after")
+    def _positive(self) -> BoxSpec:
+        if any(s <= 0 for s in self.size):
+            raise ValueError(f"box size must be > 0, got {self.size}")
+        return self
+
+    @property
+    def top_z(self) -> float:
+        """Height of the top face [m] (boxes are expected axis-aligned in z)."""
+        return float(self.X_WC.xyz[2] + 0.5 * self.size[2])
+
+    def contains_xy(self, p_W: np.ndarray, margin: float = 0.0) -> bool:
+        X_CW = self.X_WC.to_rigid_transform().inverse()
+        p_C = X_CW @ np.asarray(p_W, float)
+        return bool(np.all(np.abs(p_C[:2]) <= np.asarray(self.size[:2]) / 2 - margin))
+
+
+class RobotSpec(Schema):
+    """The arm and where its base stands."""
+
+    model: RobotModel = "ur10e"
+    X_WB: PoseSpec = Field(description="base frame (controller Base) in W")
+    pedestal_height: float = Field(0.0, ge=0, description="box under the base [m], 0 = none")
+    pedestal_size_xy: Vector3 = Field(default_factory=lambda: [0.3, 0.3, 0.0],
+                                      description="pedestal footprint [m] (z unused)")
+    home_deg: list[float] = Field(description="home joint angles [deg], controller convention")
+    velocity_scale: float = Field(1.0, gt=0, le=1, description="fraction of joint velocity limits")
+    acceleration_scale: float = Field(1.0, gt=0, le=1, description="fraction of accel. limits")
+    velocity_limits_deg: list[float] | None = Field(
+        None, description="joint velocity limits [deg/s] (6), default: the arm model's")
+    acceleration_limits_deg: list[float] | None = Field(
+        None, description="joint acceleration limits [deg/s²] (6), default: the arm model's")
+    jerk_limits_deg: list[float] | None = Field(
+        None, description="joint jerk limits [deg/s³] (6), default: the arm model's")
+
+    @model_validator(mode="after")
+    def _six(self) -> RobotSpec:
+        if len(self.home_deg) != 6:
+            raise ValueError(f"home_deg needs 6 joint angles, got {len(self.home_deg)}")
+        for name in ("velocity_limits_deg", "acceleration_limits_deg", "jerk_limits_deg"):
+            v = getattr(self, name)
+            if v is not None and (len(v) != 6 or any(not (x > 0) for x in v)):
+                raise ValueError(f"{name} needs 6 positive numbers, got {v}")
+        return self
+
+    def rate_limits(self, arm) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Joint (velocity [rad/s], acceleration [rad/s²], jerk [rad/s³]) limits used for
+        planning and export: the cell's overrides or the arm model's, times the scales."""
+        def pick(override, default):
+            return default if override is None else np.deg2rad(np.asarray(override, float))
+
+        v = pick(self.velocity_limits_deg, arm.velocity_limits) * self.velocity_scale
+        a = pick(self.acceleration_limits_deg, arm.acceleration_limits) * self.acceleration_scale
+        j = pick(self.jerk_limits_deg, arm.jerk_limits) * self.acceleration_scale
+        return v, a, j
+
+    @property
+    def X_WBase(self) -> RigidTransform:
+        return self.X_WB.to_rigid_transform()
+
+    @property
+    def q_home(self) -> np.ndarray:
+        return np.deg2rad(np.asarray(self.home_deg, float))
+
+
+class GripperSpec(Schema):
+    """Parallel gripper whose fingers clamp the brick's long faces (normal to O's y axis).
+
+    The housing is a box between the flange and the fingers; fingers hang below the housing
+    towards the TCP. Positions are given in the TCP frame T (+z of T points out of the tool,
+    into the brick at grasp).
+    """
+
+    housing_size: Vector3 = Field(default_factory=lambda: [0.12, 0.16, 0.08],
+                                  description="housing box [m] in T axes")
+    X_TH: PoseSpec = Field(description="housing box centre in T")
+    finger_size: Vector3 = Field(
+        default_factory=lambda: [0.06, 0.012, 0.07],
+        description="one finger [m]: along brick length (T x), thickness (T y), length (T z)")
+    finger_tip_z: float = Field(0.02, description="T-z of the finger tips (beyond the TCP) [m]")
+    opening_clearance: float = Field(
+        0.008, ge=0, description="clearance to the brick face of each open finger [m]")
+    grip_width: float = Field(
+        0.092, gt=0, description="brick width the open fingers are sized around [m]")
+    mass: float = Field(2.5, gt=0, description="tool mass [kg] (gripper+projector+laser)")
+    p_FCm: Vector3 = Field(default_factory=lambda: [0.0, 0.0, 0.08],
+                           description="tool centre of mass in F [m]")
+
+    def finger_centres_T(self) -> list[np.ndarray]:
+        """Centres ``(3,)`` in T of the two open fingers."""
+        fx, fy, fz = self.finger_size
+        y = 0.5 * self.grip_width + self.opening_clearance + 0.5 * fy
+        z = self.finger_tip_z - 0.5 * fz
+        return [np.array([0.0, -y, z]), np.array([0.0, y, z])]
+
+
+class ToolSpec(Schema):
+    """The end effector: TCP on the flange, gripper, projector and laser."""
+
+    X_FT: PoseSpec = Field(description="TCP in the flange frame")
+    X_OT: PoseSpec = Field(description="TCP in the brick frame at grasp (fixed per tool)")
+    gripper: GripperSpec
+    projector: ProjectorSpec
+    projector_body_size: Vector3 = Field(default_factory=lambda: [0.05, 0.04, 0.06],
+                                         description="projector housing [m] (behind P)")
+    laser: LaserSpec
+    laser_body_size: Vector3 = Field(default_factory=lambda: [0.03, 0.05, 0.05],
+                                     description="laser housing [m] (behind S)")
+
+
+class ZoneSpec(BoxSpec):
+    """The human safety zone: a keep-out box the robot (and held brick) must never enter."""
+
+    name: str = "safety_zone"
+
+
+class MotionSpec(Schema):
+    """Motion rules for planning and checking."""
+
+    tcp_speed_max: float = Field(0.25, gt=0, description="TCP translational speed cap [m/s]")
+    tcp_speed_target: float = Field(
+        0.24, gt=0, description="speed the planner aims for (below the cap, verified) [m/s]")
+    clearance_margin: float = Field(0.005, ge=0, description="required clearance [m]")
+    place_clearance: float = Field(
+        0.0005, ge=0, description="required clearance in the place descent/release [m]")
+    approach_distance: float = Field(0.05, gt=0, description="pre-grasp/pre-place offset [m]")
+    transit_clearance: float = Field(
+        0.10, gt=0, description="safe plane height above the highest obstacle [m]")
+    max_sample_displacement: float = Field(
+        0.002, gt=0, description="max TCP/link-point travel between collision samples [m]")
+
+    @model_validator(mode="after")
+    def _target_below_cap(self) -> MotionSpec:
+        if self.tcp_speed_target > self.tcp_speed_max:
+            raise ValueError("tcp_speed_target must not exceed tcp_speed_max")
+        return self
+
+
+class ProcessSpec(Schema):
+    """Durations of what the robot does not control [s]."""
+
+    adhesive_application: float = Field(25.0, ge=0, description="worker applies adhesive [s]")
+    operator_confirmation: float = Field(3.0, ge=0, description="confirm + return to zone [s]")
+    grip_time: float = Field(0.5, ge=0, description="gripper close [s]")
+    release_time: float = Field(0.5, ge=0, description="gripper open [s]")
+    projector_switch_time: float = Field(0.2, ge=0, description="projector on/off [s]")
+
+
+class IOSpec(Schema):
+    """Controller signal names and the operator-confirmation style."""
+
+    grip_signal: str = "do_gripper_close"
+    projector_signal: str = "do_projector_on"
+    laser_log_signal: str = "do_laser_log"
+    confirm_input: str = "di_operator_confirm"
+    confirmation: Literal["input", "dialog"] = Field(
+        "input", description="wait on a digital input, or a pendant dialog (TPReadFK/popup)")
+
+
+class Workcell(Schema):
+    """Everything that exists in the cell."""
+
+    name: str = "cell"
+    robot: RobotSpec
+    tool: ToolSpec
+    pickup_platform: BoxSpec
+    pickup_X_WO: PoseSpec = Field(description="nominal brick pose on the pickup platform")
+    construction_platform: BoxSpec
+    safety_zone: ZoneSpec
+    motion: MotionSpec = Field(default_factory=MotionSpec)
+    process: ProcessSpec = Field(default_factory=ProcessSpec)
+    io: IOSpec = Field(default_factory=IOSpec)
+    seed: int = Field(0, description="seed of every random draw made for this cell")
+
+    @model_validator(mode="after")
+    def _pickup_on_platform(self) -> Workcell:
+        z = self.pickup_X_WO.xyz[2]
+        if z <= self.pickup_platform.top_z:
+            raise ValueError(
+                f"pickup_X_WO z = {z} m must be above the pickup platform top "
+                f"{self.pickup_platform.top_z} m (it is the brick's top-face centre)")
+        return self
+
+    @classmethod
+    def load(cls, path: str | Path) -> Workcell:
+        return load_yaml_model(path, cls)
+
+    def save(self, path: str | Path) -> None:
+        save_yaml_model(self, path, header=(
+            f"Workcell '{self.name}' (drake_masonry Workcell schema).\n"
+            "Units: metres, seconds; angles in degrees (rpy_deg, *_deg)."))
+
+    def pickup_pose(self, brick_height: float) -> RigidTransform:
+        """Nominal X_WO of a brick of ``brick_height`` [m] resting on the pickup platform."""
+        X = self.pickup_X_WO.to_rigid_transform()
+        p = X.translation().copy()
+        p[2] = self.pickup_platform.top_z + brick_height
+        return RigidTransform(X.rotation(), p)
+
+    def check_wall(self, wall, source: str = "wall") -> None:
+        """The wall must stand on the construction platform (named error otherwise)."""
+        top = self.construction_platform.top_z
+        if abs(top - wall.platform_z) > 1e-6:
+            raise InputError(
+                f"{source}: field 'platform_z' = {wall.platform_z} m does not match the cell's "
+                f"construction platform top {top} m")
+        for b in wall.bricks:
+            for p in b.footprint():
+                if not self.construction_platform.contains_xy(p):
+                    raise InputError(f"{source}: brick '{b.id}' is not on the construction "
+                                     "platform of the cell")
+
+
+def default_cell_path(model: RobotModel = "ur10e") -> Path:
+    from drake_masonry import PLANNING_DIR
+
+    return PLANNING_DIR / "cells" / {"ur10e": "ur10e_cell.yaml",
+                                     "irb4600": "irb4600_cell.yaml"}[model]
+
+
+# ----------------------------------------------------------------------- shipped cells
+def _tool(projector_standoff: float = 0.35) -> ToolSpec:
+    """The shipped end effector (same tool on both arms)."""
+    return ToolSpec(
+        X_FT=PoseSpec(xyz=[0.0, 0.0, 0.22]),
+        # T's +z points into the brick: TCP 25 mm below the top face, between the fingers.
+        X_OT=PoseSpec(xyz=[0.0, 0.0, -0.025], rpy_deg=[180.0, 0.0, 0.0]),
+        gripper=GripperSpec(
+            housing_size=[0.12, 0.16, 0.12],
+            X_TH=PoseSpec(xyz=[0.0, 0.0, -0.16]),
+            finger_size=[0.06, 0.012, 0.12],
+            finger_tip_z=0.02,
+            opening_clearance=0.008,
+            grip_width=0.092,
+            mass=2.5,
+            p_FCm=[0.0, 0.0, 0.08],
+        ),
+        projector=ProjectorSpec(
+            width_px=1280, height_px=720, fov_x_deg=42.0, fov_y_deg=24.5,
+            X_TP=PoseSpec(xyz=[0.0, -0.12, -0.12]), standoff=projector_standoff,
+            image_margin=0.05),
+        # 20 mm passes at 0.2 m/s: ~3x faster than the sensor defaults and still well inside
+        # 0.2 mm / 0.1 deg (tests/benchmarks/bench_perception.py).
+        laser=LaserSpec(X_TS=PoseSpec(xyz=[0.0, 0.11, -0.10]), pass_spacing=0.02,
+                        scan_speed=0.2),
+    )
+
+
+def _platforms(platform_top: float = 0.4):
+    construction = BoxSpec(X_WC=PoseSpec(xyz=[0.45, 0.05, platform_top / 2]),
+                           size=[1.4, 0.5, platform_top])
+    zone = ZoneSpec(X_WC=PoseSpec(xyz=[0.45, 1.2, 1.0]), size=[2.4, 1.5, 2.0])
+    return construction, zone
+
+
+def shipped_ur10e_cell() -> Workcell:
+    construction, zone = _platforms()
+    return Workcell(
+        name="ur10e_cell",
+        robot=RobotSpec(model="ur10e", X_WB=PoseSpec(xyz=[0.45, -0.42, 0.6]),
+                        pedestal_height=0.6, pedestal_size_xy=[0.25, 0.25, 0.0],
+                        home_deg=[-90.0, -100.0, -100.0, -70.0, 90.0, 0.0]),
+        tool=_tool(0.30),
+        pickup_platform=BoxSpec(X_WC=PoseSpec(xyz=[-0.15, -0.55, 0.2]), size=[0.4, 0.4, 0.4]),
+        pickup_X_WO=PoseSpec(xyz=[-0.15, -0.55, 0.457], rpy_deg=[0.0, 0.0, 90.0]),
+        construction_platform=construction,
+        safety_zone=zone,
+    )
+
+
+def shipped_irb4600_cell() -> Workcell:
+    construction, zone = _platforms()
+    return Workcell(
+        name="irb4600_cell",
+        robot=RobotSpec(model="irb4600", X_WB=PoseSpec(xyz=[0.45, -1.3, 0.0],
+                                                       rpy_deg=[0.0, 0.0, 90.0]),
+                        home_deg=[0.0, 0.0, 0.0, 0.0, 60.0, 0.0]),
+        tool=_tool(0.35),
+        pickup_platform=BoxSpec(X_WC=PoseSpec(xyz=[-0.6, -1.0, 0.3]), size=[0.5, 0.5, 0.6]),
+        pickup_X_WO=PoseSpec(xyz=[-0.6, -1.0, 0.657], rpy_deg=[0.0, 0.0, 0.0]),
+        construction_platform=construction,
+        safety_zone=zone,
+    )
+
+
+def regenerate_cells(directory: str | Path) -> list[Path]:
+    """Write the shipped cells into ``directory`` (``planning/cells``)."""
+    out = []
+    for cell in (shipped_ur10e_cell(), shipped_irb4600_cell()):
+        p = Path(directory) / f"{cell.name}.yaml"
+        cell.save(p)
+        out.append(p)
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# Laser specification
+# --------------------------------------------------------------------------------------------
+class LaserSpec(Schema):
+    """The 1D laser distance sensor on the tool and its scan settings (``laser:`` in a workcell)."""
+
+    X_TS: PoseSpec = Field(
+        default_factory=PoseSpec,
+        description="pose of the sensor frame S (beam along +z) in the TCP frame T")
+    range_min: float = Field(0.05, gt=0, allow_inf_nan=False, description="shortest distance [m]")
+    range_max: float = Field(0.35, gt=0, allow_inf_nan=False, description="longest distance [m]")
+    noise_sigma: float = Field(5e-5, ge=0, allow_inf_nan=False,
+                               description="standard deviation of the distance noise [m]")
+    rate_hz: float = Field(1000.0, gt=0, allow_inf_nan=False, description="sample rate [Hz]")
+    dropout_prob: float = Field(0.0, ge=0, lt=1, allow_inf_nan=False,
+                                description="probability that a sample returns nothing [-]")
+    working_distance: float = Field(0.15, gt=0, allow_inf_nan=False,
+                                    description="sensor standoff above the scanned top face [m]")
+    scan_speed: float = Field(0.1, gt=0, allow_inf_nan=False,
+                              description="sensor speed along a pass [m/s]")
+    pass_spacing: float = Field(0.01, gt=0, allow_inf_nan=False,
+                                description="distance between neighbouring passes [m]")
+    scan_margin: float = Field(0.03, ge=0, allow_inf_nan=False,
+                               description="coverage beyond the nominal brick (pickup scatter) [m]")
+    data_collection_time: float = Field(0.5, ge=0, allow_inf_nan=False,
+                                        description="processing time after a scan [s]")
+
+    @model_validator(mode="after")
+    def _check_ranges(self) -> LaserSpec:
+        if self.range_max <= self.range_min:
+            raise ValueError(f"range_max ({self.range_max}) must exceed "
+                             f"range_min ({self.range_min})")
+        if not self.range_min <= self.working_distance <= self.range_max:
+            raise ValueError(f"working_distance ({self.working_distance}) must lie in "
+                             f"[range_min, range_max] = [{self.range_min}, {self.range_max}]")
+        return self
+
+    @property
+    def sample_spacing(self) -> float:
+        """Distance between successive samples along a pass, ``scan_speed / rate_hz`` [m]."""
+        return self.scan_speed / self.rate_hz
+
+
+class ProjectorSpec(Schema):
+    """The ``projector:`` block of a workcell YAML."""
+
+    width_px: int = Field(1280, gt=0, description="image width [px]")
+    height_px: int = Field(720, gt=0, description="image height [px]")
+    fov_x_deg: float = Field(42.0, gt=0.0, lt=180.0, description="full horizontal FOV αx [deg]")
+    fov_y_deg: float = Field(24.5, gt=0.0, lt=180.0, description="full vertical FOV αy [deg]")
+    X_TP: PoseSpec = Field(default_factory=PoseSpec,
+                           description="pose of the optical frame P in the TCP frame T")
+    standoff: float = Field(0.35, gt=0.0, description="lens-to-footprint distance [m]")
+    image_margin: float = Field(0.05, ge=0.0, lt=0.5,
+                                description="margin kept free at each image border [fraction]")
+

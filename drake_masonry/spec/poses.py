@@ -1,0 +1,85 @@
+"""Pose helpers shared by every module: YAML pose schema and small RigidTransform utilities.
+
+Frames: any pair (A, B); a :class:`PoseSpec` in a file is always ``X_AB`` of the frame the
+field names, in the parent frame the field's documentation names.
+Units: ``xyz`` in metres [m], ``rpy_deg`` in degrees [deg] (roll-pitch-yaw, extrinsic X-Y-Z,
+Drake's ``RollPitchYaw`` convention). Inside the code everything is SI (radians).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated
+
+import numpy as np
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+
+
+def _finite3(v: list[float]) -> list[float]:
+    if len(v) != 3:
+        raise ValueError(f"expected 3 numbers, got {len(v)}")
+    for x in v:
+        if not math.isfinite(x):
+            raise ValueError(f"must be finite, got {x}")
+    return [float(x) for x in v]
+
+
+Vector3 = Annotated[list[float], AfterValidator(_finite3)]
+
+
+class Schema(BaseModel):
+    """Base of every YAML schema: unknown fields are errors, values are validated on assignment."""
+
+    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+
+
+class PoseSpec(Schema):
+    """A pose ``X_AB`` as written in YAML: translation [m] and roll-pitch-yaw [deg]."""
+
+    xyz: Vector3 = Field(default_factory=lambda: [0.0, 0.0, 0.0], description="p_AB [m]")
+    rpy_deg: Vector3 = Field(
+        default_factory=lambda: [0.0, 0.0, 0.0], description="RollPitchYaw of R_AB [deg]"
+    )
+
+    def to_rigid_transform(self) -> RigidTransform:
+        rpy = RollPitchYaw(np.deg2rad(self.rpy_deg))
+        return RigidTransform(rpy, np.asarray(self.xyz, dtype=float))
+
+    @classmethod
+    def from_rigid_transform(cls, X_AB: RigidTransform) -> PoseSpec:
+        rpy = RollPitchYaw(X_AB.rotation()).vector()
+        return cls(xyz=[float(x) for x in X_AB.translation()],
+                   rpy_deg=[float(np.rad2deg(a)) for a in rpy])
+
+
+def pose(xyz=(0.0, 0.0, 0.0), rpy_deg=(0.0, 0.0, 0.0)) -> RigidTransform:
+    """``RigidTransform`` from a translation [m] and roll-pitch-yaw [deg]."""
+    return RigidTransform(RollPitchYaw(np.deg2rad(np.asarray(rpy_deg, float))),
+                          np.asarray(xyz, dtype=float))
+
+
+def yaw_transform(yaw: float, p=(0.0, 0.0, 0.0)) -> RigidTransform:
+    """Rotation ``yaw`` [rad] about +z followed by translation ``p`` [m]."""
+    return RigidTransform(RotationMatrix.MakeZRotation(yaw), np.asarray(p, dtype=float))
+
+
+def pose_error(X_a: RigidTransform, X_b: RigidTransform) -> tuple[float, float]:
+    """(translation error [m], rotation angle error [rad]) between two poses."""
+    X_ab = X_a.inverse() @ X_b
+    dp = float(np.linalg.norm(X_ab.translation()))
+    angle = float(X_ab.rotation().ToAngleAxis().angle())
+    return dp, angle
+
+
+def is_finite_pose(X: RigidTransform) -> bool:
+    return bool(np.all(np.isfinite(X.GetAsMatrix4())))
+
+
+def yaw_of(R_WO: RotationMatrix) -> float:
+    m = R_WO.matrix()
+    return math.atan2(m[1, 0], m[0, 0])
+
+
+def wrap_angle(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi

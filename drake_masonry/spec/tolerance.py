@@ -1,0 +1,195 @@
+"""Tolerance configuration: brick dimensions, pickup scatter, adhesive, pose errors and the
+measurement model of a Monte Carlo study, read from YAML.
+
+Units: m, rad (YAML in mm and degrees where the field name says so).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from drake_masonry import PLANNING_DIR
+from drake_masonry.spec.errors import InputError
+from drake_masonry.spec.io import load_yaml_model
+from drake_masonry.spec.poses import Schema, Vector3
+
+MODES = ("open-loop", "adaptive")
+
+
+#: EN 771-1 mean tolerance categories: (factor k in ±k·√d mm, minimum [mm]).
+EN771_T = {"T1": (0.40, 3.0), "T2": (0.25, 2.0)}
+
+
+#: EN 771-1 range categories: factor k in k·√d mm (largest − smallest of a sample).
+EN771_R = {"R1": 0.6, "R2": 0.3}
+
+
+#: Expected range of a sample of 10 normal draws in units of σ (EN 771-1 samples 10 bricks).
+RANGE_10_SIGMAS = 3.078
+
+
+DEFAULT_CONFIG = PLANNING_DIR / "tolerance" / "default.yaml"
+
+
+# --------------------------------------------------------------------------------- config
+class BrickDimensions(Schema):
+    """How true brick sizes are drawn.
+
+    ``source``:
+
+    * ``en771``: per trial a batch mean deviation per dimension, uniform in the mean tolerance
+      ``±T`` of ``category`` (T1: 0.40·√d mm, min 3 mm; T2: 0.25·√d mm, min 2 mm; d the
+      nominal dimension in mm); per brick a normal spread around it with σ = R·√d / 3.08 mm of
+      ``spread`` (the range category read as the expected range of a 10-brick sample; R1 0.6,
+      R2 0.3; ``none`` = no spread).
+    * ``normal``: per brick ``nominal + mean_mm + σ_mm · N(0, 1)`` per dimension.
+    * ``measured``: per brick one row drawn with replacement from ``measured_mm`` (or the CSV
+      ``measured_file`` with columns ``length,width,height`` in mm); absolute sizes.
+    """
+
+    source: Literal["en771", "normal", "measured"] = "en771"
+    category: Literal["T1", "T2"] = Field("T2", description="EN 771-1 mean tolerance category")
+    spread: Literal["R1", "R2", "none"] = Field("R2", description="EN 771-1 range category")
+    mean_mm: Vector3 = Field(default_factory=lambda: [0.0, 0.0, 0.0],
+                             description="normal: mean deviation [mm] (length, width, height)")
+    sigma_mm: Vector3 = Field(default_factory=lambda: [1.0, 1.0, 0.5],
+                              description="normal: standard deviation [mm]")
+    measured_mm: list[Vector3] = Field(default_factory=list,
+                                       description="measured: [length, width, height] [mm]")
+    measured_file: str | None = Field(None, description="measured: CSV file (mm), relative "
+                                      "to the config file")
+
+    @model_validator(mode="after")
+    def _check(self) -> BrickDimensions:
+        if any(s < 0 for s in self.sigma_mm):
+            raise ValueError("sigma_mm must be >= 0")
+        if self.source == "measured" and not self.measured_mm and not self.measured_file:
+            raise ValueError("source 'measured' needs measured_mm or measured_file")
+        if any(x <= 0 for row in self.measured_mm for x in row):
+            raise ValueError("measured_mm: every dimension must be > 0")
+        return self
+
+
+class PickupScatter(Schema):
+    """Brick pose on the pickup platform around the nominal (normal, per brick)."""
+
+    sigma_xy: float = Field(0.002, ge=0, description="position σ per axis [m]")
+    sigma_yaw_deg: float = Field(0.5, ge=0, description="yaw σ [deg]")
+
+
+class AdhesiveModel(Schema):
+    """True adhesive bed per brick: normal, clipped at 0."""
+
+    mean: float = Field(0.0008, ge=0, description="mean thickness [m]")
+    sigma: float = Field(0.0001, ge=0, description="σ [m]")
+    min_thickness: float = Field(0.0003, ge=0, description="thinnest the bed squeezes to [m]")
+    drop_tolerance: float = Field(0.0002, ge=0,
+                                  description="release height above the bed recorded as a drop "
+                                              "[m]")
+
+
+class PoseError(Schema):
+    """A small rigid error (normal, per brick): translation and yaw."""
+
+    sigma_xy: float = Field(0.0, ge=0, description="σ per horizontal axis [m]")
+    sigma_z: float = Field(0.0, ge=0, description="σ vertical [m]")
+    sigma_yaw_deg: float = Field(0.0, ge=0, description="yaw σ [deg]")
+
+
+class MeasurementModel(Schema):
+    """Sensor ``model``: estimate = truth + N(0, σ²) (σ calibrated by ray-cast scans).
+
+    Defaults: the UR10e cell's laser (σ 0.05 mm, 20 mm passes at 0.2 m/s), 40 seeded
+    ray-cast scans + ``estimate_brick`` (see docs/tolerance.md): std of position 0.015 mm,
+    yaw 0.008°, length/width 0.033 mm, top height 0.001 mm.
+    """
+
+    position_sigma: float = Field(1.5e-5, ge=0, description="brick centre σ per axis [m]")
+    yaw_sigma_deg: float = Field(0.008, ge=0, description="brick yaw σ [deg]")
+    size_sigma: float = Field(3.3e-5, ge=0, description="length/width σ [m]")
+    top_sigma: float = Field(1e-6, ge=0, description="brick top height σ [m] (→ height)")
+    course_top_sigma: float = Field(2e-6, ge=0, description="course top per brick σ [m]")
+
+
+class ToleranceConfig(Schema):
+    """A tolerance study (``planning/tolerance/*.yaml``)."""
+
+    seed: int = Field(0, description="seed of every random draw of the study")
+    trials: int = Field(100, ge=1, description="Monte Carlo trials")
+    modes: list[Literal["open-loop", "adaptive"]] = Field(
+        default_factory=lambda: list(MODES), min_length=1)
+    sensor: Literal["model", "raycast"] = Field("model", description="measurement simulation")
+    recheck: Literal["descent", "full", "none"] = Field(
+        "descent", description="re-check of each corrected cycle before it runs")
+    vertical: Literal["support", "course"] = Field(
+        "support", description="z_top_measured: highest top under the brick, or course mean")
+    stop_at_first_collision: bool = True
+    brick_dimensions: BrickDimensions = Field(default_factory=BrickDimensions)
+    pickup_scatter: PickupScatter = Field(default_factory=PickupScatter)
+    adhesive: AdhesiveModel = Field(default_factory=AdhesiveModel)
+    grasp_slip: PoseError = Field(default_factory=lambda: PoseError(
+        sigma_xy=2e-4, sigma_z=1e-4, sigma_yaw_deg=0.05))
+    placement_error: PoseError = Field(default_factory=lambda: PoseError(
+        sigma_xy=3e-5, sigma_z=3e-5, sigma_yaw_deg=0.005))
+    laser_noise_sigma: float | None = Field(
+        None, ge=0, description="raycast: laser range noise σ [m]; default the cell's")
+    measurement: MeasurementModel = Field(default_factory=MeasurementModel)
+
+    @classmethod
+    def load(cls, path: str | Path) -> ToleranceConfig:
+        cfg = load_yaml_model(path, cls)
+        bd = cfg.brick_dimensions
+        if bd.measured_file:
+            p = Path(bd.measured_file)
+            if not p.is_absolute():
+                p = Path(path).parent / p
+            bd.measured_mm = read_measured_sizes(p)
+        return cfg
+
+    def zero_noise(self) -> ToleranceConfig:
+        """A copy without any random error except the brick dimensions."""
+        return self.model_copy(update=dict(
+            pickup_scatter=PickupScatter(sigma_xy=0.0, sigma_yaw_deg=0.0),
+            adhesive=self.adhesive.model_copy(update=dict(sigma=0.0)),
+            grasp_slip=PoseError(), placement_error=PoseError(), laser_noise_sigma=0.0,
+            measurement=MeasurementModel(position_sigma=0.0, yaw_sigma_deg=0.0, size_sigma=0.0,
+                                         top_sigma=0.0, course_top_sigma=0.0)), deep=True)
+
+
+def read_measured_sizes(path: str | Path) -> list[list[float]]:
+    """Rows ``[length, width, height]`` [mm] of a CSV with those column names."""
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError:
+        raise InputError(f"{p}: cannot read the measured brick sizes") from None
+    rows = list(csv.DictReader(text.splitlines()))
+    out = []
+    for i, r in enumerate(rows, start=2):
+        try:
+            v = [float(r["length"]), float(r["width"]), float(r["height"])]
+        except (KeyError, TypeError, ValueError):
+            raise InputError(f"{p}: row {i}: need numeric columns length,width,height [mm]"
+                             ) from None
+        if not all(math.isfinite(x) and x > 0 for x in v):
+            raise InputError(f"{p}: row {i}: sizes must be finite and > 0")
+        out.append(v)
+    if not out:
+        raise InputError(f"{p}: no measured bricks")
+    return out
+
+
+def load_config(path: str | Path | None = None) -> ToleranceConfig:
+    return ToleranceConfig.load(path or DEFAULT_CONFIG)
+
+
+def en771_tolerance(d: np.ndarray, category: str) -> np.ndarray:
+    """Mean tolerance ±T [m] of nominal dimensions ``d`` [m] for an EN 771-1 category."""
+    k, tmin = EN771_T[category]
+    return np.maximum(k * np.sqrt(np.asarray(d) * 1e3), tmin) * 1e-3

@@ -1,0 +1,165 @@
+"""Summary of a tolerance study: rates, course-height errors, tables and plots.
+
+Units: m in code, mm in tables and figures.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from drake_masonry.spec.tolerance import MODES
+from drake_masonry.spec.wall import WallDesign
+from drake_masonry.tolerance.study import TrialResult
+
+
+# ------------------------------------------------------------------------------- summary
+def summarize(wall: WallDesign, results: dict[str, list[TrialResult]]) -> dict:
+    """JSON-ready figures per mode (SI units: metres; rates are fractions of trials)."""
+    nc = wall.n_courses
+    course_of = {b.id: b.course for b in wall.bricks}
+    out = {}
+    for mode, trials in results.items():
+        n = len(trials)
+        mae = np.full((n, nc), np.nan)
+        mx = np.full((n, nc), np.nan)
+        dmae = np.full((n, nc), np.nan)
+        face = np.full((n, nc), np.nan)
+        first = [0] * nc
+        types: dict[str, int] = {}
+        brick_hits = {b.id: 0 for b in wall.in_build_order()}
+        brick_reached = {b.id: 0 for b in wall.in_build_order()}
+        collided_by = np.zeros(nc)
+        for i, tr in enumerate(trials):
+            for c in range(nc):
+                ids = [b for b in tr.height_error if course_of[b] == c]
+                if ids:
+                    e = np.abs([tr.height_error[b] for b in ids])
+                    mae[i, c] = e.mean()
+                    mx[i, c] = e.max()
+                    dmae[i, c] = np.mean(np.abs([tr.design_error[b] for b in ids]))
+                    face[i, c] = np.max(np.abs([tr.face_deviation[b] for b in ids]))
+            for b in tr.height_error:
+                brick_reached[b] += 1
+            for col in tr.collisions:
+                brick_hits[col.brick] += 1
+                brick_reached[col.brick] += col.brick not in tr.height_error
+            if tr.first_failure:
+                f = tr.first_failure
+                first[f.course] += 1
+                types[f.type] = types.get(f.type, 0) + 1
+                collided_by[f.course:] += 1
+
+        def stats(a):
+            with np.errstate(all="ignore"):
+                import warnings
+
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", RuntimeWarning)
+                    return {"mean": _nan_list(np.nanmean(a, axis=0)),
+                            "std": _nan_list(np.nanstd(a, axis=0)),
+                            "n": [int(x) for x in np.sum(np.isfinite(a), axis=0)]}
+
+        out[mode] = {
+            "trials": n,
+            "collision_rate": sum(t.status == "collision" for t in trials) / n,
+            "rejection_rate": sum(t.status == "rejected" for t in trials) / n,
+            "completion_rate": sum(t.status == "completed" for t in trials) / n,
+            "drop_rate": sum(bool(t.drops) for t in trials) / n,
+            "first_failure_course": first,
+            "first_failure_types": types,
+            "collision_rate_by_course": [float(x / n) for x in collided_by],
+            "course_height_mae_m": stats(mae),
+            "course_height_max_m": stats(mx),
+            "course_design_height_mae_m": stats(dmae),
+            "course_face_deviation_max_m": stats(face),
+            "brick_collision_probability": {b: brick_hits[b] / n for b in brick_hits},
+            "brick_collision_probability_if_reached": {
+                b: (brick_hits[b] / brick_reached[b] if brick_reached[b] else None)
+                for b in brick_hits},
+            "trials_detail": [{"trial": t.trial, "status": t.status, "message": t.message(),
+                               "first_failure": t.first_failure.as_dict()
+                               if t.first_failure else None,
+                               "n_placed": len(t.placed), "n_drops": len(t.drops)}
+                              for t in trials],
+        }
+    return out
+
+
+def _nan_list(a) -> list:
+    return [None if not np.isfinite(x) else float(x) for x in np.asarray(a, float)]
+
+
+def format_table(wall: WallDesign, summary: dict) -> str:
+    """The text report (mm for lengths, % for rates)."""
+    modes = [m for m in MODES if m in summary]
+    lines = [f"wall {wall.name}: {wall.n_courses} courses, {len(wall.bricks)} bricks"]
+    lines.append(f"{'':28s}" + "".join(f"{m:>22s}" for m in modes))
+    for key, label in (("collision_rate", "collision rate [%]"),
+                       ("rejection_rate", "rejected by re-check [%]"),
+                       ("completion_rate", "completed [%]"),
+                       ("drop_rate", "trials with a drop [%]")):
+        lines.append(f"{label:28s}" + "".join(f"{summary[m][key] * 100:22.1f}" for m in modes))
+    lines.append("first failure per course (trials):")
+    for c in range(wall.n_courses):
+        lines.append(f"  course {c:<19d}" + "".join(
+            f"{summary[m]['first_failure_course'][c]:22d}" for m in modes))
+    lines.append("course height |error| vs target, mean ± std over trials [mm] (n trials):")
+    for c in range(wall.n_courses):
+        cells = []
+        for m in modes:
+            s = summary[m]["course_height_mae_m"]
+            if s["mean"][c] is None:
+                cells.append(f"{'-':>22s}")
+            else:
+                cells.append(f"{s['mean'][c] * 1e3:9.3f} ± {s['std'][c] * 1e3:6.3f} "
+                             f"({s['n'][c]:3d})")
+        lines.append(f"  course {c:<19d}" + "".join(f"{x:>22s}" for x in cells))
+    lines.append("per-brick collision probability [%]:")
+    for b in wall.in_build_order():
+        lines.append(f"  {b.id:26s}" + "".join(
+            f"{summary[m]['brick_collision_probability'][b.id] * 100:22.1f}" for m in modes))
+    return "\n".join(lines)
+
+
+def plot_summary(wall: WallDesign, summary: dict, directory: str | Path) -> list[Path]:
+    """Height error vs course and collision rate vs course, one line per mode (PNG files)."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    from drake_masonry.reports.figures import save_figure
+
+    d = Path(directory)
+    courses = np.arange(wall.n_courses)
+    paths = []
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for m in [x for x in MODES if x in summary]:
+        s = summary[m]["course_height_mae_m"]
+        mean = np.array([np.nan if v is None else v * 1e3 for v in s["mean"]])
+        std = np.array([np.nan if v is None else v * 1e3 for v in s["std"]])
+        ax.errorbar(courses, mean, yerr=std, marker="o", capsize=3, label=m)
+    ax.set_xlabel("course")
+    ax.set_ylabel("course height |error| vs target [mm]")
+    ax.set_title(f"{wall.name}: height error by course (mean ± std over trials)")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    paths.append(d / "height_error_by_course.png")
+    save_figure(fig, paths[-1])
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for m in [x for x in MODES if x in summary]:
+        ax.plot(courses, np.asarray(summary[m]["collision_rate_by_course"]) * 100, marker="o",
+                label=m)
+    ax.set_xlabel("course")
+    ax.set_ylabel("trials collided by the end of the course [%]")
+    ax.set_ylim(-2, 102)
+    ax.set_title(f"{wall.name}: collision rate")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    paths.append(d / "collision_rate_by_course.png")
+    save_figure(fig, paths[-1])
+    plt.close(fig)
+    return paths

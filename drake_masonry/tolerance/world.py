@@ -1,0 +1,87 @@
+"""The true world of one trial: bricks with their real sizes, pickup poses and beds.
+
+Frames: W world, O brick. Units: m, rad.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.math import RigidTransform
+
+from drake_masonry.spec.errors import InputError
+from drake_masonry.spec.poses import yaw_transform
+from drake_masonry.spec.tolerance import (
+    EN771_R,
+    RANGE_10_SIGMAS,
+    PoseError,
+    ToleranceConfig,
+    en771_tolerance,
+)
+from drake_masonry.spec.wall import WallDesign
+
+
+# ----------------------------------------------------------------------------- true world
+@dataclass
+class TrueWorld:
+    """One sampled world; arrays indexed by build order position.
+
+    Attributes:
+      size: (n, 3) true [length, width, height] [m].
+      pickup: (n, 3) pickup scatter (dx, dy [m] in the pickup frame, dyaw [rad]).
+      adhesive: (n,) true bed thickness [m].
+      slip: (n, 4) grasp slip in O (x, y, z [m], yaw [rad]).
+      execution: (n, 4) robot error of the release TCP in W (x, y, z [m], yaw [rad]).
+    """
+
+    size: np.ndarray
+    pickup: np.ndarray
+    adhesive: np.ndarray
+    slip: np.ndarray
+    execution: np.ndarray
+
+
+def _pose_err(rng, n: int, e: PoseError) -> np.ndarray:
+    return np.column_stack([rng.normal(0, 1, (n, 2)) * e.sigma_xy, rng.normal(0, 1, n) * e.sigma_z,
+                            rng.normal(0, 1, n) * math.radians(e.sigma_yaw_deg)])
+
+
+def sample_world(wall: WallDesign, cfg: ToleranceConfig, rng: np.random.Generator) -> TrueWorld:
+    """Draw a true world for ``wall`` (always the same number of draws per field)."""
+    bricks = wall.in_build_order()
+    n = len(bricks)
+    nom = np.array([b.size for b in bricks], float)
+    bd = cfg.brick_dimensions
+    z = rng.normal(0.0, 1.0, (n, 3))
+    u = rng.uniform(-1.0, 1.0, 3)
+    if bd.source == "en771":
+        T = en771_tolerance(nom, bd.category)
+        sig = (0.0 if bd.spread == "none" else EN771_R[bd.spread]) * np.sqrt(nom * 1e3) \
+            * 1e-3 / RANGE_10_SIGMAS
+        size = nom + u * T + z * sig
+    elif bd.source == "normal":
+        size = nom + np.asarray(bd.mean_mm) * 1e-3 + z * np.asarray(bd.sigma_mm) * 1e-3
+    else:
+        table = np.asarray(bd.measured_mm, float) * 1e-3
+        size = table[rng.integers(0, len(table), n)]
+        dev = np.abs(size - nom) / nom
+        if np.any(dev > 0.1):
+            raise InputError("brick_dimensions.measured_mm: a measured size is more than 10 % "
+                             "off the wall's nominal size (sizes are absolute, in mm)")
+    size = np.maximum(size, 1e-3)
+    ps = cfg.pickup_scatter
+    pickup = np.column_stack([rng.normal(0, 1, (n, 2)) * ps.sigma_xy,
+                              rng.normal(0, 1, n) * math.radians(ps.sigma_yaw_deg)])
+    a = cfg.adhesive
+    adhesive = np.maximum(a.mean + rng.normal(0, 1, n) * a.sigma, 0.0)
+    slip = _pose_err(rng, n, cfg.grasp_slip)
+    execution = _pose_err(rng, n, cfg.placement_error)
+    return TrueWorld(size, pickup, adhesive, slip, execution)
+
+
+def flat_pose(X: RigidTransform) -> RigidTransform:
+    """The same position with the rotation reduced to its yaw (bricks are laid flat)."""
+    R = X.rotation().matrix()
+    return yaw_transform(math.atan2(R[1, 0], R[0, 0]), X.translation())
