@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "planner"))
 import test_timing as helpers  # noqa: E402  (the inline arm and limits of the unit tests)
 from pydrake.multibody.optimization import CalcGridPointsOptions, Toppra
 

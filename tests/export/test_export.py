@@ -9,16 +9,13 @@ from __future__ import annotations
 import json
 import math
 import re
-import sys
 from pathlib import Path
 
+import export_fixtures as fx
 import numpy as np
 import pytest
 from pydrake.common.eigen_geometry import AngleAxis, Quaternion
 from pydrake.math import RigidTransform, RotationMatrix
-
-sys.path.insert(0, str(Path(__file__).parent))
-import export_fixtures as fx  # noqa: E402
 
 import drake_masonry.export as mut  # noqa: E402
 from drake_masonry import PLANNING_DIR  # noqa: E402
