@@ -15,10 +15,13 @@ obstacle top + ``transit_clearance`` + the tool's extent below T), traverses the
 joint move, and descends straight down. If no such path exists the brick fails with the step
 and the reason.
 
-Every pose comes from the analytic IK (all branches) polished by Drake's
-``InverseKinematics`` at the grasp, release and projection poses; a brick keeps one
-configuration branch (and one of the two symmetric grasps) through all its steps; the first
-(branch, grasp) combination — the previous brick's first — whose whole cycle checks out wins.
+The targets of a cycle are computed first, as one record of named frames
+(:func:`drake_masonry.planner.frames.cycle_frames`); the motions are then planned between
+them. Every joint target comes from the closed-form IK (all branches, exact to 1e-9 m by FK);
+a brick keeps one configuration branch (and one of the two symmetric grasps) through all its
+steps; the first (branch, grasp) combination — the previous brick's first — whose whole cycle
+checks out wins. Before the robot approaches the grasp or the place, the target pose itself is
+checked reachable and collision-free on that branch, so a doomed attempt fails early.
 """
 
 from __future__ import annotations
@@ -27,10 +30,9 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.math import RigidTransform
 
 from drake_masonry.kinematics.arm import arm_kinematics
-from drake_masonry.kinematics.drake_ik import solve_pose_ik
 from drake_masonry.kinematics.line_ik import LineIKError, line_ik
 from drake_masonry.kinematics.tcp import CellTcp
 from drake_masonry.plan import (
@@ -46,16 +48,18 @@ from drake_masonry.plan import (
     Scan,
     WaitForOperator,
 )
-from drake_masonry.planner.projection_pose import projection_pose
+from drake_masonry.planner.frames import at_z, cycle_frames, grasp_target
+from drake_masonry.planner.projection_pose import projection_pose_candidates
 from drake_masonry.planner.timing.joint_move import time_joint_move
 from drake_masonry.planner.timing.limits import JointLimits
 from drake_masonry.planner.timing.path_move import time_path
 from drake_masonry.scene.diagram import Scene
 from drake_masonry.scene.sweep import PathChecker
-from drake_masonry.sensing.projector import Projector, image_margin, project
+from drake_masonry.sensing.projector import Projector, project
 from drake_masonry.sensing.raster import course_top_raster, scan_raster
 from drake_masonry.spec.cell import Workcell
 from drake_masonry.spec.errors import PlanningError
+from drake_masonry.spec.poses import yaw_of
 from drake_masonry.spec.wall import BrickSpec, WallDesign, brick_corners
 from drake_masonry.state import AsBuiltWall, PlacedBrick
 
@@ -66,6 +70,20 @@ BRICK_DENSITY = 1800.0  # [kg/m³] clay brick, for the payload switch
 
 
 SCAN_PASS_ANGLE = math.pi / 4  # [rad] brick raster at 45° so every pass crosses two edges
+
+# Projection-pose search, first success wins. The projector looks straight down or tilted by
+# PROJECTION_TILT towards -y, +x and -x of W; its roll about +z_P is the brick's yaw aligned
+# (P's +x along the brick's length), turned by 0 or π, then dithered by ±PROJECTION_ROLL_DITHER.
+PROJECTION_TILT = math.atan2(0.26, 0.97)  # [rad] ≈ 15.0°
+PROJECTION_APPROACHES = (
+    (0.0, 0.0, 1.0),
+    (0.0, -math.sin(PROJECTION_TILT), math.cos(PROJECTION_TILT)),
+    (math.sin(PROJECTION_TILT), 0.0, math.cos(PROJECTION_TILT)),
+    (-math.sin(PROJECTION_TILT), 0.0, math.cos(PROJECTION_TILT)),
+)  # unit vectors in W from the footprint centre towards the projector
+PROJECTION_ROLL_DITHER = 0.15  # [rad] ≈ 8.6°
+PROJECTION_ROLLS = (0.0, math.pi, PROJECTION_ROLL_DITHER, -PROJECTION_ROLL_DITHER,
+                    math.pi + PROJECTION_ROLL_DITHER, math.pi - PROJECTION_ROLL_DITHER)  # [rad]
 
 
 class _Stopwatch:
@@ -107,16 +125,6 @@ class _Attempt:
     holding: tuple | None = None
     manip: list = field(default_factory=list)
     margins: list = field(default_factory=list)
-
-
-def _shift_z(X: RigidTransform, dz: float) -> RigidTransform:
-    return RigidTransform(X.rotation(), X.translation() + [0.0, 0.0, dz])
-
-
-def _at_z(X: RigidTransform, z: float) -> RigidTransform:
-    p = X.translation().copy()
-    p[2] = z
-    return RigidTransform(X.rotation(), p)
 
 
 class Planner:
@@ -167,15 +175,14 @@ class Planner:
 
     def X_WTgrasp(self, X_WO: RigidTransform, flip: bool) -> RigidTransform:
         """``X_WO · X_OT`` (or the brick's symmetric twin turned by π about +z_O)."""
-        R = RotationMatrix.MakeZRotation(math.pi) if flip else RotationMatrix()
-        return X_WO @ RigidTransform(R) @ self.X_OT
+        return grasp_target(X_WO, self.X_OT, flip)
 
     # ----------------------------------------------------------------------------- IK
     def _X_BF(self, X_WT: RigidTransform) -> RigidTransform:
         return self.X_BW @ X_WT @ self.X_TF
 
     def ik(self, att: _Attempt, label: str, X_WT: RigidTransform, required: float,
-           ignore=frozenset(), polish: bool = False) -> np.ndarray:
+           ignore=frozenset()) -> np.ndarray:
         """Joint solution on the attempt's branch for ``X_WT``, collision-free at ``required``."""
         with self.stopwatch("ik"):
             sols = self.arm.ik_all(self._X_BF(X_WT), q_ref=att.q)
@@ -188,13 +195,6 @@ class Planner:
                               f"{', '.join(sorted({s.branch for s in sols}))})",
                               n_steps=len(att.steps))
         q = same[0].q
-        if polish:
-            with self.stopwatch("ik"):
-                self.scene.set_q(q)
-                res = solve_pose_ik(self.scene.plant, self.scene.plant_context,
-                                    self.scene.frame_T, X_WT, q, self.scene.arm, arm=self.arm)
-            if res is not None and res.same_branch is not False:
-                q = np.asarray(res.q, float)
         with self.stopwatch("collision"):
             chk = self.checker.check_config(q, required, ignore)
         if not chk.ok:
@@ -295,10 +295,10 @@ class Planner:
             att.q = q_save
         z_safe = self.safe_z(as_built)
         if X_WT0.translation()[2] < z_safe - 1e-9:
-            self.linear(att, f"{label}_retreat", _at_z(X_WT0, z_safe), req, ignore, out=out,
+            self.linear(att, f"{label}_retreat", at_z(X_WT0, z_safe), req, ignore, out=out,
                         zone="transit")
         z_goal = X_WT_goal.translation()[2]
-        X_above = _at_z(X_WT_goal, max(z_goal, z_safe))
+        X_above = at_z(X_WT_goal, max(z_goal, z_safe))
         q_above = q_goal if z_goal >= z_safe - 1e-9 else self.ik(att, f"{label}_above",
                                                                   X_above, req)
         self.joint(att, f"{label}_traverse", q_above, req, out=out, zone="transit")
@@ -327,56 +327,47 @@ class Planner:
         att.steps.append(scan)
         return scan
 
-    def _projection(self, att: _Attempt, brick: BrickSpec, X_WOtarget: RigidTransform,
-                    as_built: AsBuiltWall, size) -> Project:
-        """Search the projection pose (roll and a few approach directions)."""
-        bottom = brick_corners(X_WOtarget, size, "bottom")
-        Q_W = bottom - [0.0, 0.0, self.wall.adhesive]  # adhesive bed on the course below
-        yaw = math.atan2(X_WOtarget.rotation().matrix()[1, 0], X_WOtarget.rotation().matrix()[0, 0])
-        X_TP = self.projector.X_TP
-        X_PT = X_TP.inverse()
-        margin = self.projector_spec.image_margin
-        standoff = self.projector_spec.standoff
-        approaches = [(0, 0, 1), (0, -0.26, 0.97), (0.26, 0, 0.97), (-0.26, 0, 0.97)]
-        rolls = [0.0, math.pi, 0.15, -0.15, math.pi + 0.15, math.pi - 0.15]
+    def _projection(self, att: _Attempt, brick: BrickSpec, frames, as_built: AsBuiltWall
+                    ) -> Project:
+        """The first projection pose (:data:`PROJECTION_APPROACHES` × :data:`PROJECTION_ROLLS`)
+        whose footprint fits the image margin, whose TCP target is reachable and free, and
+        whose rays from the lens to the footprint's corners and edge midpoints are unblocked."""
+        Q_W = frames.footprint_W
+        rolls = [-yaw_of(frames.X_WOtarget.rotation()) + dr for dr in PROJECTION_ROLLS]
+        candidates = projection_pose_candidates(
+            Q_W, self.projector, standoffs=(self.projector_spec.standoff,),
+            approach_dirs=PROJECTION_APPROACHES, rolls=rolls,
+            margin=self.projector_spec.image_margin)
         reasons: dict[str, int] = {}
         last_bodies: tuple = ()
-        edge_mid = 0.5 * (Q_W + np.roll(Q_W, -1, axis=0))
-        targets = np.vstack([Q_W, edge_mid])
-        for a in approaches:
-            for dr in rolls:
-                # P's +z points down, so a roll of -yaw about it aligns P's +x with the
-                # brick's length (the footprint's long side along the wide image axis).
-                X_WP = projection_pose(Q_W, standoff, a, -yaw + dr)
-                mgn = image_margin(self.projector, Q_W, X_WP)
-                if mgn < margin:
-                    reasons["footprint outside the image margin"] = reasons.get(
-                        "footprint outside the image margin", 0) + 1
-                    continue
-                X_WT = X_WP @ X_PT
-                try:
-                    q = self.ik(att, "projection", X_WT, self.cell.motion.clearance_margin,
-                                polish=True)
-                except _StepFailed as e:
-                    key = e.failure.reason.split(":")[0]
-                    reasons[key] = reasons.get(key, 0) + 1
-                    last_bodies = e.failure.bodies or last_bodies
-                    continue
-                origins = np.repeat(X_WP.translation()[None, :], len(targets), axis=0)
-                blocked = self.scene.ray_blockers(origins, targets, q)
-                if blocked:
-                    key = f"occluded by {blocked[0][1]}"
-                    reasons[key] = reasons.get(key, 0) + 1
-                    last_bodies = (blocked[0][1],)
-                    continue
-                self.transit(att, "to_projection", X_WT, q, as_built)
-                uv, _ = project(self.projector, Q_W, X_WP)
-                return Project(label="project", image=f"footprint_{brick.id}.png", X_WP=X_WP,
-                               footprint_W=Q_W, footprint_uv=uv,
+        targets = np.vstack([Q_W, 0.5 * (Q_W + np.roll(Q_W, -1, axis=0))])
+        for cand in candidates:
+            reason, bodies, q = self._projection_candidate(att, cand, targets)
+            if reason is None:
+                self.transit(att, "to_projection", cand.X_WT, q, as_built)
+                uv, _ = project(self.projector, Q_W, cand.X_WP)
+                return Project(label="project", image=f"footprint_{brick.id}.png",
+                               X_WP=cand.X_WP, footprint_W=Q_W, footprint_uv=uv,
                                switch_time=self.cell.process.projector_switch_time)
+            reasons[reason] = reasons.get(reason, 0) + 1
+            last_bodies = bodies or last_bodies
         summary = "; ".join(f"{k} ({n})" for k, n in sorted(reasons.items()))
         raise _StepFailed("projection", f"no projection pose: {summary}", last_bodies,
                           n_steps=len(att.steps))
+
+    def _projection_candidate(self, att: _Attempt, cand, targets: np.ndarray):
+        """``(None, (), q)`` when ``cand`` is usable, else ``(reason, bodies, None)``."""
+        if not cand.fits:
+            return "footprint outside the image margin", (), None
+        try:
+            q = self.ik(att, "projection", cand.X_WT, self.cell.motion.clearance_margin)
+        except _StepFailed as e:
+            return e.failure.reason.split(":")[0], e.failure.bodies, None
+        origins = np.repeat(cand.X_WP.translation()[None, :], len(targets), axis=0)
+        blocked = self.scene.ray_blockers(origins, targets, q)
+        if blocked:
+            return f"occluded by {blocked[0][1]}", (blocked[0][1],), None
+        return None, (), q
 
     def _cycle(self, att: _Attempt, brick: BrickSpec, X_WOpickup: RigidTransform,
                X_WOtarget: RigidTransform, as_built: AsBuiltWall,
@@ -387,29 +378,27 @@ class Planner:
         size_now = np.asarray(brick.size if size_measured is None else size_measured, float)
         scene.set_holding(None)
         scene.set_as_built(as_built, X_WOpickup)
-        X_WTgrasp = self.X_WTgrasp(X_WOpickup, att.flip)
+        frames = cycle_frames(X_WOpickup, X_WOtarget, self.X_OT, att.flip, size_now,
+                              m.approach_distance, self.wall.adhesive)
         # 1. scan the brick on the pickup platform, sensor oriented like the grasp
-        R_WS = X_WTgrasp.rotation() @ self.X_TS.rotation()
-        yaw_p = math.atan2(X_WOpickup.rotation().matrix()[1, 0],
-                           X_WOpickup.rotation().matrix()[0, 0])
+        R_WS = frames.X_WTgrasp.rotation() @ self.X_TS.rotation()
+        yaw_p = yaw_of(X_WOpickup.rotation())
         passes = scan_raster(X_WOpickup.translation(), yaw_p, brick.size[:2],
                              self.laser.working_distance, self.laser.pass_spacing,
                              self.laser.scan_margin, R_WS=R_WS, pass_angle=SCAN_PASS_ANGLE)
         self._scan_moves(att, "scan_brick", passes, as_built, "brick", brick.course)
         # 2. pre-grasp -> grasp -> grip -> lift
-        X_pre = _shift_z(X_WTgrasp, m.approach_distance)
-        q_grasp = self.ik(att, "grasp", X_WTgrasp, m.clearance_margin, polish=True)
-        self.transit(att, "pregrasp", X_pre, None, as_built)
-        self.linear(att, "grasp", X_WTgrasp, m.clearance_margin)
-        del q_grasp
+        self.ik(att, "grasp", frames.X_WTgrasp, m.clearance_margin)  # fail early
+        self.transit(att, "pregrasp", frames.X_WTpregrasp, None, as_built)
+        self.linear(att, "grasp", frames.X_WTgrasp, m.clearance_margin)
         att.steps.append(Grip(label="grip", time=self.cell.process.grip_time,
                               mass=BRICK_DENSITY * float(np.prod(brick.size))))
         scene.set_holding(size, size_now)
         att.holding = size
         lift_ignore = frozenset({frozenset({"held_brick", "pickup_platform"})})
-        self.linear(att, "lift", X_pre, m.clearance_margin, lift_ignore)
+        self.linear(att, "lift", frames.X_WTpregrasp, m.clearance_margin, lift_ignore)
         # 3. projection pose and projection, 4. operator
-        project_step = self._projection(att, brick, X_WOtarget, as_built, size_now)
+        project_step = self._projection(att, brick, frames, as_built)
         att.steps.append(project_step)
         p = self.cell.process
         att.steps.append(WaitForOperator(
@@ -417,31 +406,28 @@ class Planner:
             confirmation_time=p.operator_confirmation,
             message=f"Apply adhesive for brick {brick.id}, confirm, return to the safety zone"))
         # 5. pre-place -> place -> release -> retreat
-        X_release = self.X_WTgrasp(X_WOtarget, att.flip)
-        # Pre-place clears the neighbours' tops: one brick height + the approach distance.
-        X_preplace = _shift_z(X_release, size_now[2] + m.approach_distance)
-        self.ik(att, "place", X_release, m.place_clearance, polish=True)
-        self.transit(att, "preplace", X_preplace, None, as_built)
-        self.linear(att, "place", X_release, m.place_clearance)
+        self.ik(att, "place", frames.X_WTrelease, m.place_clearance)  # fail early
+        self.transit(att, "preplace", frames.X_WTpreplace, None, as_built)
+        self.linear(att, "place", frames.X_WTrelease, m.place_clearance)
         att.steps.append(Release(label="release", time=self.cell.process.release_time))
         placed = as_built.copy()
         placed.place(PlacedBrick(brick.id, X_WOtarget, size_now))
         scene.set_holding(None)
         att.holding = None
         scene.set_as_built(placed, None)
-        self.linear(att, "retreat", X_preplace, m.place_clearance)
+        self.linear(att, "retreat", frames.X_WTpreplace, m.place_clearance)
         # 6. course top scan after the last brick of a course
         if course_scan:
             passes = course_top_raster([(b.X_WOdesign, b.size) for b in course_scan],
                                        self.laser.working_distance, n_passes=2, margin=0.01,
-                                       R_WS=X_release.rotation() @ self.X_TS.rotation())
+                                       R_WS=frames.X_WTrelease.rotation() @ self.X_TS.rotation())
             self._scan_moves(att, "scan_course", passes, placed, "course", brick.course)
         # 7. depart straight up to the safe plane: the cycle ends clear of the wall, so the
         # next brick starts from a pose that this brick's checks already cover.
         X_end = self.tcp.X_WT(att.q)
         z_safe = self.safe_z(placed)
         if X_end.translation()[2] < z_safe - 1e-9:
-            self.linear(att, "depart", _at_z(X_end, z_safe), m.clearance_margin, zone="transit")
+            self.linear(att, "depart", at_z(X_end, z_safe), m.clearance_margin, zone="transit")
 
     def plan_brick(self, brick: BrickSpec, as_built: AsBuiltWall, q_start: np.ndarray,
                    X_WOpickup: RigidTransform, X_WOtarget: RigidTransform,

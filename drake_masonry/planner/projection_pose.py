@@ -74,28 +74,31 @@ class ProjectionCandidate(NamedTuple):
 def projection_pose_candidates(Q_W, projector: Projector, X_TP: RigidTransform | None = None,
                                standoffs: Sequence = (0.35,),
                                approach_dirs: Sequence = ((0.0, 0.0, 1.0),),
-                               n_roll: int = 8, margin: float = 0.0
+                               n_roll: int = 8, margin: float = 0.0,
+                               rolls: Sequence[float] | None = None
                                ) -> list[ProjectionCandidate]:
     """Candidate projection poses for the footprint ``Q_W`` (n, 3) [m].
 
-    Enumerates every standoff (distance [m] or (3,) offset [m]), approach direction and
-    ``n_roll`` rolls evenly spaced in [0, 2π), in that nesting order (roll fastest). Each
-    carries the TCP target ``X_WT = X_WP · X_TP⁻¹`` (``X_TP`` defaults to ``projector.X_TP``)
-    and whether the footprint fits the image with ``margin`` [fraction]. The caller picks
-    the one IK reaches; :func:`best_candidate` picks the largest margin.
+    Enumerates every standoff (distance [m] or (3,) offset [m]), approach direction and roll
+    [rad] about P's +z, in that nesting order (roll fastest): the given ``rolls``, or
+    ``n_roll`` rolls evenly spaced in [0, 2π). Each carries the TCP target
+    ``X_WT = X_WP · X_TP⁻¹`` (``X_TP`` defaults to ``projector.X_TP``) and whether the
+    footprint fits the image with ``margin`` [fraction]. The caller picks the first one IK
+    reaches (the planner) or :func:`best_candidate` the largest margin.
     """
-    if n_roll < 1:
-        raise InputError(f"n_roll: must be >= 1, got {n_roll}")
+    if rolls is None:
+        if n_roll < 1:
+            raise InputError(f"n_roll: must be >= 1, got {n_roll}")
+        rolls = [2.0 * math.pi * k / n_roll for k in range(n_roll)]
     X_TP = projector.X_TP if X_TP is None else X_TP
     X_PT = X_TP.inverse()
     out = []
     for standoff in standoffs:
         for a in approach_dirs:
-            for k in range(n_roll):
-                roll = 2.0 * math.pi * k / n_roll
-                X_WP = projection_pose(Q_W, standoff, a, roll)
+            for roll in rolls:
+                X_WP = projection_pose(Q_W, standoff, a, float(roll))
                 m = image_margin(projector, Q_W, X_WP)
-                out.append(ProjectionCandidate(X_WP, X_WP @ X_PT, roll, m >= margin, m))
+                out.append(ProjectionCandidate(X_WP, X_WP @ X_PT, float(roll), m >= margin, m))
     return out
 
 
