@@ -12,26 +12,18 @@ import math
 from typing import Annotated
 
 import numpy as np
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
-
-def _finite3(v: list[float]) -> list[float]:
-    if len(v) != 3:
-        raise ValueError(f"expected 3 numbers, got {len(v)}")
-    for x in v:
-        if not math.isfinite(x):
-            raise ValueError(f"must be finite, got {x}")
-    return [float(x) for x in v]
-
-
-Vector3 = Annotated[list[float], AfterValidator(_finite3)]
+Vector3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+"""Three finite numbers (finiteness from :class:`Schema`'s ``allow_inf_nan=False``)."""
 
 
 class Schema(BaseModel):
-    """Base of every YAML schema: unknown fields are errors, values are validated on assignment."""
+    """Base of every YAML schema: unknown fields are errors, NaN and ±inf are rejected in every
+    float (lists included), values are validated on assignment."""
 
-    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, allow_inf_nan=False)
 
 
 class PoseSpec(Schema):
@@ -72,14 +64,19 @@ def pose_error(X_a: RigidTransform, X_b: RigidTransform) -> tuple[float, float]:
     return dp, angle
 
 
-def is_finite_pose(X: RigidTransform) -> bool:
-    return bool(np.all(np.isfinite(X.GetAsMatrix4())))
+def pose_to_json(X_AB: RigidTransform) -> dict:
+    """``{"xyz": p_AB [m], "quat_wxyz": R_AB as a unit quaternion, scalar first}``."""
+    q = X_AB.rotation().ToQuaternion()
+    return {"xyz": [float(v) for v in X_AB.translation()],
+            "quat_wxyz": [float(q.w()), float(q.x()), float(q.y()), float(q.z())]}
 
 
 def yaw_of(R_WO: RotationMatrix) -> float:
+    """Rotation [rad] about world +z of a frame whose +z is (nearly) vertical."""
     m = R_WO.matrix()
     return math.atan2(m[1, 0], m[0, 0])
 
 
 def wrap_angle(a: float) -> float:
+    """``a`` [rad] wrapped into [-π, π)."""
     return (a + math.pi) % (2 * math.pi) - math.pi
