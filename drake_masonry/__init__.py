@@ -6,11 +6,27 @@ S laser sensor, O brick (origin at the centre of the brick's top face, +z up, +x
 Units: metres, radians, seconds, kilograms inside the code.
 """
 
+import site
+import sys
 from pathlib import Path
 
 __version__ = "0.1.0"
 
-#: Root of the repository's data (models/ and planning/ sit next to the package).
-REPO_ROOT = Path(__file__).resolve().parent.parent
-MODELS_DIR = REPO_ROOT / "models"
-PLANNING_DIR = REPO_ROOT / "planning"
+
+def _data_root() -> Path:
+    """Where ``models/`` and ``planning/`` are: next to the package in a source checkout (or an
+    editable install), else the data files of an installed wheel
+    (``<prefix>/share/drake_masonry``, or the user base for ``pip install --user``)."""
+    checkout = Path(__file__).resolve().parent.parent
+    candidates = [checkout, Path(sys.prefix) / "share" / "drake_masonry",
+                  Path(site.USER_BASE or "") / "share" / "drake_masonry"]
+    for root in candidates:
+        if (root / "models" / "package.xml").is_file() and (root / "planning").is_dir():
+            return root
+    return checkout
+
+
+#: Root of the data: the robot models (``models/``) and the shipped inputs (``planning/``).
+DATA_ROOT = _data_root()
+MODELS_DIR = DATA_ROOT / "models"
+PLANNING_DIR = DATA_ROOT / "planning"

@@ -335,7 +335,7 @@ class Planner:
         Q_W = frames.footprint_W
         rolls = [-yaw_of(frames.X_WOtarget.rotation()) + dr for dr in PROJECTION_ROLLS]
         candidates = projection_pose_candidates(
-            Q_W, self.projector, standoffs=(self.projector_spec.standoff,),
+            Q_W, self.projector, standoffs=(self._standoff(Q_W),),
             approach_dirs=PROJECTION_APPROACHES, rolls=rolls,
             margin=self.projector_spec.image_margin)
         reasons: dict[str, int] = {}
@@ -354,6 +354,18 @@ class Planner:
         summary = "; ".join(f"{k} ({n})" for k, n in sorted(reasons.items()))
         raise _StepFailed("projection", f"no projection pose: {summary}", last_bodies,
                           n_steps=len(att.steps))
+
+    def _standoff(self, Q_W: np.ndarray) -> float:
+        """Lens-to-footprint distance [m]: the cell's ``standoff``, or farther when the
+        footprint (long side along the image's x, short side along y) would not fit the image
+        inside its margins from there (a lintel), with 5 % headroom for tilted views."""
+        spec = self.projector_spec
+        usable = 1.0 - 2.0 * spec.image_margin
+        long_side = float(np.linalg.norm(Q_W[1] - Q_W[0]))
+        short_side = float(np.linalg.norm(Q_W[2] - Q_W[1]))
+        fit = max(long_side / (usable * 2.0 * math.tan(self.projector.fov_x / 2)),
+                  short_side / (usable * 2.0 * math.tan(self.projector.fov_y / 2)))
+        return spec.standoff if 1.05 * fit <= spec.standoff else 1.05 * fit
 
     def _projection_candidate(self, att: _Attempt, cand, targets: np.ndarray):
         """``(None, (), q)`` when ``cand`` is usable, else ``(reason, bodies, None)``."""

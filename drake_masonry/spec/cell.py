@@ -237,11 +237,16 @@ class Workcell(Schema):
             raise InputError(
                 f"{source}: field 'platform_z' = {wall.platform_z} m does not match the cell's "
                 f"construction platform top {top} m")
+        platform = self.construction_platform
         for b in wall.bricks:
             for p in b.footprint():
-                if not self.construction_platform.contains_xy(p):
-                    raise InputError(f"{source}: brick '{b.id}' is not on the construction "
-                                     "platform of the cell")
+                if not platform.contains_xy(p):
+                    c, sz = platform.X_WC.xyz, platform.size
+                    raise InputError(
+                        f"{source}: brick '{b.id}': its corner at ({p[0]:.4f}, {p[1]:.4f}) m is "
+                        f"off the cell's construction platform (centre ({c[0]:.4f}, "
+                        f"{c[1]:.4f}) m, size {sz[0]:.4f} x {sz[1]:.4f} m, yaw "
+                        f"{platform.X_WC.rpy_deg[2]:g} deg)")
 
 
 def default_cell_path(model: RobotModel = "ur10e") -> Path:

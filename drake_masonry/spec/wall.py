@@ -250,6 +250,24 @@ def validate_wall(design: WallDesign, source: str = "wall") -> None:
         if late:
             raise InputError(f"{source}: brick '{p.brick.id}' is built before brick "
                              f"'{late[0]}' that supports it (build order)")
+    _check_alignment(design, source)
+
+
+ALIGNMENT_TOL = 0.001  # [m] how close an alignment plane must come to the bricks
+
+
+def _check_alignment(design: WallDesign, source: str) -> None:
+    """Each alignment plane (face, start, end) must touch the bricks: some brick corner within
+    :data:`ALIGNMENT_TOL` of it (a plane off the wall would shift every corrected brick)."""
+    corners = np.vstack([brick_corners(b.X_WOdesign, b.size, "bottom") for b in design.bricks])
+    for name in ("face", "start", "end"):
+        plane = getattr(design.alignment, name)
+        d = float(np.min(np.abs(plane.signed_distance(corners))))
+        if d > ALIGNMENT_TOL:
+            raise InputError(
+                f"{source}: field 'alignment.{name}': the plane is {d * 1e3:.1f} mm from the "
+                f"nearest brick corner; it must touch the wall (within "
+                f"{ALIGNMENT_TOL * 1e3:.0f} mm)")
 
 
 # ------------------------------------------------------------------------------- generators

@@ -11,6 +11,9 @@ robot:
   home_deg: [0.0, 0.0, 0.0, 0.0, 60.0, 0.0]
   velocity_scale: 1.0
   acceleration_scale: 1.0
+  velocity_limits_deg: null
+  acceleration_limits_deg: null
+  jerk_limits_deg: null
 tool:
   X_FT:
     xyz: [0.0, 0.0, 0.22]
