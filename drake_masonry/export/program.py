@@ -29,8 +29,9 @@ with them, see :func:`check_exportable`), so joint and Cartesian targets are one
 
 Speeds (see ``docs/export.md``): with ``s ∈ [0, 1]`` the parameter of the joint-linear path
 ``q(s) = q_start + s Δq`` and ``G = max_s ‖dp_BT/ds‖`` [m] (dense Jacobian samples,
-:func:`drake_masonry.timing.joint_line_gain`), the TCP speed is ``‖v_BT‖ = ‖dp_BT/ds‖ ṡ ≤ G ṡ``. A controller that
-keeps the leading joint (largest ``|Δq_i|``) at or below ``v_lead`` has ``ṡ ≤ v_lead / |Δq_lead|``,
+:func:`drake_masonry.planner.timing.joint_move.joint_line_gain`), the TCP speed is
+``‖v_BT‖ = ‖dp_BT/ds‖ ṡ ≤ G ṡ``. A controller that keeps the leading joint (largest
+``|Δq_i|``) at or below ``v_lead`` has ``ṡ ≤ v_lead / |Δq_lead|``,
 so ``v_lead = 0.99 · |Δq_lead| · min(v_lim / G, ṡ_validated_max)`` keeps the TCP at or below
 ``v_lim = min(timing.max_tcp_speed, tcp_speed_max)`` and the path parameter no faster than in
 the validated timing. Controllers that take a move time instead (RAPID ``\\T``) get

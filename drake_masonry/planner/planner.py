@@ -49,6 +49,7 @@ from drake_masonry.plan import (
 from drake_masonry.planner.projection_pose import projection_pose
 from drake_masonry.planner.timing.joint_move import time_joint_move
 from drake_masonry.planner.timing.limits import JointLimits
+from drake_masonry.planner.timing.options import TimingOptions
 from drake_masonry.planner.timing.path_move import time_path
 from drake_masonry.scene.diagram import Scene
 from drake_masonry.scene.sweep import PathChecker
@@ -240,8 +241,8 @@ class Planner:
         if cached is None:
             try:
                 with self.stopwatch("timing"):
-                    timing = time_path(path, self.limits, self.tcp,
-                                       v_tcp_max=m.tcp_speed_max, v_tcp_target=v)
+                    timing = time_path(path, self.limits, self.tcp, TimingOptions(
+                        tcp_speed_max=m.tcp_speed_max, tcp_speed_target=v))
             except PlanningError as e:
                 raise _StepFailed(label, f"time parameterisation failed: {e}",
                                   n_steps=len(att.steps)) from None
@@ -268,9 +269,8 @@ class Planner:
             self._check_fail(label, chk, att)
         m = self.cell.motion
         with self.stopwatch("timing"):
-            timing = time_joint_move(att.q, q_goal, self.limits, self.tcp,
-                                     v_tcp_max=m.tcp_speed_max,
-                                     v_tcp_target=m.tcp_speed_target)
+            timing = time_joint_move(att.q, q_goal, self.limits, self.tcp, TimingOptions(
+                tcp_speed_max=m.tcp_speed_max, tcp_speed_target=m.tcp_speed_target))
         step = JointMove(label=label, q_start=path[0], q_end=path[-1],
                          X_WT_end=self.tcp.X_WT(q_goal), path_q=path, timing=timing, check=chk,
                          holding=att.holding is not None, zone=zone, category=category)
@@ -545,7 +545,8 @@ class Planner:
             "tcp_speed_target": m.tcp_speed_target,
             "transit_clearance": m.transit_clearance,
             "timing": "JointMove: Ruckig (phase-synchronised, jerk-limited); LinearMove: "
-                      "drake_masonry.timing.time_path; verified by sampling at 1 ms",
+                      "jerk-limited 1-DOF Ruckig profile of the path parameter along a C2 "
+                      "spline through the IK samples; verified by sampling at 1 ms",
         }
 
 

@@ -1,4 +1,4 @@
-"""Tests of drake_masonry.timing on a small inline 6-R arm with UR10e-like link lengths.
+"""Tests of drake_masonry.planner.timing on a small inline 6-R arm with UR10e-like link lengths.
 
 Frames: W world, T TCP (on the last joint's axis, so a pure joint-6 move leaves it still).
 Units: metres, radians, seconds.
@@ -6,6 +6,7 @@ Units: metres, radians, seconds.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -21,10 +22,17 @@ from drake_masonry.plan import Timing
 from drake_masonry.planner.timing.joint_move import (
     joint_line_deviation,
     joint_line_gain,
+    joint_line_trajectory,
     time_joint_move,
 )
-from drake_masonry.planner.timing.limits import JointLimits, PlantTcpModel
+from drake_masonry.planner.timing.limits import TCP_SPEED_CAP, JointLimits, PlantTcpModel
+from drake_masonry.planner.timing.options import TimingOptions
 from drake_masonry.planner.timing.path_move import time_path
+from drake_masonry.planner.timing.trajectories import (
+    JointLineTrajectory,
+    PathTrajectory,
+    RuckigTrajectory,
+)
 from drake_masonry.planner.timing.verify import sample_times, static_timing, verify
 from drake_masonry.spec.errors import InputError, PlanningError
 
@@ -70,6 +78,20 @@ def make_arm():
     Parser(plant).AddModelsFromString(arm_urdf(), "urdf")
     plant.Finalize()
     return plant, plant.GetFrameByName("tcp")
+
+
+_FREE_BOX = """<?xml version="1.0"?>
+<sdf version="1.7"><model name="box"><link name="box">
+  <inertial><mass>1.0</mass></inertial></link></model></sdf>"""
+
+
+def make_arm_and_free_box():
+    """(plant, frame_T, arm instance): the arm plus a free body (13 positions)."""
+    plant = MultibodyPlant(0.0)
+    arm_instance = Parser(plant).AddModelsFromString(arm_urdf(), "urdf")[0]
+    Parser(plant).AddModelsFromString(_FREE_BOX, "sdf")
+    plant.Finalize()
+    return plant, plant.GetFrameByName("tcp"), arm_instance
 
 
 def ur10e_limits() -> JointLimits:
@@ -155,7 +177,7 @@ def test_joint_move_far_is_tcp_capped(arm):
     assert dut.max_tcp_speed == pytest.approx(report.max_tcp_speed)
     # Unconstrained duration is a lower bound (analytic, per joint).
     lower = max(t_min_1dof(abs(d), v, a, j) for d, v, a, j in zip(
-        Q_B - Q_A, limits.velocity, limits.acceleration, limits.jerk))
+        Q_B - Q_A, limits.velocity, limits.acceleration, limits.jerk, strict=True))
     assert dut.duration > lower
     # Straight line in joint space, dense check at 1 ms.
     ts = sample_times(dut.duration, 1e-3)
@@ -172,7 +194,8 @@ def test_joint_move_wrist_uses_joint_limits(arm):
     assert dut.max_joint_speed_ratio >= 0.95
     t_est = t_min_1dof(2.5, limits.velocity[5], limits.acceleration[5], limits.jerk[5])
     assert t_est <= dut.duration <= 1.01 * t_est
-    assert dut.trajectory.phase_synchronised
+    assert isinstance(dut.trajectory, RuckigTrajectory)  # the 6-DOF phase-synchronised profile
+    assert dut.trajectory.traj.degrees_of_freedom == 6 and dut.method == "ruckig"
 
 
 def test_joint_move_short_multi_joint_not_capped(arm):
@@ -185,7 +208,7 @@ def test_joint_move_short_multi_joint_not_capped(arm):
     # Phase sync: the slowest joint sets the pace; the duration is the max of the analytic
     # single-joint minima within a few per cent.
     t_est = max(t_min_1dof(abs(d), v, a, j) for d, v, a, j in zip(
-        q1 - Q_A, limits.velocity, limits.acceleration, limits.jerk) if d != 0)
+        q1 - Q_A, limits.velocity, limits.acceleration, limits.jerk, strict=True) if d != 0)
     assert t_est * (1 - 1e-9) <= dut.duration <= 1.05 * t_est
 
 
@@ -193,23 +216,37 @@ def test_joint_move_scalar_fallback_matches_phase_sync(arm):
     _, _, tcp = arm
     limits = ur10e_limits()
     phase = time_joint_move(Q_A, Q_B, limits, tcp)
-    scalar = time_joint_move(Q_A, Q_B, limits, tcp, force_scalar=True)
-    assert not scalar.trajectory.phase_synchronised
+    scalar = time_joint_move(Q_A, Q_B, limits, tcp,
+                             TimingOptions(joint_synchronization="scalar"))
+    assert isinstance(phase.trajectory, RuckigTrajectory)
+    assert isinstance(scalar.trajectory, JointLineTrajectory)
+    assert scalar.trajectory.s_of_t.traj.degrees_of_freedom == 1
     assert scalar.duration == pytest.approx(phase.duration, rel=1e-3)
     ts = sample_times(scalar.duration, 1e-3)
     assert joint_line_deviation(scalar.trajectory.q(ts), Q_A, Q_B - Q_A) <= 1e-12
     assert verify(scalar, limits, tcp, 0.25).ok
 
 
+def capped(scale: float) -> tuple[JointLimits, TimingOptions]:
+    """The cap at ``scale`` × 0.25 m/s for the UR10e-like limits. The cap may not exceed
+    0.25 m/s, so 10× is asked the equivalent way: the same arm 10× slower in time (limits
+    scaled by (0.1, 0.01, 0.001), exact for rest-to-rest motions) under the 0.25 m/s cap."""
+    limits = ur10e_limits()
+    if scale > 1.0:
+        limits = limits.scaled(1.0 / scale)
+    cap = min(scale, 1.0) * TCP_SPEED_CAP
+    return limits, TimingOptions(tcp_speed_max=cap, tcp_speed_target=0.96 * cap)
+
+
 @pytest.mark.parametrize("scale", [0.1, 1.0, 10.0])
 def test_joint_move_cap_boundaries(arm, scale):
     _, _, tcp = arm
-    limits = ur10e_limits()
-    cap = 0.25 * scale
-    dut = time_joint_move(Q_A, Q_B, limits, tcp, v_tcp_max=cap, v_tcp_target=0.96 * cap)
+    limits, options = capped(scale)
+    cap = options.tcp_speed_max
+    dut = time_joint_move(Q_A, Q_B, limits, tcp, options)
     report = verify(dut, limits, tcp, cap)
     assert report.ok and report.max_tcp_speed <= cap
-    free = time_joint_move(Q_A, Q_B, limits, tcp, v_tcp_max=100.0, v_tcp_target=100.0)
+    free = joint_line_trajectory(Q_A, Q_B, limits)  # the same move without a TCP cap
     if scale < 10.0:
         # TCP-limited: the path parameter cruises at v_target / G (G = max ‖dp/ds‖), with
         # joint-limited ramps: G / v_target ≤ duration ≤ G / v_target + the free move's time.
@@ -217,7 +254,7 @@ def test_joint_move_cap_boundaries(arm, scale):
         cruise = G / (0.96 * cap)
         assert cruise <= dut.duration <= cruise + free.duration
         assert report.max_tcp_speed >= 0.9 * 0.96 * cap  # it really runs at the cap
-    else:  # 2.5 m/s is above what the joints allow here: joint-limited
+    else:  # 10× the cap is above what the joints allow here: joint-limited
         assert dut.duration == pytest.approx(free.duration, rel=1e-9)
         assert report.max_joint_speed_ratio >= 0.95
 
@@ -239,8 +276,10 @@ def test_line_move_toppra(arm, line):
     plant, frame_T, tcp = arm
     path_q, X_WT0 = line
     limits = ur10e_limits()
-    dut = time_path(path_q, limits, tcp, plant=plant, frame_T=frame_T)
-    assert dut.method == "toppra"
+    dut = time_path(path_q, limits, tcp)  # "auto" with an arm-only plant: TOPP-RA
+    assert dut.method == "toppra" and isinstance(dut.trajectory, PathTrajectory)
+    # The dense grid: TCP spacing ≤ 2 mm on the 0.3 m line (≥ 150 segments).
+    assert dut.trajectory.grid_points >= 151
     check_rest_to_rest(dut, path_q[0], path_q[-1])
     report = verify(dut, limits, tcp, 0.25)
     assert report.ok
@@ -254,43 +293,57 @@ def test_line_move_toppra(arm, line):
     assert speed[mid].min() >= 0.2
     assert dut.duration >= 0.3 / 0.25
     # The spline stays on the checked samples' polyline to well under a millimetre.
-    assert dut.trajectory.path_deviation_tcp < 1e-4  # [m]
-    assert dut.trajectory.path_deviation_q < 1e-3  # [rad]
+    assert dut.trajectory.path.deviation_tcp < 1e-4  # [m]
+    assert dut.trajectory.path.deviation_q < 1e-3  # [rad]
     # And the TCP stays on the straight line.
     d = p - X_WT0.translation()
     u = (p[-1] - p[0]) / np.linalg.norm(p[-1] - p[0])
     assert np.linalg.norm(d - np.outer(d @ u, u), axis=1).max() < 1e-4
 
 
-def test_line_move_toppra_from_plant_only(arm, line):
-    plant, frame_T, _ = arm
+def test_line_method_auto_runs_toppra_only_for_an_arm_only_plant(arm, line):
+    """"auto": TOPP-RA for a PlantTcpModel whose plant has exactly the 6 joints; Ruckig for
+    any other TCP model (an analytic FK as the planner's, or a plant with a free body)."""
+    plant, frame_T, tcp = arm
     path_q, _ = line
     limits = ur10e_limits()
-    dut = time_path(path_q, limits, plant=plant, frame_T=frame_T)
-    assert dut.method == "toppra" and dut.max_tcp_speed <= 0.25
+    assert time_path(path_q, limits, tcp).method == "toppra"
+    analytic = time_path(path_q, limits, tcp.p_WT)  # the same FK as a plain callable
+    assert analytic.method == "ruckig" and analytic.trajectory.grid_points == 0
+    assert analytic.max_tcp_speed <= 0.25
+    plant13, frame13, arm_instance = make_arm_and_free_box()
+    assert plant13.num_positions() == 13
+    tcp13 = PlantTcpModel(plant13, frame13, model_instance=arm_instance)
+    with_box = time_path(path_q, limits, tcp13)
+    assert with_box.method == "ruckig"
+    assert with_box.duration == pytest.approx(analytic.duration, rel=1e-9)
+    with pytest.raises(InputError, match="'toppra' needs tcp = a PlantTcpModel of an arm-only"):
+        time_path(path_q, limits, tcp13, TimingOptions(line_method="toppra"))
+    with pytest.raises(InputError, match="'toppra' needs tcp = a PlantTcpModel"):
+        time_path(path_q, limits, tcp.p_WT, TimingOptions(line_method="toppra"))
 
 
 def test_line_move_fallback(arm, line):
     plant, frame_T, tcp = arm
     path_q, _ = line
     limits = ur10e_limits()
-    dut = time_path(path_q, limits, tcp, method="ruckig")
+    dut = time_path(path_q, limits, tcp, TimingOptions(line_method="ruckig"))
     assert dut.method == "ruckig"
     check_rest_to_rest(dut, path_q[0], path_q[-1])
     report = verify(dut, limits, tcp, 0.25)
     assert report.ok and 0.2 <= report.max_tcp_speed <= 0.25
-    toppra = time_path(path_q, limits, tcp, plant=plant, frame_T=frame_T)
+    toppra = time_path(path_q, limits, tcp, TimingOptions(line_method="toppra"))
     assert toppra.duration <= dut.duration * 1.01
 
 
 @pytest.mark.parametrize("scale", [0.1, 1.0, 10.0])
 def test_line_move_cap_boundaries(arm, line, scale):
-    plant, frame_T, tcp = arm
+    _, _, tcp = arm
     path_q, _ = line
-    limits = ur10e_limits()
-    cap = 0.25 * scale
-    dut = time_path(path_q, limits, tcp, plant=plant, frame_T=frame_T, v_tcp_max=cap,
-                        v_tcp_target=0.96 * cap)
+    limits, options = capped(scale)
+    cap = options.tcp_speed_max
+    dut = time_path(path_q, limits, tcp, options)
+    assert dut.method == "toppra"
     report = verify(dut, limits, tcp, cap)
     assert report.ok and report.max_tcp_speed <= cap
     if scale <= 1.0:  # TCP-limited: near 0.3 m / target plus the ramps
@@ -304,7 +357,10 @@ def test_static_timing():
     dut = static_timing(Q_A, 0.5)
     assert dut.method == "static" and dut.duration == 0.5 and dut.max_tcp_speed == 0.0
     np.testing.assert_array_equal(dut.q, np.tile(Q_A, (len(dut.t), 1)))
-    assert dut.t[-1] == 0.5
+    assert dut.t[-1] == 0.5 and len(dut.t) == 51  # every 10 ms
+    coarse = static_timing(Q_A, 0.5, TimingOptions(store_dt=0.1, verify_dt=2e-3))
+    np.testing.assert_allclose(coarse.t, [0.0, 0.1, 0.2, 0.3, 0.4, 0.5], atol=1e-12)
+    assert coarse.verify_dt == 2e-3
 
 
 def test_zero_length_move(arm):
@@ -330,12 +386,73 @@ def test_bad_input(arm):
     path[3, 1] = np.nan
     with pytest.raises(InputError, match="sample 3 contains NaN"):
         time_path(path, limits, tcp)
-    with pytest.raises(InputError, match="v_tcp_target"):
-        time_joint_move(Q_A, Q_B, limits, tcp, v_tcp_max=0.25, v_tcp_target=0.3)
     with pytest.raises(InputError, match="JointLimits.velocity"):
         JointLimits(LOWER, UPPER, np.zeros(6), np.ones(6), np.ones(6))
-    with pytest.raises(InputError, match="give tcp"):
-        time_path(path[:3], limits)
+    with pytest.raises(InputError, match="tcp: expected an object with p_WT"):
+        time_path(path[:3], limits, "tcp")
+
+
+def test_timing_options_defaults_and_frozen():
+    dut = TimingOptions()
+    assert TCP_SPEED_CAP == 0.25  # [m/s] ISO 10218-1 reduced speed
+    assert dut.tcp_speed_max == TCP_SPEED_CAP and dut.tcp_speed_target == 0.24
+    assert dut.verify_dt == 1e-3 and dut.store_dt == 0.01
+    assert dut.line_method == "auto" and dut.joint_synchronization == "phase"
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        dut.tcp_speed_max = 0.3
+    # Lowering the cap is allowed at every scale; the cap itself is the ceiling.
+    for cap in (0.1 * TCP_SPEED_CAP, TCP_SPEED_CAP):
+        assert TimingOptions(tcp_speed_max=cap, tcp_speed_target=cap).tcp_speed_max == cap
+
+
+@pytest.mark.parametrize(("fields", "match"), [
+    ({"tcp_speed_max": 0.2500001}, r"tcp_speed_max: 0.2500001 m/s is not in \(0, 0.25\] m/s; "
+                                    r"the TCP speed cap \(ISO 10218-1 reduced speed\) may be "
+                                    "lowered, never raised"),
+    ({"tcp_speed_max": 2.5}, "may be lowered, never raised"),
+    ({"tcp_speed_max": 0.0}, r"tcp_speed_max: 0.0 m/s is not in \(0, 0.25\]"),
+    ({"tcp_speed_target": 0.3}, r"tcp_speed_target: 0.3 m/s is not in \(0, tcp_speed_max = "
+                                r"0.25\] m/s"),
+    ({"tcp_speed_max": 0.1, "tcp_speed_target": 0.12}, "tcp_speed_target: 0.12 m/s"),
+    ({"tcp_speed_target": -0.1}, "tcp_speed_target: -0.1 m/s is not in"),
+    ({"verify_dt": 0.0}, "TimingOptions.verify_dt: must be > 0, got 0.0"),
+    ({"verify_dt": -1e-3}, "TimingOptions.verify_dt: must be > 0"),
+    ({"store_dt": 0.0}, "TimingOptions.store_dt: must be > 0"),
+    ({"grid_spacing_tcp": -2e-3}, "TimingOptions.grid_spacing_tcp: must be > 0"),
+    ({"tcp_speed_max": math.nan}, "TimingOptions.tcp_speed_max: must be finite, got nan"),
+    ({"tcp_speed_target": math.nan}, "TimingOptions.tcp_speed_target: must be finite"),
+    ({"verify_dt": math.nan}, "TimingOptions.verify_dt: must be finite, got nan"),
+    ({"store_dt": math.inf}, "TimingOptions.store_dt: must be finite, got inf"),
+    ({"tcp_speed_max": "0.25"}, "TimingOptions.tcp_speed_max: expected a number, got '0.25'"),
+    ({"max_iterations": 0}, "TimingOptions.max_iterations: must be an integer >= 1, got 0"),
+    ({"min_grid_segments": 2.5}, "TimingOptions.min_grid_segments: must be an integer >= 1"),
+    ({"line_method": "fast"}, "TimingOptions.line_method: must be one of auto|toppra|ruckig, "
+                              "got 'fast'"),
+    ({"joint_synchronization": "time"}, "TimingOptions.joint_synchronization: must be one of "
+                                        "phase|scalar"),
+])
+def test_timing_options_reject_bad_values(fields, match):
+    with pytest.raises(InputError, match=match):
+        TimingOptions(**fields)
+
+
+def test_path_trajectory_scaling_is_exact_and_keeps_the_path(arm, line):
+    """``PathTrajectory.scaled(k)``: q(t) of the scaled one is q(k t) of the original,
+    velocities ·k, accelerations ·k², the same SplinePath (and its deviations)."""
+    _, _, tcp = arm
+    path_q, _ = line
+    base = time_path(path_q, ur10e_limits(), tcp, TimingOptions(line_method="ruckig"))
+    traj = base.trajectory
+    slow = traj.scaled(0.5)
+    assert slow.path is traj.path and slow.method == "ruckig"
+    assert slow.duration == pytest.approx(2.0 * traj.duration, rel=1e-12)
+    t = np.linspace(0.0, traj.duration, 57)
+    q, qd, qdd = traj.evaluate(t)
+    q2, qd2, qdd2 = slow.evaluate(2.0 * t)
+    np.testing.assert_allclose(q2, q, atol=1e-12)
+    np.testing.assert_allclose(qd2, 0.5 * qd, atol=1e-12)
+    np.testing.assert_allclose(qdd2, 0.25 * qdd, atol=1e-12)
+    assert slow.scaled(2.0).duration == pytest.approx(traj.duration, rel=1e-12)
 
 
 def test_path_leaving_position_limits_is_a_planning_error(arm):
@@ -349,7 +466,7 @@ def test_path_leaving_position_limits_is_a_planning_error(arm):
     path[:, 4] = Q_A[4] + np.linspace(0.0, 0.3, 7)
     path[:, 5] = Q_A[5] + np.array([0, 0.2, 1, 1, 1, 0.2, 0.0])
     with pytest.raises(PlanningError, match="position limits"):
-        time_path(path, tight, tcp, method="ruckig")
+        time_path(path, tight, tcp, TimingOptions(line_method="ruckig"))
 
 
 def test_fallback_profile_samples_scale_with_the_path(arm, line, monkeypatch):
@@ -359,9 +476,10 @@ def test_fallback_profile_samples_scale_with_the_path(arm, line, monkeypatch):
     _, _, tcp = arm
     path_q, _ = line
     limits = ur10e_limits()
-    dut = time_path(path_q, limits, tcp, method="ruckig")
+    ruckig = TimingOptions(line_method="ruckig")
+    dut = time_path(path_q, limits, tcp, ruckig)
     monkeypatch.setattr(path_move, "ARC_SAMPLES_PER_SEGMENT", 10_000)  # capped at 2001 samples
-    dense = time_path(path_q, limits, tcp, method="ruckig")
+    dense = time_path(path_q, limits, tcp, ruckig)
     assert dut.duration == pytest.approx(dense.duration, rel=1e-2)
     report = verify(dut, limits, tcp, 0.25, dt=1e-3)
     assert report.ok and report.n_samples >= dut.duration / 1e-3

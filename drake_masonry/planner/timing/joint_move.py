@@ -1,7 +1,14 @@
-"""Timing of joint moves (MoveAbsJ/movej): phase-synchronised, jerk-limited Ruckig profiles
-whose path parameter cruises at the TCP cap.
+"""Timing of joint moves (JointMove, MoveAbsJ/movej): phase-synchronised, jerk-limited Ruckig
+profiles whose path parameter cruises at the TCP target speed.
 
-Units: s, rad, m/s.
+What runs (:func:`time_joint_move`): Ruckig with phase synchronisation, so the joints move
+on the joint-space straight line ``q0 → q1`` (the line that was collision-checked); where
+Ruckig cannot keep that line, or ``TimingOptions.joint_synchronization == "scalar"``, a 1-DOF
+Ruckig profile of the path parameter ``s`` with ``q = q0 + s (q1 − q0)``. Ruckig limits joint
+space only: the TCP cap is enforced around it (cruise limits, then exact time scaling) and
+verified by sampling.
+
+Frames: W world, T TCP. Units: s, rad, m, m/s.
 """
 
 from __future__ import annotations
@@ -12,9 +19,16 @@ import numpy as np
 import ruckig
 
 from drake_masonry.plan import Timing
-from drake_masonry.planner.timing.limits import NDOF, JointLimits, as_tcp_model, check_caps, check_q
-from drake_masonry.planner.timing.trajectories import RuckigTrajectory, ruckig_1dof
+from drake_masonry.planner.timing.limits import NDOF, JointLimits, TcpModel, as_tcp_model, check_q
+from drake_masonry.planner.timing.options import TimingOptions
+from drake_masonry.planner.timing.trajectories import (
+    JointLineTrajectory,
+    JointTrajectory,
+    RuckigTrajectory,
+    ruckig_1dof,
+)
 from drake_masonry.planner.timing.verify import (
+    VerifyReport,
     make_timing,
     sample_times,
     static_timing,
@@ -22,14 +36,118 @@ from drake_masonry.planner.timing.verify import (
 )
 from drake_masonry.spec.errors import PlanningError
 
+COARSE_DT = 0.01  # [s] sampling period of the TCP-cap scaling iterations
 
-def joint_line_deviation(q: np.ndarray, q0: np.ndarray, dq: np.ndarray) -> float:
-    """Max distance [rad] of samples ``q`` ``(n, 6)`` from the segment ``q0 → q0 + dq``."""
-    s = np.clip((q - q0) @ dq / (dq @ dq), 0.0, 1.0)
-    return float(np.abs(q - q0 - s[:, None] * dq).max())
+
+def time_joint_move(q0: np.ndarray, q1: np.ndarray, limits: JointLimits, tcp,
+                    options: TimingOptions | None = None) -> Timing:
+    """Times the joint-space straight line ``q0 → q1`` (``(6,)`` [rad] each), rest to rest;
+    returns its verified :class:`~drake_masonry.plan.Timing`, whose ``trajectory`` is a
+    :class:`RuckigTrajectory` (phase-synchronised) or a :class:`JointLineTrajectory`.
+
+    Ruckig with phase synchronisation under ``limits`` (velocity, acceleration, jerk); if the
+    sampled path leaves the segment by more than 1e-9 rad (Ruckig falls back to time
+    synchronisation silently when phase synchronisation is impossible) or
+    ``options.joint_synchronization == "scalar"``, a 1-DOF profile of the path parameter is
+    used instead (exactly linear). If that move is faster than ``options.tcp_speed_target``
+    [m/s] at the TCP, the joint velocity limits are lowered to ``|Δq_i| · v_target / G``
+    (``G`` = :func:`joint_line_gain`, so the path parameter cruises at the TCP target while
+    accelerations and jerks stay at the joint limits) and the move recomputed. Then, while
+    the max sampled TCP speed still exceeds the target, the limits are scaled by (k, k², k³)
+    with ``k = v_target / measured`` (exact time scaling of a rest-to-rest move) and the move
+    recomputed.
+
+    ``tcp``: a :class:`TcpModel` or a callable ``(n, 6) -> (n, 3)`` [m]. Raises
+    :class:`InputError` on bad input, :class:`PlanningError` if the result does not verify
+    (TCP speed ≤ ``options.tcp_speed_max``, joint limits held).
+    """
+    options = options or TimingOptions()
+    q0 = check_q(q0, "q0", limits)
+    q1 = check_q(q1, "q1", limits)
+    tcp = as_tcp_model(tcp)
+    if np.array_equal(q0, q1):
+        return static_timing(q0, 0.0, options)
+    scalar = options.joint_synchronization == "scalar"
+    lim = limits
+    traj = joint_line_trajectory(q0, q1, lim, scalar)
+    v_target = options.tcp_speed_target
+    if _max_tcp_speed(traj, limits, tcp, options) > v_target:
+        # Too fast for the TCP cap: cruise the path parameter at v_target / G instead.
+        lim = _cap_path_speed(q0, q1, limits, tcp, v_target)
+        traj = joint_line_trajectory(q0, q1, lim, scalar)
+    traj, report = _scale_to_target(traj, lim, q0, q1, limits, tcp, options)
+    if not report.ok:
+        raise PlanningError(f"time_joint_move: the timed move does not verify: {report}")
+    return make_timing(traj, report, options)
+
+
+def _coarse_dt(traj: JointTrajectory, options: TimingOptions) -> float:
+    return max(options.verify_dt, min(COARSE_DT, traj.duration / 50.0))
+
+
+def _max_tcp_speed(traj: JointTrajectory, limits: JointLimits, tcp: TcpModel,
+                   options: TimingOptions) -> float:
+    """Max ‖v_WT‖ [m/s] of ``traj`` sampled at the coarse period."""
+    report = verify_trajectory(traj, limits, tcp, options.tcp_speed_max,
+                               _coarse_dt(traj, options))
+    return report.max_tcp_speed
+
+
+def _scale_to_target(traj: JointTrajectory, lim: JointLimits, q0, q1, limits: JointLimits,
+                     tcp: TcpModel, options: TimingOptions
+                     ) -> tuple[JointTrajectory, VerifyReport]:
+    """Recomputes the move under limits scaled by (k, k², k³) until its sampled TCP speed is
+    at most the target; returns it with its report at ``options.verify_dt``.
+
+    The scaling iterations sample at a coarse period (the gap between target and cap absorbs
+    the coarse sampling); the result is then verified at ``verify_dt`` and, should it still
+    exceed the target, scaled again on the fine samples. ``lim``: the limits ``traj`` was
+    computed with; ``limits``: the joint limits it is verified against.
+    """
+    scalar = options.joint_synchronization == "scalar"
+    v_target, verify_dt = options.tcp_speed_target, options.verify_dt
+    dt = _coarse_dt(traj, options)
+    report = None
+    for _ in range(options.max_iterations):
+        report = verify_trajectory(traj, limits, tcp, options.tcp_speed_max, dt)
+        if not report.finite:
+            raise PlanningError("time_joint_move: non-finite samples in the trajectory")
+        if report.max_tcp_speed <= v_target:
+            if dt == verify_dt:
+                break
+            dt = verify_dt
+            continue
+        # Exact time scaling; the small margin absorbs the sampling phase of the new grid.
+        lim = lim.scaled(v_target / report.max_tcp_speed * (1.0 - 1e-4))
+        traj = joint_line_trajectory(q0, q1, lim, scalar)
+    if report is None or dt != verify_dt or report.max_tcp_speed > v_target:
+        report = verify_trajectory(traj, limits, tcp, options.tcp_speed_max, verify_dt)
+    return traj, report
+
+
+def joint_line_trajectory(q0: np.ndarray, q1: np.ndarray, limits: JointLimits,
+                          scalar: bool = False) -> RuckigTrajectory | JointLineTrajectory:
+    """Time-optimal (for ``limits``, no TCP cap) rest-to-rest straight line ``q0 → q1``
+    (``(6,)`` [rad]) in joint space: phase-synchronised Ruckig where it stays on the line
+    within 1e-9 rad at 1 ms samples, else (or if ``scalar``) the 1-DOF profile of ``s``."""
+    dq = q1 - q0
+    if not scalar:
+        traj = _ruckig_phase(q0, q1, limits)
+        if traj is not None:
+            rt = RuckigTrajectory(traj, limits)
+            if joint_line_deviation(rt.q(sample_times(rt.duration, 1e-3)), q0, dq) <= 1e-9:
+                return rt
+    # Scalar path s ∈ [0, 1]: q = q0 + s dq, limits of s = min_i limit_i / |dq_i|.
+    moving = np.abs(dq) > 0.0
+    ad = np.abs(dq[moving])
+    traj = ruckig_1dof(1.0, float((limits.velocity[moving] / ad).min()),
+                       float((limits.acceleration[moving] / ad).min()),
+                       float((limits.jerk[moving] / ad).min()))
+    return JointLineTrajectory(RuckigTrajectory(traj, limits), q0, dq)
 
 
 def _ruckig_phase(q0, q1, limits: JointLimits) -> ruckig.Trajectory | None:
+    """Ruckig's phase-synchronised rest-to-rest 6-DOF move, or ``None`` if it fails."""
     inp = ruckig.InputParameter(NDOF)
     inp.current_position = q0.tolist()
     inp.current_velocity = [0.0] * NDOF
@@ -49,94 +167,10 @@ def _ruckig_phase(q0, q1, limits: JointLimits) -> ruckig.Trajectory | None:
     return traj if result in (ruckig.Result.Working, ruckig.Result.Finished) else None
 
 
-
-
-def _joint_line_trajectory(q0, q1, limits: JointLimits, force_scalar: bool = False
-                           ) -> RuckigTrajectory:
-    """Time-optimal (for the limits) rest-to-rest straight line in joint space."""
-    dq = q1 - q0
-    if not force_scalar:
-        traj = _ruckig_phase(q0, q1, limits)
-        if traj is not None:
-            rt = RuckigTrajectory(traj, limits)
-            ts = sample_times(rt.duration, 1e-3)
-            if joint_line_deviation(rt.q(ts), q0, dq) <= 1e-9:
-                rt.phase_synchronised = True
-                return rt
-    # Scalar path s ∈ [0, 1]: q = q0 + s dq, limits of s = min_i limit_i / |dq_i|.
-    moving = np.abs(dq) > 0.0
-    ad = np.abs(dq[moving])
-    traj = ruckig_1dof(1.0, float((limits.velocity[moving] / ad).min()),
-                        float((limits.acceleration[moving] / ad).min()),
-                        float((limits.jerk[moving] / ad).min()))
-    rt = RuckigTrajectory(traj, limits, q0=q0, dq=dq)
-    rt.phase_synchronised = False
-    return rt
-
-
-COARSE_DT = 0.01  # [s] sampling period of the TCP-cap scaling iterations
-
-
-def time_joint_move(q0: np.ndarray, q1: np.ndarray, limits: JointLimits, tcp,
-                    v_tcp_max: float = 0.25, v_tcp_target: float = 0.24,
-                    verify_dt: float = 1e-3, store_dt: float = 0.01,
-                    max_iterations: int = 8, force_scalar: bool = False) -> Timing:
-    """Times the joint-space straight line ``q0 → q1`` (``(6,)`` [rad] each), rest to rest.
-
-    Ruckig with phase synchronisation under ``limits`` (velocity, acceleration, jerk); if the
-    sampled path leaves the segment by more than 1e-9 rad (Ruckig falls back to time
-    synchronisation silently when phase synchronisation is impossible) or ``force_scalar``,
-    a 1-DOF profile of the path parameter is used instead (exactly linear). If that move
-    is faster than ``v_tcp_target`` [m/s] at the TCP, the joint velocity limits are lowered
-    to ``|Δq_i| · v_tcp_target / G`` (``G`` = :func:`joint_line_gain`, so the path parameter
-    cruises at the TCP cap while accelerations and jerks stay at the joint limits) and the
-    move recomputed. Then, while the max sampled TCP speed still exceeds the target, the
-    limits are scaled by (k, k², k³) with ``k = v_tcp_target / measured`` (exact time
-    scaling of a rest-to-rest move) and the move recomputed.
-
-    ``tcp``: a :class:`TcpModel` or a callable ``(n, 6) -> (n, 3)`` [m].
-    ``verify_dt`` [s]: verification sampling period; ``store_dt`` [s]: period of the samples
-    stored in the returned :class:`~drake_masonry.plan.Timing` (plus the exact end point).
-    Raises :class:`InputError` on bad input, :class:`PlanningError` if the result does not
-    verify (TCP speed ≤ ``v_tcp_max``, joint limits held).
-    """
-    q0 = check_q(q0, "q0", limits)
-    q1 = check_q(q1, "q1", limits)
-    check_caps(v_tcp_max, v_tcp_target)
-    tcp = as_tcp_model(tcp)
-    if np.array_equal(q0, q1):
-        return static_timing(q0, 0.0, store_dt, verify_dt)
-    lim = limits
-    traj = _joint_line_trajectory(q0, q1, lim, force_scalar)
-    coarse_dt = max(verify_dt, min(COARSE_DT, traj.duration / 50.0))
-    if verify_trajectory(traj, limits, tcp, v_tcp_max, coarse_dt).max_tcp_speed > v_tcp_target:
-        # Too fast for the TCP cap: cruise the path parameter at v_tcp_target / G instead.
-        lim = _cap_path_speed(q0, q1, limits, tcp, v_tcp_target)
-        traj = _joint_line_trajectory(q0, q1, lim, force_scalar)
-    # The scaling iterations sample at a coarse period (the gap between v_tcp_target and
-    # v_tcp_max absorbs the coarse sampling); the result is then verified at verify_dt and,
-    # should it still exceed the target, scaled again on the fine samples.
-    coarse_dt = max(verify_dt, min(COARSE_DT, traj.duration / 50.0))
-    dt = coarse_dt
-    report = None
-    for _ in range(max_iterations):
-        report = verify_trajectory(traj, limits, tcp, v_tcp_max, dt)
-        if not report.finite:
-            raise PlanningError("time_joint_move: non-finite samples in the trajectory")
-        if report.max_tcp_speed <= v_tcp_target:
-            if dt == verify_dt:
-                break
-            dt = verify_dt
-            continue
-        # Exact time scaling; the small margin absorbs the sampling phase of the new grid.
-        k = v_tcp_target / report.max_tcp_speed * (1.0 - 1e-4)
-        lim = lim.scaled(k)
-        traj = _joint_line_trajectory(q0, q1, lim, force_scalar)
-    if report is None or dt != verify_dt or report.max_tcp_speed > v_tcp_target:
-        report = verify_trajectory(traj, limits, tcp, v_tcp_max, verify_dt)
-    if not report.ok:
-        raise PlanningError(f"time_joint_move: the timed move does not verify: {report}")
-    return make_timing("ruckig", traj, report, store_dt, verify_dt)
+def joint_line_deviation(q: np.ndarray, q0: np.ndarray, dq: np.ndarray) -> float:
+    """Max distance [rad] of samples ``q`` ``(n, 6)`` from the segment ``q0 → q0 + dq``."""
+    s = np.clip((q - q0) @ dq / (dq @ dq), 0.0, 1.0)
+    return float(np.abs(q - q0 - s[:, None] * dq).max())
 
 
 def joint_line_gain(q0: np.ndarray, q1: np.ndarray, tcp, step: float = 0.005,
@@ -157,7 +191,7 @@ def joint_line_gain(q0: np.ndarray, q1: np.ndarray, tcp, step: float = 0.005,
 
 
 def _cap_path_speed(q0, q1, limits: JointLimits, tcp, v_tcp_target: float) -> JointLimits:
-    """Limits whose velocities keep the path speed ``ṡ ≤ v_tcp_target / G``.
+    """Limits whose velocities keep the path speed ``ṡ ≤ v_tcp_target / G`` [1/s].
 
     With phase synchronisation every joint moves as ``q_i = q0_i + s(t) Δq_i``, so joint
     velocity limits ``|Δq_i| · ṡ_max`` bound ``ṡ`` and hence ``‖v_WT‖ = ‖dp/ds‖ ṡ ≤ G ṡ_max``:
@@ -174,5 +208,3 @@ def _cap_path_speed(q0, q1, limits: JointLimits, tcp, v_tcp_target: float) -> Jo
     vel[moving] = np.minimum(vel[moving], dq[moving] * sd_max)
     return JointLimits(limits.lower.copy(), limits.upper.copy(), vel,
                        limits.acceleration.copy(), limits.jerk.copy())
-
-

@@ -1,6 +1,6 @@
-"""Joint limits and the TCP-speed models the timing functions verify against.
+"""Joint limits, the TCP speed cap and the TCP models the timing functions verify against.
 
-Units: rad, rad/s, rad/s², rad/s³, m/s.
+Frames: W world, T TCP. Units: rad, rad/s, rad/s², rad/s³, m, m/s.
 """
 
 from __future__ import annotations
@@ -14,6 +14,9 @@ from drake_masonry.spec.errors import InputError
 
 NDOF = 6
 
+#: The TCP speed ceiling [m/s]: ISO 10218-1 "reduced speed" (250 mm/s). Timing options may
+#: lower it, never raise it.
+TCP_SPEED_CAP = 0.25
 
 RATIO_TOL = 1e-6  # relative slack on joint velocity/acceleration limits (rounding only)
 
@@ -98,6 +101,12 @@ class PlantTcpModel:
             out[i] = frame.CalcPoseInWorld(ctx).translation()
         return out
 
+    @property
+    def arm_only(self) -> bool:
+        """True if the plant's positions are exactly the 6 joints (the arm and welded tool,
+        no free bodies): what Drake's ``Toppra`` needs to time a path of ``q``."""
+        return self.plant.num_positions() == NDOF
+
 
 def as_tcp_model(tcp) -> TcpModel:
     """``tcp`` as a :class:`TcpModel`: objects with ``p_WT`` pass through, callables are
@@ -110,6 +119,8 @@ def as_tcp_model(tcp) -> TcpModel:
 
 
 def check_q(q, name: str, limits: JointLimits | None = None) -> np.ndarray:
+    """``q`` as a finite ``(6,)`` float array [rad], within ``limits`` (1e-9 rad slack) if
+    given; raises :class:`InputError` naming ``name`` and the joint otherwise."""
     a = np.asarray(q, dtype=float)
     if a.shape != (NDOF,):
         raise InputError(f"{name}: expected shape (6,), got {a.shape}")
@@ -121,11 +132,3 @@ def check_q(q, name: str, limits: JointLimits | None = None) -> np.ndarray:
             raise InputError(f"{name}: joint {bad[0] + 1} = {a[bad[0]]:.6f} rad is outside "
                              f"[{limits.lower[bad[0]]:.6f}, {limits.upper[bad[0]]:.6f}]")
     return a
-
-
-def check_caps(v_tcp_max: float, v_tcp_target: float) -> None:
-    if not (np.isfinite(v_tcp_max) and v_tcp_max > 0.0):
-        raise InputError(f"v_tcp_max must be finite and > 0 [m/s], got {v_tcp_max}")
-    if not (np.isfinite(v_tcp_target) and 0.0 < v_tcp_target <= v_tcp_max):
-        raise InputError(f"v_tcp_target must be in (0, v_tcp_max={v_tcp_max}] [m/s], "
-                         f"got {v_tcp_target}")

@@ -1,7 +1,22 @@
-"""Timing of straight TCP lines (MoveL/movel): a jerk-limited Ruckig profile of the path
-parameter along a C2 spline through the IK samples, or TOPP-RA with an arm-only plant.
+"""Timing of straight TCP lines (LinearMove, MoveL/movel) along a C2 spline through the IK
+samples: a jerk-limited Ruckig profile of the path parameter, or Drake TOPP-RA for a TCP
+model that is an arm-only Drake plant.
 
-Units: s, rad, m, m/s.
+What runs when (:func:`time_path`, ``TimingOptions.line_method``):
+
+- ``"ruckig"``, and ``"auto"`` with any TCP model but an arm-only :class:`PlantTcpModel` —
+  e.g. the planner's analytic ``kinematics.CellTcp``, so every LinearMove of a plan is timed
+  this way: a 1-DOF jerk-limited Ruckig profile of ``s`` whose velocity, acceleration and
+  jerk limits follow from the spline's derivative bounds and the TCP target speed.
+- ``"toppra"``, and ``"auto"`` with a :class:`PlantTcpModel` whose plant has exactly the 6
+  joint positions: Drake ``Toppra`` with the joint velocity and acceleration limits
+  (``ToppraDiscretization.kInterpolation``) and ``AddFrameTranslationalSpeedLimit`` at the
+  TCP target speed, on a dense grid (TCP spacing ≤ ``grid_spacing_tcp``). It does not limit
+  jerk. "auto" falls back to Ruckig if TOPP-RA finds no parameterisation.
+
+Either way the result is verified by sampling and time-scaled until it passes.
+
+Frames: W world, T TCP. Units: s, rad, m, m/s.
 """
 
 from __future__ import annotations
@@ -23,132 +38,62 @@ from drake_masonry.planner.timing.limits import (
     PlantTcpModel,
     TcpModel,
     as_tcp_model,
-    check_caps,
     check_q,
 )
+from drake_masonry.planner.timing.options import TimingOptions
+from drake_masonry.planner.timing.path import SplinePath, spline_path
 from drake_masonry.planner.timing.trajectories import (
     PathTrajectory,
+    PolynomialTrajectory,
     RuckigTrajectory,
-    TimeScaledTrajectory,
     ruckig_1dof,
 )
-from drake_masonry.planner.timing.verify import make_timing, static_timing, verify_trajectory
+from drake_masonry.planner.timing.verify import (
+    VerifyReport,
+    make_timing,
+    static_timing,
+    verify_trajectory,
+)
 from drake_masonry.spec.errors import InputError, PlanningError
 
 
-def spline_path(path_q: np.ndarray) -> tuple[PiecewisePolynomial, np.ndarray]:
-    """C2 cubic spline (not-a-knot ends) through the samples, over ``s ∈ [0, 1]`` proportional
-    to the cumulative joint-space chord length. Returns the path and the breaks ``(k,)``."""
-    chord = np.linalg.norm(np.diff(path_q, axis=0), axis=1)
-    s = np.concatenate(([0.0], np.cumsum(chord))) / chord.sum()
-    if len(path_q) == 2:
-        return PiecewisePolynomial.FirstOrderHold(s, path_q.T), s
-    return PiecewisePolynomial.CubicWithContinuousSecondDerivatives(s, path_q.T, False), s
-
-
-def path_deviation(path: PiecewisePolynomial, breaks: np.ndarray, path_q: np.ndarray,
-                    tcp: TcpModel, n_per_seg: int = 4) -> tuple[float, float]:
-    """Max deviation of the spline from the sample polyline: in joint space [rad] (against
-    linear interpolation of the samples) and of the TCP [m] (distance from the chord between
-    the TCP positions of the two adjacent samples)."""
-    u = (np.arange(1, n_per_seg) / n_per_seg)[None, :]  # interior fractions of a segment
-    s = (breaks[:-1, None] + u * np.diff(breaks)[:, None]).reshape(-1)
-    seg = np.repeat(np.arange(len(breaks) - 1), n_per_seg - 1)
-    uu = np.tile(u[0], len(breaks) - 1)
-    q_spline = path.vector_values(s).T
-    q_lin = path_q[seg] + uu[:, None] * (path_q[seg + 1] - path_q[seg])
-    dev_q = float(np.abs(q_spline - q_lin).max())
-    p_samples = tcp.p_WT(path_q)
-    p = tcp.p_WT(q_spline)
-    a, b = p_samples[seg], p_samples[seg + 1]
-    ab = b - a
-    L2 = np.maximum((ab * ab).sum(axis=1), 1e-300)
-    w = np.clip(((p - a) * ab).sum(axis=1) / L2, 0.0, 1.0)
-    dev_tcp = float(np.linalg.norm(p - a - w[:, None] * ab, axis=1).max())
-    return dev_q, dev_tcp
-
-
-def toppra_trajectory(path, limits: JointLimits, plant, frame_T, v_tcp_target: float,
-            grid: np.ndarray) -> PiecewisePolynomial | None:
-    toppra = Toppra(path, plant, grid)
-    toppra.AddJointVelocityLimit(-limits.velocity, limits.velocity)
-    toppra.AddJointAccelerationLimit(-limits.acceleration, limits.acceleration,
-                                     ToppraDiscretization.kInterpolation)
-    if frame_T is not None:
-        toppra.AddFrameTranslationalSpeedLimit(frame_T, v_tcp_target)
-    return toppra.SolvePathParameterization()
-
-
-def toppra_grid(path, n_segments: int) -> np.ndarray:
-    """TOPP-RA grid points ``(m,)`` over the path parameter: Drake's curvature-adaptive
-    ``CalcGridPoints`` with at least ``n_segments`` segments of at most 1/n_segments."""
-    options = CalcGridPointsOptions()
-    span = path.end_time() - path.start_time()
-    options.max_seg_length = span / n_segments
-    options.min_points = n_segments + 1
-    options.max_iter = 30
-    return np.asarray(Toppra.CalcGridPoints(path, options)).reshape(-1)
-
-
-ARC_SAMPLES_PER_SEGMENT = 16  # samples of the spline per segment for the profile's limits
-
-
-def _arc_profile(path, limits: JointLimits, tcp: TcpModel, v_tcp_target: float
-                 ) -> PathTrajectory:
-    """Fallback: a jerk-limited 1-DOF Ruckig profile of ``s`` along the spline with limits of
-    ``ṡ, s̈, s⃛`` derived from the path's derivative bounds (conservative; the caller then
-    time-scales on the verified ratios)."""
-    # Samples: ARC_SAMPLES_PER_SEGMENT per spline segment (uniform in s, ≤ 2001) plus every
-    # break, where |q''| of the cubic (piecewise linear q'') has its maxima.
-    breaks = np.asarray(path.get_segment_times())
-    n = int(min(2000, ARC_SAMPLES_PER_SEGMENT * (len(breaks) - 1)))
-    s = np.linspace(path.start_time(), path.end_time(), max(n, 16) + 1)
-    sb = np.union1d(s, breaks)
-    d1 = np.abs(path.MakeDerivative(1).vector_values(sb)).max(axis=1)  # (6,) max |q'(s)|
-    d2 = np.abs(path.MakeDerivative(2).vector_values(sb)).max(axis=1)  # (6,) max |q''(s)|
-    p = tcp.p_WT(path.vector_values(s).T)
-    dp = np.linalg.norm(np.diff(p, axis=0), axis=1).max() / (s[1] - s[0])  # max ‖dp/ds‖ [m]
-    eps = 1e-12
-    sd_max = float(np.min(limits.velocity / np.maximum(d1, eps)))
-    if dp > eps:
-        sd_max = min(sd_max, v_tcp_target / dp)
-    # Leave half of each joint's acceleration for the centripetal part q'' ṡ².
-    sd_max = min(sd_max, float(np.min(np.sqrt(0.5 * limits.acceleration / np.maximum(d2, eps)))))
-    sdd_max = float(np.min((limits.acceleration - d2 * sd_max ** 2) / np.maximum(d1, eps)))
-    sddd_max = float(np.min(limits.jerk / np.maximum(d1, eps)))
-    # s runs from path.start_time() = 0 (see spline_path) to path.end_time().
-    rt = ruckig_1dof(path.end_time() - path.start_time(), sd_max, sdd_max, sddd_max)
-    return PathTrajectory(path, RuckigTrajectory(rt, limits), rt.duration)
-
-
-def time_path(path_q: np.ndarray, limits: JointLimits, tcp=None, plant=None,
-              plant_context=None, frame_T=None, v_tcp_max: float = 0.25,
-              v_tcp_target: float = 0.24, verify_dt: float = 1e-3, store_dt: float = 0.01,
-              grid_spacing_tcp: float = 2e-3, min_grid_segments: int = 100,
-              method: str = "auto", max_iterations: int = 8) -> Timing:
+def time_path(path_q: np.ndarray, limits: JointLimits, tcp,
+              options: TimingOptions | None = None) -> Timing:
     """Times a dense joint path ``path_q`` ``(k, 6)`` [rad] (the IK samples of a straight TCP
-    line, LinearMove), rest to rest.
+    line), rest to rest; returns its verified :class:`~drake_masonry.plan.Timing`, whose
+    ``trajectory`` is a :class:`PathTrajectory` (method "ruckig" or "toppra").
 
     The geometric path is a C2 cubic spline through the samples over a normalised
-    joint-space chord length ``s ∈ [0, 1]``; it interpolates every sample, and its deviation
-    from the sample polyline is measured and kept on the trajectory
-    (``trajectory.path_deviation_q`` [rad], ``trajectory.path_deviation_tcp`` [m]).
+    joint-space chord length ``s ∈ [0, 1]`` (:class:`SplinePath`: it interpolates every
+    sample and carries its measured deviation from the sample polyline). ``s(t)`` comes from
+    Ruckig or TOPP-RA as ``options.line_method`` and ``tcp`` decide (see the module
+    docstring). The result is sampled every ``options.verify_dt`` [s]; while the TCP speed
+    exceeds ``options.tcp_speed_max`` or a joint velocity/acceleration ratio exceeds 1, it is
+    time-scaled (exact, keeps the path) and verified again.
 
-    ``method="auto"``/``"toppra"``: Drake TOPP-RA with the joint velocity and acceleration
-    limits (``kInterpolation``) and, given ``plant`` and ``frame_T``, the TCP speed limit
-    ``v_tcp_target`` [m/s] on a grid with TCP spacing ≤ ``grid_spacing_tcp`` [m] (and at least
-    ``min_grid_segments`` segments). TOPP-RA needs a plant whose positions are exactly the 6
-    joints (the arm and welded tool only, no free bodies); without one, "auto" uses the
-    fallback. TOPP-RA does not limit jerk. ``"ruckig"``: the fallback, a jerk-limited 1-DOF
-    profile of ``s``.
-
-    Either way the result is sampled every ``verify_dt`` [s]; if the TCP speed exceeds
-    ``v_tcp_max`` or a joint velocity/acceleration ratio exceeds 1 the motion is time-scaled
-    (exact, keeps the path) and verified again. ``tcp``: a :class:`TcpModel` or a callable
-    ``(n, 6) -> (n, 3)`` [m]; defaults to :class:`PlantTcpModel` (``plant``, ``frame_T``,
-    ``plant_context``). Raises :class:`InputError` on bad input and :class:`PlanningError`
-    if no verified timing is found (e.g. a spline position outside the joint limits).
+    ``tcp``: a :class:`TcpModel` (a :class:`PlantTcpModel` of an arm-only plant makes
+    TOPP-RA available) or a callable ``(n, 6) -> (n, 3)`` [m]. Raises :class:`InputError` on
+    bad input and :class:`PlanningError` if no verified timing is found (e.g. the spline
+    leaves the joint position limits).
     """
+    options = options or TimingOptions()
+    path_q = _distinct_samples(_checked_path(path_q, limits))
+    tcp = as_tcp_model(tcp)
+    use_toppra = _use_toppra(tcp, options)
+    if len(path_q) < 2:
+        return static_timing(path_q[0], 0.0, options)
+    path = spline_path(path_q, tcp)
+    traj = _toppra_timing(path, limits, tcp, options) if use_toppra else None
+    if traj is None and options.line_method == "toppra":
+        raise PlanningError("time_path: TOPP-RA found no feasible parameterisation")
+    if traj is None:
+        traj = ruckig_path_timing(path, limits, tcp, options.tcp_speed_target)
+    traj, report = _scale_until_verified(traj, limits, tcp, options)
+    return make_timing(traj, report, options)
+
+
+def _checked_path(path_q, limits: JointLimits) -> np.ndarray:
+    """``path_q`` as a finite ``(k ≥ 2, 6)`` array whose end points are within ``limits``."""
     path_q = np.asarray(path_q, dtype=float)
     if path_q.ndim != 2 or path_q.shape[1] != NDOF:
         raise InputError(f"path_q: expected shape (k, 6), got {path_q.shape}")
@@ -159,63 +104,125 @@ def time_path(path_q: np.ndarray, limits: JointLimits, tcp=None, plant=None,
         raise InputError(f"path_q: sample {bad} contains NaN/inf")
     for i in (0, len(path_q) - 1):
         check_q(path_q[i], f"path_q[{i}]", limits)
-    check_caps(v_tcp_max, v_tcp_target)
-    if method not in ("auto", "toppra", "ruckig"):
-        raise InputError(f"time_path: method must be auto|toppra|ruckig, got {method!r}")
-    if tcp is None:
-        if plant is None or frame_T is None:
-            raise InputError("time_path: give tcp, or plant and frame_T")
-        tcp = PlantTcpModel(plant, frame_T, plant_context)
-    tcp = as_tcp_model(tcp)
+    return path_q
 
-    # Drop repeated samples (zero chord): the spline needs strictly increasing breaks.
+
+def _distinct_samples(path_q: np.ndarray) -> np.ndarray:
+    """``path_q`` without repeated samples (zero chord): the spline needs increasing breaks."""
     keep = np.concatenate(([True], np.linalg.norm(np.diff(path_q, axis=0), axis=1) > 1e-12))
-    path_q = path_q[keep]
-    if len(path_q) < 2:
-        return static_timing(path_q[0], 0.0, store_dt, verify_dt)
-    path, breaks = spline_path(path_q)
-    dev_q, dev_tcp = path_deviation(path, breaks, path_q, tcp)
+    return path_q[keep]
 
-    use_toppra = method == "toppra" or (
-        method == "auto" and plant is not None and plant.num_positions() == NDOF)
-    traj, used = None, "ruckig"
-    grid = np.zeros(0)
-    if use_toppra:
-        if plant is None or plant.num_positions() != NDOF:
-            raise InputError("time_path(method='toppra'): needs a plant with exactly 6 positions")
-        L_tcp = float(np.linalg.norm(np.diff(tcp.p_WT(path_q), axis=0), axis=1).sum())
-        n_seg = max(min_grid_segments, math.ceil(L_tcp / grid_spacing_tcp))
-        grid = toppra_grid(path, n_seg)
-        s_traj = toppra_trajectory(path, limits, plant, frame_T, v_tcp_target, grid)
-        if s_traj is not None:
-            traj = PathTrajectory(path, s_traj, s_traj.end_time() - s_traj.start_time())
-            used = "toppra"
-        elif method == "toppra":
-            raise PlanningError("time_path: TOPP-RA found no feasible parameterisation")
-    if traj is None:
-        traj = _arc_profile(path, limits, tcp, v_tcp_target)
-    traj.path_deviation_q, traj.path_deviation_tcp = dev_q, dev_tcp
-    traj.grid_points = len(grid)
 
-    for _ in range(max_iterations):
-        report = verify_trajectory(traj, limits, tcp, v_tcp_max, verify_dt)
+def _use_toppra(tcp: TcpModel, options: TimingOptions) -> bool:
+    arm_plant = isinstance(tcp, PlantTcpModel) and tcp.arm_only
+    if options.line_method == "toppra" and not arm_plant:
+        raise InputError("time_path: line_method 'toppra' needs tcp = a PlantTcpModel of an "
+                         "arm-only plant (exactly 6 positions)")
+    return arm_plant and options.line_method != "ruckig"
+
+
+def toppra_trajectory(q_of_s: PiecewisePolynomial, limits: JointLimits, plant, frame_T,
+                      v_tcp_target: float, grid: np.ndarray) -> PiecewisePolynomial | None:
+    """Drake TOPP-RA ``s(t)`` of the path ``q_of_s`` on ``grid`` ``(m,)``: joint velocity and
+    acceleration limits (``kInterpolation``) and, if ``frame_T`` is given, the translational
+    speed of ``frame_T`` ≤ ``v_tcp_target`` [m/s] (at the grid points only). ``None`` if
+    infeasible. ``plant``: a MultibodyPlant whose positions are the path's 6 rows."""
+    toppra = Toppra(q_of_s, plant, grid)
+    toppra.AddJointVelocityLimit(-limits.velocity, limits.velocity)
+    toppra.AddJointAccelerationLimit(-limits.acceleration, limits.acceleration,
+                                     ToppraDiscretization.kInterpolation)
+    if frame_T is not None:
+        toppra.AddFrameTranslationalSpeedLimit(frame_T, v_tcp_target)
+    return toppra.SolvePathParameterization()
+
+
+def toppra_grid(q_of_s: PiecewisePolynomial, n_segments: int) -> np.ndarray:
+    """TOPP-RA grid points ``(m,)`` over the path parameter: Drake's curvature-adaptive
+    ``CalcGridPoints`` with at least ``n_segments`` segments of at most 1/n_segments."""
+    options = CalcGridPointsOptions()
+    span = q_of_s.end_time() - q_of_s.start_time()
+    options.max_seg_length = span / n_segments
+    options.min_points = n_segments + 1
+    options.max_iter = 30
+    return np.asarray(Toppra.CalcGridPoints(q_of_s, options)).reshape(-1)
+
+
+def _toppra_timing(path: SplinePath, limits: JointLimits, tcp: PlantTcpModel,
+                   options: TimingOptions) -> PathTrajectory | None:
+    """TOPP-RA on a grid with TCP spacing ≤ ``options.grid_spacing_tcp`` [m] (and at least
+    ``options.min_grid_segments`` segments); ``None`` if infeasible."""
+    L_tcp = float(np.linalg.norm(np.diff(tcp.p_WT(path.samples), axis=0), axis=1).sum())
+    n_seg = max(options.min_grid_segments, math.ceil(L_tcp / options.grid_spacing_tcp))
+    grid = toppra_grid(path.q_of_s, n_seg)
+    s_traj = toppra_trajectory(path.q_of_s, limits, tcp.plant, tcp.frame_T,
+                               options.tcp_speed_target, grid)
+    if s_traj is None:
+        return None
+    return PathTrajectory(path, PolynomialTrajectory(s_traj), "toppra", grid_points=len(grid))
+
+
+ARC_SAMPLES_PER_SEGMENT = 16  # samples of the spline per segment for the profile's limits
+
+
+def ruckig_path_timing(path: SplinePath, limits: JointLimits, tcp: TcpModel,
+                       v_tcp_target: float) -> PathTrajectory:
+    """A jerk-limited 1-DOF Ruckig profile of ``s`` along the spline, with limits of
+    ``ṡ, s̈, s⃛`` from the path's derivative bounds and the TCP target ``v_tcp_target``
+    [m/s] (conservative; :func:`time_path` then time-scales on the verified ratios)."""
+    q_of_s = path.q_of_s
+    # Samples: ARC_SAMPLES_PER_SEGMENT per spline segment (uniform in s, ≤ 2001) plus every
+    # break, where |q''| of the cubic (piecewise linear q'') has its maxima.
+    breaks = np.asarray(q_of_s.get_segment_times())
+    n = int(min(2000, ARC_SAMPLES_PER_SEGMENT * (len(breaks) - 1)))
+    s = np.linspace(q_of_s.start_time(), q_of_s.end_time(), max(n, 16) + 1)
+    sb = np.union1d(s, breaks)
+    d1 = np.abs(q_of_s.MakeDerivative(1).vector_values(sb)).max(axis=1)  # (6,) max |q'(s)|
+    d2 = np.abs(q_of_s.MakeDerivative(2).vector_values(sb)).max(axis=1)  # (6,) max |q''(s)|
+    p = tcp.p_WT(q_of_s.vector_values(s).T)
+    dp = np.linalg.norm(np.diff(p, axis=0), axis=1).max() / (s[1] - s[0])  # max ‖dp/ds‖ [m]
+    eps = 1e-12
+    sd_max = float(np.min(limits.velocity / np.maximum(d1, eps)))
+    if dp > eps:
+        sd_max = min(sd_max, v_tcp_target / dp)
+    # Leave half of each joint's acceleration for the centripetal part q'' ṡ².
+    sd_max = min(sd_max, float(np.min(np.sqrt(0.5 * limits.acceleration / np.maximum(d2, eps)))))
+    sdd_max = float(np.min((limits.acceleration - d2 * sd_max ** 2) / np.maximum(d1, eps)))
+    sddd_max = float(np.min(limits.jerk / np.maximum(d1, eps)))
+    # s runs from q_of_s.start_time() = 0 (see spline_path) to q_of_s.end_time().
+    rt = ruckig_1dof(q_of_s.end_time() - q_of_s.start_time(), sd_max, sdd_max, sddd_max)
+    return PathTrajectory(path, RuckigTrajectory(rt, limits), "ruckig")
+
+
+def _scale_until_verified(traj: PathTrajectory, limits: JointLimits, tcp: TcpModel,
+                          options: TimingOptions) -> tuple[PathTrajectory, VerifyReport]:
+    """Verifies ``traj`` every ``options.verify_dt`` and slows it down (exact time scaling)
+    until it passes, at most ``options.max_iterations`` times."""
+    for _ in range(options.max_iterations):
+        report = verify_trajectory(traj, limits, tcp, options.tcp_speed_max, options.verify_dt)
         if not report.finite:
             raise PlanningError("time_path: non-finite samples in the trajectory")
         if not report.within_position_limits:
             raise PlanningError("time_path: the spline through the samples leaves the joint "
                                 "position limits")
-        k = 1.0
-        if report.max_tcp_speed > v_tcp_max:
-            k = min(k, v_tcp_target / report.max_tcp_speed)
-        if report.max_joint_speed_ratio > 1.0:
-            k = min(k, (1.0 - 1e-3) / report.max_joint_speed_ratio)
-        if report.max_joint_accel_ratio > 1.0:
-            k = min(k, math.sqrt((1.0 - 1e-3) / report.max_joint_accel_ratio))
+        k = _slow_down_factor(report, options)
         if k == 1.0:
             break
-        traj = TimeScaledTrajectory(traj, k)
+        traj = traj.scaled(k)
     else:
-        report = verify_trajectory(traj, limits, tcp, v_tcp_max, verify_dt)
+        report = verify_trajectory(traj, limits, tcp, options.tcp_speed_max, options.verify_dt)
     if not report.ok:
         raise PlanningError(f"time_path: the timed path does not verify: {report}")
-    return make_timing(used, traj, report, store_dt, verify_dt)
+    return traj, report
+
+
+def _slow_down_factor(report: VerifyReport, options: TimingOptions) -> float:
+    """``k ≤ 1`` that brings the TCP speed back to the target and the joint velocity and
+    acceleration ratios under 1 (velocities scale by k, accelerations by k²)."""
+    k = 1.0
+    if report.max_tcp_speed > options.tcp_speed_max:
+        k = min(k, options.tcp_speed_target / report.max_tcp_speed)
+    if report.max_joint_speed_ratio > 1.0:
+        k = min(k, (1.0 - 1e-3) / report.max_joint_speed_ratio)
+    if report.max_joint_accel_ratio > 1.0:
+        k = min(k, math.sqrt((1.0 - 1e-3) / report.max_joint_accel_ratio))
+    return k

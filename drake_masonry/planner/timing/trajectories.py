@@ -1,18 +1,20 @@
 """Trajectory types produced by the timing functions: joint position, velocity and
-acceleration as functions of time.
+acceleration as functions of time, each type with the fields it carries declared.
 
-Units: s, rad, rad/s, rad/s².
+Units: s, rad, rad/s, rad/s²; path parameters ``s`` are dimensionless.
 """
 
 from __future__ import annotations
 
 import abc
+from dataclasses import dataclass
 
 import numpy as np
 import ruckig
 from pydrake.trajectories import PiecewisePolynomial
 
 from drake_masonry.planner.timing.limits import NDOF, JointLimits
+from drake_masonry.planner.timing.path import SplinePath
 from drake_masonry.spec.errors import PlanningError
 
 
@@ -20,10 +22,11 @@ class JointTrajectory(abc.ABC):
     """A rest-to-rest joint trajectory on ``[0, duration]`` [s], constant outside.
 
     ``q(t)``, ``qd(t)``, ``qdd(t)`` take a scalar or ``(n,)`` times [s] and return ``(6,)`` or
-    ``(n, 6)`` float [rad], [rad/s], [rad/s²].
+    ``(n, 6)`` float [rad], [rad/s], [rad/s²] (``(m,)`` / ``(n, m)`` for an m-row profile).
     """
 
-    duration: float = 0.0
+    duration: float  # [s]
+    method: str  # the timing that produced it, as in Timing.method
 
     @abc.abstractmethod
     def _eval(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -40,24 +43,27 @@ class JointTrajectory(abc.ABC):
             return q[0], qd[0], qdd[0]
         return q, qd, qdd
 
-    def _call(self, t, i):
-        return self.evaluate(t)[i]
-
     def q(self, t):
-        return self._call(t, 0)
+        """Positions [rad] at ``t`` [s]."""
+        return self.evaluate(t)[0]
 
     def qd(self, t):
-        return self._call(t, 1)
+        """Velocities [rad/s] at ``t`` [s]."""
+        return self.evaluate(t)[1]
 
     def qdd(self, t):
-        return self._call(t, 2)
+        """Accelerations [rad/s²] at ``t`` [s]."""
+        return self.evaluate(t)[2]
 
     def __call__(self, t):
         return self.q(t)
 
 
 class StaticTrajectory(JointTrajectory):
-    """Standing still at ``q`` for ``duration`` [s]."""
+    """Standing still at ``q_hold`` ``(6,)`` [rad] for ``duration`` [s]."""
+
+    method = "static"
+    q_hold: np.ndarray  # (6,) [rad]
 
     def __init__(self, q: np.ndarray, duration: float):
         self.q_hold = np.asarray(q, dtype=float).reshape(NDOF)
@@ -68,132 +74,179 @@ class StaticTrajectory(JointTrajectory):
         return np.tile(self.q_hold, (len(t), 1)), z, z.copy()
 
 
-class RuckigTrajectory(JointTrajectory):
-    """A Ruckig trajectory. ``q0`` / ``dq``: if given, the Ruckig trajectory is 1-DOF in the
-    path parameter ``s ∈ [0, 1]`` and ``q = q0 + s · dq`` (exactly linear)."""
+class PolynomialTrajectory(JointTrajectory):
+    """A Drake ``PiecewisePolynomial`` ``pp`` (m rows) shifted to start at ``t = 0``: TOPP-RA's
+    ``s(t)``, or a cubic Hermite through stored samples ``(t, q, qd)``."""
 
-    def __init__(self, traj: ruckig.Trajectory, limits: JointLimits, q0=None, dq=None):
-        self.traj = traj
-        self.limits = limits  # the (possibly scaled) limits it was computed with
-        self.duration = float(traj.duration)
-        self.q0 = None if q0 is None else np.asarray(q0, float)
-        self.dq = None if dq is None else np.asarray(dq, float)
+    method = "polynomial"
+    pp: PiecewisePolynomial  # over [pp.start_time(), pp.end_time()] [s]
+
+    def __init__(self, pp: PiecewisePolynomial):
+        self.pp = pp
+        self._d1, self._d2 = pp.MakeDerivative(1), pp.MakeDerivative(2)
+        self._t0 = pp.start_time()
+        self.duration = float(pp.end_time() - pp.start_time())
 
     def _eval(self, t):
-        pos, vel, acc = self._eval_profiles(t)
-        if self.dq is None:
-            return pos, vel, acc
-        return self.q0 + pos * self.dq, vel * self.dq, acc * self.dq
+        tt = t + self._t0
+        return (self.pp.vector_values(tt).T, self._d1.vector_values(tt).T,
+                self._d2.vector_values(tt).T)
 
-    def _eval_profiles(self, t):
-        """Evaluate the jerk-constant phases of each DOF's profile, vectorised over ``t``.
 
-        Rest-to-rest profiles of one section have no brake pre-trajectory: seven phases of
-        constant jerk ``j_k`` from the phase-start states ``(p_k, v_k, a_k)`` (Ruckig's own
-        representation, identical to ``Trajectory.at_time``). Anything else falls back to
-        calling ``at_time`` per sample.
-        """
+@dataclass(frozen=True)
+class _Phases:
+    """One DOF's seven phases of constant jerk (Ruckig's representation of a rest-to-rest
+    profile without brake pre-trajectory): phase k starts at ``ts[k]`` [s] in the state
+    ``(p[k], v[k], a[k])`` with jerk ``j[k]``; ``end`` is the state from ``ts[7]`` on."""
+
+    ts: np.ndarray  # (8,) [s]
+    j: np.ndarray  # (7,)
+    a: np.ndarray  # (7,)
+    v: np.ndarray  # (7,)
+    p: np.ndarray  # (7,)
+    end: tuple[float, float, float]  # (p, v, a) at the end
+
+
+def _phase_tables(traj: ruckig.Trajectory) -> list[_Phases] | None:
+    """The phases of every DOF, or ``None`` if the trajectory is not one section of
+    seven-phase profiles without brake (then it is evaluated by ``at_time``)."""
+    profiles = traj.profiles
+    if len(profiles) != 1 or any(pr.brake.duration > 0.0 for pr in profiles[0]):
+        return None
+    return [_Phases(np.concatenate(([0.0], np.cumsum(pr.t))), np.asarray(pr.j),
+                    np.asarray(pr.a[:7]), np.asarray(pr.v[:7]), np.asarray(pr.p[:7]),
+                    (pr.p[7], pr.v[7], pr.a[7])) for pr in profiles[0]]
+
+
+def _eval_phases_sorted(ph: _Phases, t: np.ndarray, out: tuple, d: int) -> None:
+    """Sorted samples (the verification grids): each phase is a contiguous run of ``t``, so
+    the phase values are repeated instead of gathered. Writes DOF ``d`` of ``out``."""
+    pos, vel, acc = out
+    # phase k holds ts[k] ≤ t < ts[k+1] (k = 0..6; phase 0 also t < 0), then t ≥ ts[7]: the end
+    bounds = np.searchsorted(t, ph.ts[1:], side="left")  # (7,)
+    counts = np.diff(np.concatenate(([0], bounds)))
+    m = int(bounds[-1])  # samples before the end time
+    dt = t[:m] - np.repeat(ph.ts[:7], counts)
+    jk, ak = np.repeat(ph.j, counts), np.repeat(ph.a, counts)
+    vk, pk = np.repeat(ph.v, counts), np.repeat(ph.p, counts)
+    pos[:m, d] = pk + dt * (vk + dt * (ak / 2 + dt * jk / 6))
+    vel[:m, d] = vk + dt * (ak + dt * jk / 2)
+    acc[:m, d] = ak + dt * jk
+    pos[m:, d], vel[m:, d], acc[m:, d] = ph.end
+
+
+def _eval_phases_any(ph: _Phases, t: np.ndarray, out: tuple, d: int) -> None:
+    """Samples in any order: the phase of each sample is looked up. Writes DOF ``d``."""
+    pos, vel, acc = out
+    k = np.clip(np.searchsorted(ph.ts, t, side="right") - 1, 0, 6)
+    dt = t - ph.ts[k]
+    jk, ak, vk, pk = ph.j[k], ph.a[k], ph.v[k], ph.p[k]
+    pos[:, d] = pk + dt * (vk + dt * (ak / 2 + dt * jk / 6))
+    vel[:, d] = vk + dt * (ak + dt * jk / 2)
+    acc[:, d] = ak + dt * jk
+    done = t >= ph.ts[-1]
+    pos[done, d], vel[done, d], acc[done, d] = ph.end
+
+
+class RuckigTrajectory(JointTrajectory):
+    """A Ruckig trajectory of ``traj.degrees_of_freedom`` DOF, as Ruckig computed it (a 6-DOF
+    phase-synchronised joint move, or a 1-DOF profile of a path parameter).
+
+    Evaluated vectorised from the jerk-constant phases of each DOF's profile (identical to
+    ``Trajectory.at_time``); anything but one section of brake-free profiles falls back to
+    ``at_time`` per sample.
+    """
+
+    method = "ruckig"
+    traj: ruckig.Trajectory
+    limits: JointLimits  # the (possibly scaled) limits it was computed with
+
+    def __init__(self, traj: ruckig.Trajectory, limits: JointLimits):
+        self.traj = traj
+        self.limits = limits
+        self.duration = float(traj.duration)
+        self._phases = _phase_tables(traj)
+
+    def _eval(self, t):
         n = self.traj.degrees_of_freedom
-        profiles = self.traj.profiles
-        if len(profiles) != 1 or any(pr.brake.duration > 0.0 for pr in profiles[0]):
-            pos, vel, acc = (np.empty((len(t), n)) for _ in range(3))
+        out = tuple(np.empty((len(t), n)) for _ in range(3))
+        if self._phases is None:
             at = self.traj.at_time
             for i, ti in enumerate(t):
-                pos[i], vel[i], acc[i] = at(float(ti))
-            return pos, vel, acc
-        if not hasattr(self, "_phase_tables"):
-            tables = []
-            for pr in profiles[0]:
-                ts = np.concatenate(([0.0], np.cumsum(pr.t)))
-                tables.append((ts, np.asarray(pr.j), np.asarray(pr.a[:7]),
-                               np.asarray(pr.v[:7]), np.asarray(pr.p[:7]),
-                               (pr.p[7], pr.v[7], pr.a[7])))
-            self._phase_tables = tables
-        pos, vel, acc = (np.empty((len(t), n)) for _ in range(3))
-        if len(t) > 1 and t[0] <= t[-1] and bool((t[1:] >= t[:-1]).all()):
-            # sorted samples (the verification grids): each phase is a contiguous run, so
-            # the phase values are repeated instead of gathered
-            for d, (ts, j, a, v, p, end) in enumerate(self._phase_tables):
-                # phase k holds ts[k] ≤ t < ts[k+1] (k = 0..6; phase 0 also t < 0), then
-                # t ≥ ts[7]: the end state
-                bounds = np.searchsorted(t, ts[1:], side="left")  # (7,)
-                counts = np.diff(np.concatenate(([0], bounds)))
-                m = int(bounds[-1])  # samples before the end time
-                tt = t[:m]
-                dt = tt - np.repeat(ts[:7], counts)
-                jk, ak = np.repeat(j, counts), np.repeat(a, counts)
-                vk, pk = np.repeat(v, counts), np.repeat(p, counts)
-                pos[:m, d] = pk + dt * (vk + dt * (ak / 2 + dt * jk / 6))
-                vel[:m, d] = vk + dt * (ak + dt * jk / 2)
-                acc[:m, d] = ak + dt * jk
-                pos[m:, d], vel[m:, d], acc[m:, d] = end
-            return pos, vel, acc
-        for d, (ts, j, a, v, p, end) in enumerate(self._phase_tables):
-            k = np.clip(np.searchsorted(ts, t, side="right") - 1, 0, 6)
-            dt = t - ts[k]
-            jk, ak, vk, pk = j[k], a[k], v[k], p[k]
-            pos[:, d] = pk + dt * (vk + dt * (ak / 2 + dt * jk / 6))
-            vel[:, d] = vk + dt * (ak + dt * jk / 2)
-            acc[:, d] = ak + dt * jk
-            done = t >= ts[-1]
-            pos[done, d], vel[done, d], acc[done, d] = end
-        return pos, vel, acc
+                out[0][i], out[1][i], out[2][i] = at(float(ti))
+            return out
+        sorted_t = len(t) > 1 and t[0] <= t[-1] and bool((t[1:] >= t[:-1]).all())
+        fill = _eval_phases_sorted if sorted_t else _eval_phases_any
+        for d, ph in enumerate(self._phases):
+            fill(ph, t, out, d)
+        return out
+
+
+class JointLineTrajectory(JointTrajectory):
+    """``q = q0 + s(t) · dq``: exactly on the joint-space line, timed by a 1-DOF Ruckig
+    profile ``s(t)`` from 0 to 1 (used where phase synchronisation cannot keep the line)."""
+
+    method = "ruckig"
+    s_of_t: RuckigTrajectory  # 1-DOF, s from 0 to 1 [-]
+    q0: np.ndarray  # (6,) [rad]
+    dq: np.ndarray  # (6,) [rad] q1 − q0
+
+    def __init__(self, s_of_t: RuckigTrajectory, q0: np.ndarray, dq: np.ndarray):
+        self.s_of_t = s_of_t
+        self.q0 = np.asarray(q0, float)
+        self.dq = np.asarray(dq, float)
+        self.duration = s_of_t.duration
+
+    def _eval(self, t):
+        pos, vel, acc = self.s_of_t._eval(t)
+        return self.q0 + pos * self.dq, vel * self.dq, acc * self.dq
 
 
 class PathTrajectory(JointTrajectory):
-    """A geometric path ``q(s)`` (a Drake trajectory over ``s``) timed by ``s(t)``.
+    """A geometric path ``q(s)`` timed by ``s(t)`` and run ``time_scale`` times as fast:
+    ``q(t) = path.q_of_s(s(time_scale · t))``.
 
-    ``s_of_t``: a Drake ``PiecewisePolynomial`` of ``s`` over ``t`` (TOPP-RA's result), or
-    a 1-DOF :class:`RuckigTrajectory` of ``s`` starting at the path's start (0).
+    ``s_of_t``: TOPP-RA's ``s(t)`` (a :class:`PolynomialTrajectory`) or a 1-DOF
+    :class:`RuckigTrajectory` of ``s`` from the path's start (0).
     """
 
-    def __init__(self, path, s_of_t, duration: float):
-        self.path = path
-        self.dpath = path.MakeDerivative(1)
-        self.ddpath = path.MakeDerivative(2)
-        self.s_of_t = s_of_t
-        self.duration = float(duration)
-        self.s0, self.s1 = path.start_time(), path.end_time()
-        if isinstance(s_of_t, PiecewisePolynomial):
-            self._ds, self._dds = s_of_t.MakeDerivative(1), s_of_t.MakeDerivative(2)
+    path: SplinePath
+    s_of_t: PolynomialTrajectory | RuckigTrajectory
+    method: str  # "toppra" | "ruckig": what computed s(t)
+    grid_points: int  # [-] TOPP-RA grid points (0 for a Ruckig s(t))
+    time_scale: float  # [-] k > 0: velocities ·k, accelerations ·k², duration / k
 
-    def _s(self, t):
-        if isinstance(self.s_of_t, PiecewisePolynomial):
-            t0 = self.s_of_t.start_time()
-            s = self.s_of_t.vector_values(t + t0)[0]
-            sd = self._ds.vector_values(t + t0)[0]
-            sdd = self._dds.vector_values(t + t0)[0]
-        else:
-            s, sd, sdd = (a[:, 0] for a in self.s_of_t._eval(t))
-        return np.clip(s, self.s0, self.s1), sd, sdd
+    def __init__(self, path: SplinePath, s_of_t, method: str, grid_points: int = 0,
+                 time_scale: float = 1.0):
+        self.path, self.s_of_t, self.method = path, s_of_t, method
+        self.grid_points, self.time_scale = int(grid_points), float(time_scale)
+        self.duration = s_of_t.duration / self.time_scale
+        q_of_s = path.q_of_s
+        self._dpath, self._ddpath = q_of_s.MakeDerivative(1), q_of_s.MakeDerivative(2)
+        self._s_range = (q_of_s.start_time(), q_of_s.end_time())
 
-    def _eval(self, t):
-        s, sd, sdd = self._s(t)
-        q = self.path.vector_values(s).T
-        dq = self.dpath.vector_values(s).T
-        ddq = self.ddpath.vector_values(s).T
-        return q, dq * sd[:, None], ddq * (sd ** 2)[:, None] + dq * sdd[:, None]
-
-
-class TimeScaledTrajectory(JointTrajectory):
-    """``q(t) = base.q(k t)`` with ``0 < k``: velocities ·k, accelerations ·k², duration /k."""
-
-    def __init__(self, base: JointTrajectory, k: float):
-        if isinstance(base, TimeScaledTrajectory):
-            base, k = base.base, base.k * k
-        self.base, self.k = base, float(k)
-        self.duration = base.duration / self.k
-        for name in ("path_deviation_q", "path_deviation_tcp", "grid_points"):
-            if hasattr(base, name):
-                setattr(self, name, getattr(base, name))
+    def scaled(self, k: float) -> PathTrajectory:
+        """The same path run ``k`` times as fast (``k > 0``; exact, keeps the path)."""
+        return PathTrajectory(self.path, self.s_of_t, self.method, self.grid_points,
+                              self.time_scale * k)
 
     def _eval(self, t):
-        q, qd, qdd = self.base._eval(np.clip(t * self.k, 0.0, self.base.duration))
-        return q, qd * self.k, qdd * self.k ** 2
+        k = self.time_scale
+        tb = t if k == 1.0 else np.clip(t * k, 0.0, self.s_of_t.duration)
+        s, sd, sdd = (a[:, 0] for a in self.s_of_t._eval(tb))
+        s = np.clip(s, *self._s_range)
+        dq = self._dpath.vector_values(s).T
+        q = self.path.q_of_s.vector_values(s).T
+        qd = dq * sd[:, None]
+        qdd = self._ddpath.vector_values(s).T * (sd ** 2)[:, None] + dq * sdd[:, None]
+        if k == 1.0:
+            return q, qd, qdd
+        return q, qd * k, qdd * k ** 2
 
 
 def ruckig_1dof(distance: float, v: float, a: float, j: float) -> ruckig.Trajectory:
-    """Rest-to-rest 1-DOF profile from 0 to ``distance`` with limits v, a, j."""
+    """Rest-to-rest 1-DOF profile from 0 to ``distance`` with limits v, a, j (units of the
+    coordinate per s, s², s³)."""
     inp = ruckig.InputParameter(1)
     inp.current_position, inp.target_position = [0.0], [float(distance)]
     inp.current_velocity = inp.current_acceleration = [0.0]

@@ -1,6 +1,7 @@
-"""Dense verification of timed motions: joint limits, TCP speed, no NaN, sampled every 1 ms.
+"""Dense verification of timed motions: joint limits, TCP speed, no NaN, sampled every
+``dt`` (1 ms by default); and the :class:`~drake_masonry.plan.Timing` record of a verified one.
 
-Units: s, rad, m/s.
+Frames: W world, T TCP. Units: s, rad, m, m/s.
 """
 
 from __future__ import annotations
@@ -14,16 +15,22 @@ from pydrake.trajectories import PiecewisePolynomial
 from drake_masonry.plan import Timing
 from drake_masonry.planner.timing.limits import (
     RATIO_TOL,
+    TCP_SPEED_CAP,
     JointLimits,
     TcpModel,
     as_tcp_model,
     check_q,
 )
-from drake_masonry.planner.timing.trajectories import JointTrajectory, StaticTrajectory
+from drake_masonry.planner.timing.options import TimingOptions
+from drake_masonry.planner.timing.trajectories import (
+    JointTrajectory,
+    PolynomialTrajectory,
+    StaticTrajectory,
+)
 from drake_masonry.spec.errors import InputError
 
 
-@dataclass
+@dataclass(frozen=True)
 class VerifyReport:
     """Outcome of sampling a timed motion every ``dt`` (see :func:`verify`)."""
 
@@ -38,6 +45,8 @@ class VerifyReport:
 
     @property
     def ok(self) -> bool:
+        """Finite, within the position limits, ‖v_WT‖ ≤ ``v_tcp_max`` and joint velocity and
+        acceleration ratios ≤ 1 (+ ``RATIO_TOL`` rounding slack)."""
         return bool(self.finite and self.within_position_limits
                     and self.max_tcp_speed <= self.v_tcp_max
                     and self.max_joint_speed_ratio <= 1.0 + RATIO_TOL
@@ -62,26 +71,21 @@ def _storage_times(duration: float, dt: float) -> np.ndarray:
     return np.append(t, duration)
 
 
-def _interp_trajectory(timing: Timing) -> JointTrajectory:
-    """A trajectory from the stored samples only (when ``timing.trajectory`` is absent):
-    cubic Hermite through ``(t, q, qd)``."""
+def stored_trajectory(timing: Timing) -> JointTrajectory:
+    """``timing.trajectory`` if present, else one from the stored samples only (as after a
+    JSON round trip): a cubic Hermite through ``(t, q, qd)``."""
+    if timing.trajectory is not None:
+        return timing.trajectory
     if len(timing.t) < 2:
         return StaticTrajectory(timing.q[0], timing.duration)
-    pp = PiecewisePolynomial.CubicHermite(np.asarray(timing.t), np.asarray(timing.q).T,
-                                          np.asarray(timing.qd).T)
-
-    class _Hermite(JointTrajectory):
-        duration = float(timing.duration)
-        d1, d2 = pp.MakeDerivative(1), pp.MakeDerivative(2)
-
-        def _eval(self, t):
-            return pp.vector_values(t).T, self.d1.vector_values(t).T, self.d2.vector_values(t).T
-
-    return _Hermite()
+    return PolynomialTrajectory(PiecewisePolynomial.CubicHermite(
+        np.asarray(timing.t), np.asarray(timing.q).T, np.asarray(timing.qd).T))
 
 
 def verify_trajectory(traj: JointTrajectory, limits: JointLimits, tcp: TcpModel,
-                       v_tcp_max: float, dt: float) -> VerifyReport:
+                      v_tcp_max: float, dt: float) -> VerifyReport:
+    """Samples ``traj`` every ``dt`` [s] and reports against ``limits`` and the cap
+    ``v_tcp_max`` [m/s] (see :func:`verify`)."""
     t = sample_times(traj.duration, dt)
     h = t[1] - t[0] if len(t) > 1 else dt
     # One sample beyond each end: the motion is at rest there (q constant).
@@ -110,7 +114,7 @@ def verify_trajectory(traj: JointTrajectory, limits: JointLimits, tcp: TcpModel,
         speed_error_bound=float(h ** 2 / 6.0 * jerk))
 
 
-def verify(timing: Timing, limits: JointLimits, tcp, v_tcp_max: float = 0.25,
+def verify(timing: Timing, limits: JointLimits, tcp, v_tcp_max: float = TCP_SPEED_CAP,
            dt: float = 1e-3) -> VerifyReport:
     """Samples ``timing`` every ``dt`` [s] (uniform, both end points included) and reports the
     max TCP speed ‖v_WT‖ [m/s] (central differences of ``tcp.p_WT``; the motion is at rest
@@ -119,30 +123,36 @@ def verify(timing: Timing, limits: JointLimits, tcp, v_tcp_max: float = 0.25,
     everything is finite. ``v_tcp_max`` [m/s] is the cap that ``VerifyReport.ok`` checks.
 
     Uses ``timing.trajectory`` if present, else a cubic Hermite through the stored
-    ``(t, q, qd)`` samples.
+    ``(t, q, qd)`` samples (:func:`stored_trajectory`). ``tcp``: a :class:`TcpModel` or a
+    callable ``(n, 6) -> (n, 3)`` [m].
     """
-    traj = timing.trajectory if timing.trajectory is not None else _interp_trajectory(timing)
-    return verify_trajectory(traj, limits, as_tcp_model(tcp), v_tcp_max, dt)
+    return verify_trajectory(stored_trajectory(timing), limits, as_tcp_model(tcp), v_tcp_max,
+                             dt)
 
 
-def make_timing(method: str, traj: JointTrajectory, report: VerifyReport, store_dt: float,
-                 verify_dt: float) -> Timing:
-    t = _storage_times(traj.duration, store_dt)
+def make_timing(traj: JointTrajectory, report: VerifyReport, options: TimingOptions
+                ) -> Timing:
+    """The :class:`Timing` of a verified trajectory: its samples every ``options.store_dt``
+    (plus the exact end point) and the verified figures of ``report``."""
+    t = _storage_times(traj.duration, options.store_dt)
     q, qd, _ = traj.evaluate(t)
-    return Timing(method=method, duration=float(traj.duration), t=t, q=q,
-                  qd=qd, max_tcp_speed=report.max_tcp_speed,
-                  max_joint_speed_ratio=report.max_joint_speed_ratio, verify_dt=verify_dt,
-                  trajectory=traj)
+    return Timing(method=traj.method, duration=float(traj.duration), t=t, q=q, qd=qd,
+                  max_tcp_speed=report.max_tcp_speed,
+                  max_joint_speed_ratio=report.max_joint_speed_ratio,
+                  verify_dt=options.verify_dt, trajectory=traj)
 
 
-def static_timing(q: np.ndarray, duration: float, store_dt: float = 0.01,
-                  verify_dt: float = 1e-3) -> Timing:
+def static_timing(q: np.ndarray, duration: float, options: TimingOptions | None = None
+                  ) -> Timing:
     """A hold at ``q`` ``(6,)`` [rad] for ``duration`` [s] (grip, wait): TCP speed 0.
 
-    ``store_dt`` [s]: period of the stored samples; ``verify_dt`` [s] is only recorded."""
+    ``options``: its ``store_dt`` [s] is the period of the stored samples; its ``verify_dt``
+    [s] is only recorded."""
+    options = options or TimingOptions()
     q = check_q(q, "q")
     if not (np.isfinite(duration) and duration >= 0.0):
         raise InputError(f"static_timing: duration must be finite and >= 0, got {duration}")
     traj = StaticTrajectory(q, duration)
-    t = _storage_times(duration, store_dt)
-    return Timing("static", float(duration), t, traj.q(t), traj.qd(t), 0.0, 0.0, verify_dt, traj)
+    t = _storage_times(duration, options.store_dt)
+    return Timing("static", float(duration), t, traj.q(t), traj.qd(t), 0.0, 0.0,
+                  options.verify_dt, traj)
