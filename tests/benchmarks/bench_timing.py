@@ -1,6 +1,7 @@
-"""Benchmarks of drake_masonry.timing (prints figures; no timed assertions).
+"""Benchmarks of drake_masonry.planner.timing (prints figures; no timed assertions).
 
-Run: ``pytest tests/benchmarks/bench_timing.py -m benchmark -s``.
+Run: ``pytest tests/benchmarks/bench_timing.py -m benchmark -s``. Figures are CPU seconds
+(``time.process_time``), median of the repeats, printed in ms.
 Frames: W world, T TCP. Units: seconds, radians, metres (printed in ms / mm where said).
 """
 
@@ -8,6 +9,7 @@ from __future__ import annotations
 
 import sys
 import time
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -19,14 +21,10 @@ from pydrake.multibody.optimization import CalcGridPointsOptions, Toppra
 
 from drake_masonry.planner.timing.joint_move import time_joint_move
 from drake_masonry.planner.timing.limits import PlantTcpModel
-from drake_masonry.planner.timing.path_move import (
-    path_deviation,
-    spline_path,
-    time_path,
-    toppra_grid,
-    toppra_trajectory,
-)
-from drake_masonry.planner.timing.trajectories import PathTrajectory
+from drake_masonry.planner.timing.options import TimingOptions
+from drake_masonry.planner.timing.path import path_deviation, spline_path
+from drake_masonry.planner.timing.path_move import time_path, toppra_grid, toppra_trajectory
+from drake_masonry.planner.timing.trajectories import PathTrajectory, PolynomialTrajectory
 from drake_masonry.planner.timing.verify import verify, verify_trajectory
 
 pytestmark = pytest.mark.benchmark
@@ -36,9 +34,9 @@ REPEATS = 7
 def _median_time(f, repeats=REPEATS):
     times, out = [], None
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         out = f()
-        times.append(time.perf_counter() - t0)
+        times.append(time.process_time() - t0)
     return float(np.median(times)), out
 
 
@@ -56,8 +54,8 @@ def test_bench_joint_moves(arm):
     }
     print()
     for name, (q0, q1) in cases.items():
-        t_med, dut = _median_time(lambda: time_joint_move(q0, q1, limits, tcp))
-        t_ver, rep = _median_time(lambda: verify(dut, limits, tcp, 0.25))
+        t_med, dut = _median_time(partial(time_joint_move, q0, q1, limits, tcp))
+        t_ver, rep = _median_time(partial(verify, dut, limits, tcp, 0.25))
         print(f"joint move {name:17s}: {t_med * 1e3:7.1f} ms (median of {REPEATS}), "
               f"verify {t_ver * 1e3:6.1f} ms; duration {dut.duration:.3f} s, "
               f"max |v_WT| {rep.max_tcp_speed:.4f} m/s, joint speed ratio "
@@ -65,8 +63,7 @@ def test_bench_joint_moves(arm):
     # The same joint line timed by TOPP-RA (no jerk limit; TCP cap as a constraint, not by
     # uniform time scaling).
     q0, q1 = cases["far (TCP-capped)"]
-    t_med, dut = _median_time(lambda: time_path(np.linspace(q0, q1, 200), limits, tcp,
-                                                    plant=plant, frame_T=frame_T), 3)
+    t_med, dut = _median_time(lambda: time_path(np.linspace(q0, q1, 200), limits, tcp), 3)
     print(f"joint line far by TOPP-RA   : {t_med * 1e3:7.1f} ms (median of 3); duration "
           f"{dut.duration:.3f} s, max |v_WT| {dut.max_tcp_speed:.4f} m/s")
 
@@ -77,26 +74,26 @@ def test_bench_line_move(arm):
     t_ik, (path_q, _) = _median_time(lambda: helpers.dense_line_ik(
         plant, frame_T, q_seed, helpers.LINE_DP_W), 1)
     print(f"\ndense IK of a 0.3 m line, {len(path_q)} samples: {t_ik * 1e3:.0f} ms")
-    path, breaks = spline_path(path_q)
-    dev_q, dev_tcp = path_deviation(path, breaks, path_q, tcp, n_per_seg=8)
+    path = spline_path(path_q, tcp)
+    dev_q, dev_tcp = path_deviation(path.q_of_s, path.breaks, path_q, tcp, n_per_seg=8)
     print(f"cubic spline vs sample polyline: {dev_q:.2e} rad, TCP {dev_tcp * 1e3:.2e} mm")
     for n_seg in (None, 150, 300):
         if n_seg is None:
-            grid = np.asarray(Toppra.CalcGridPoints(path, CalcGridPointsOptions()))
+            grid = np.asarray(Toppra.CalcGridPoints(path.q_of_s, CalcGridPointsOptions()))
             grid = grid.reshape(-1)
         else:
-            grid = toppra_grid(path, n_seg)
+            grid = toppra_grid(path.q_of_s, n_seg)
         for target in (0.25, 0.24):
-            t_med, s = _median_time(
-                lambda: toppra_trajectory(path, limits, plant, frame_T, target, grid), 3)
-            traj = PathTrajectory(path, s, s.end_time() - s.start_time())
+            t_med, s = _median_time(partial(toppra_trajectory, path.q_of_s, limits, plant,
+                                            frame_T, target, grid), 3)
+            traj = PathTrajectory(path, PolynomialTrajectory(s), "toppra", len(grid))
             rep = verify_trajectory(traj, limits, tcp, 0.25, 1e-3)
             print(f"TOPP-RA grid {len(grid):5d} pts, target {target:.2f}: {t_med * 1e3:6.1f} ms;"
                   f" raw max |v_WT| {rep.max_tcp_speed:.5f} m/s, accel ratio "
                   f"{rep.max_joint_accel_ratio:.4f}, duration {traj.duration:.4f} s")
     for method in ("toppra", "ruckig"):
-        t_med, dut = _median_time(lambda: time_path(path_q, limits, tcp, plant=plant,
-                                                        frame_T=frame_T, method=method))
+        options = TimingOptions(line_method=method)
+        t_med, dut = _median_time(partial(time_path, path_q, limits, tcp, options))
         rep = verify(dut, limits, tcp, 0.25)
         print(f"time_path({method:6s}) end to end: {t_med * 1e3:6.1f} ms (median of "
               f"{REPEATS}); duration {dut.duration:.4f} s, max |v_WT| "
