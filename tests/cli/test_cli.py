@@ -51,7 +51,9 @@ def test_wall_off_the_platform_is_named(tmp_path, capsys):
     p = tmp_path / "far.yaml"
     wall.save(p)
     assert main(["show", str(p)]) == 2
-    assert "brick 'c0b0' is not on the construction platform" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "brick 'c0b0': its corner at (3.0000, 0.0000) m is off the cell's construction " \
+           "platform (centre (0.4500, 0.0500) m, size 1.4000 x 0.5000 m, yaw 0 deg)" in err
 
 
 def test_console_script_has_no_traceback(tmp_path):
