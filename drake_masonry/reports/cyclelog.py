@@ -22,7 +22,6 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
-import math
 from datetime import datetime
 from pathlib import Path
 from typing import Sequence
@@ -31,7 +30,7 @@ import numpy as np
 from pydantic import Field, ValidationError, field_validator
 
 from drake_masonry.spec.errors import InputError
-from drake_masonry.spec.io import atomic_output, format_validation_error
+from drake_masonry.spec.io import CsvRow, atomic_output, format_validation_error, read_csv
 from drake_masonry.spec.poses import Schema
 
 CATEGORIES = ("traversal", "scanning", "data_collection", "adhesive", "operator_wait")
@@ -45,54 +44,38 @@ class Event:
     end: float  #: [s]
 
 
-def _parse_time(text: str, where: str) -> tuple[float, bool]:
-    """(seconds, is_timestamp)."""
-    t = text.strip()
+def _parse_time(row: CsvRow, column: str) -> tuple[float, bool]:
+    """(seconds, is_timestamp) of a cell: a finite number [s] or an ISO 8601 time."""
+    text = row.cells[column]
     try:
-        x = float(t)
+        float(text)
     except ValueError:
         try:
-            return datetime.fromisoformat(t).timestamp(), True
+            return datetime.fromisoformat(text).timestamp(), True
         except ValueError:
-            raise InputError(f"{where}: '{t}' is neither seconds nor an ISO 8601 time") from None
-    if not math.isfinite(x):
-        raise InputError(f"{where}: must be finite, got {t}")
-    return x, False
+            raise row.error(column, f"'{text}' is neither seconds nor an ISO 8601 time") from None
+    return row.number(column), False
 
 
 def read_log(path) -> list[Event]:
-    """Events of a log CSV; any bad row is an :class:`InputError` naming its line."""
-    p = Path(path)
-    try:
-        with open(p, newline="") as f:
-            reader = csv.DictReader(f)
-            rows = list(reader)
-            header = reader.fieldnames or []
-    except FileNotFoundError:
-        raise InputError(f"{p}: file not found") from None
-    for col in ("brick_id", "event", "start", "end"):
-        if col not in header:
-            raise InputError(f"{p}: missing column '{col}' (need brick_id, event, start, end)")
-    if not rows:
-        raise InputError(f"{p}: no events")
+    """Events of a log CSV; any bad row is an :class:`InputError` naming its ``file:line``."""
+    rows = read_csv(path, ("brick_id", "event", "start", "end"), rows_called="events")
     events, kinds = [], set()
-    for n, r in enumerate(rows, start=2):
-        where = f"{p} line {n}"
-        b = (r["brick_id"] or "").strip()
+    for row in rows:
+        b, e = row.cells["brick_id"], row.cells["event"]
         if not b:
-            raise InputError(f"{where}: empty brick_id")
-        e = (r["event"] or "").strip()
+            raise row.error("brick_id", "empty")
         if e not in CATEGORIES:
-            raise InputError(f"{where}: unknown event '{e}' (expected one of "
-                             f"{', '.join(CATEGORIES)})")
-        t0, k0 = _parse_time(r["start"] or "", f"{where} start")
-        t1, k1 = _parse_time(r["end"] or "", f"{where} end")
+            raise row.error("event", f"unknown event '{e}' (expected one of "
+                                     f"{', '.join(CATEGORIES)})")
+        t0, k0 = _parse_time(row, "start")
+        t1, k1 = _parse_time(row, "end")
         kinds.update((k0, k1))
         if t1 < t0:
-            raise InputError(f"{where}: end {r['end'].strip()} before start {r['start'].strip()}")
+            raise row.error("end", f"end {row.cells['end']} before start {row.cells['start']}")
         events.append(Event(b, e, t0, t1))
     if len(kinds) > 1:
-        raise InputError(f"{p}: mixes seconds and ISO timestamps")
+        raise InputError(f"{path}: mixes seconds and ISO timestamps")
     return events
 
 

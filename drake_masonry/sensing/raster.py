@@ -95,15 +95,20 @@ def scan_raster(center_W, yaw: float, extent_xy, working_distance: float, pass_s
 
 
 def brick_scan_raster(nominal_X_WO: RigidTransform, nominal_size, laser: LaserSpec,
-                      pass_angle: float = BRICK_PASS_ANGLE
+                      pass_angle: float = BRICK_PASS_ANGLE, R_WS: RotationMatrix | None = None
                       ) -> list[tuple[RigidTransform, RigidTransform]]:
-    """The default raster over a brick on the pickup platform: passes at 45° to its axes.
+    """The raster over a brick on the pickup platform: passes at 45° to its axes by default.
+
+    Covers the brick's nominal top face grown by ``laser.scan_margin`` on every side, at
+    ``laser.working_distance`` above it, ``laser.pass_spacing`` between passes.
 
     Args:
       nominal_X_WO: nominal brick pose (top-face centre).
       nominal_size: (3,) float, nominal [length, width, height] [m].
       laser: sensor and scan settings (working distance, pass spacing, margin).
       pass_angle: pass direction relative to the brick's +x [rad]; 45° crosses all four edges.
+      R_WS: sensor orientation for every sample (e.g. the grasp's); default
+        :func:`sensor_down` along the passes.
 
     Returns:
       list of ``(X_WS_start, X_WS_end)``; see :func:`scan_raster`.
@@ -111,32 +116,7 @@ def brick_scan_raster(nominal_X_WO: RigidTransform, nominal_size, laser: LaserSp
     size = brick_size3(nominal_size, "brick scan raster")
     return scan_raster(nominal_X_WO.translation(), yaw_of(nominal_X_WO.rotation()), size[:2],
                        laser.working_distance, laser.pass_spacing, laser.scan_margin,
-                       pass_angle=pass_angle)
-
-
-def sensor_poses_to_tcp(X_WS_list, X_TS: RigidTransform):
-    """TCP poses ``X_WT = X_WS · X_TS⁻¹`` for a list of sensor poses or (start, end) pairs."""
-    X_ST = X_TS.inverse()
-    out = []
-    for item in X_WS_list:
-        if isinstance(item, RigidTransform):
-            out.append(item @ X_ST)
-        else:
-            out.append(tuple(X @ X_ST for X in item))
-    return out
-
-
-def raster_duration(passes_X_WS, scan_speed: float) -> float:
-    """Time [s] to run the passes and the straight moves between them at ``scan_speed`` [m/s]."""
-    length = 0.0
-    prev = None
-    for X_a, X_b in passes_X_WS:
-        p_a, p_b = X_a.translation(), X_b.translation()
-        if prev is not None:
-            length += float(np.linalg.norm(p_a - prev))
-        length += float(np.linalg.norm(p_b - p_a))
-        prev = p_b
-    return length / scan_speed
+                       R_WS=R_WS, pass_angle=pass_angle)
 
 
 def course_top_raster(course_footprints: Sequence, working_distance: float, n_passes: int = 2,

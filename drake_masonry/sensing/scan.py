@@ -1,6 +1,26 @@
 """Laser scan data: samples with sensor poses and distances, read from and written to CSV.
 
-Frames: W world, T TCP, S laser sensor. Units: m, s.
+Frames: W world (+z up), T tool centre point (TCP), S laser sensor (origin at the beam's emission
+point, +z along the beam). Units: metres [m], seconds [s].
+
+The laser measures one distance along S's +z per sample. A scan is a set of straight passes of
+the sensor; samples are taken at ``rate_hz`` while the sensor moves at ``scan_speed``, so
+successive samples along a pass are ``ds = scan_speed / rate_hz`` apart (0.1 mm at the
+defaults). Each sample gives a world point ``p_WQ = p_WS + distance · z_S`` (``z_S`` the beam
+direction in W).
+
+Recorded scan CSV (:meth:`ScanData.from_csv` / :meth:`ScanData.to_csv`), read with
+:func:`drake_masonry.spec.io.read_csv`: one header row, then one row per laser sample with the
+columns (any order, extra columns ignored)
+
+====================  =====================================================================
+``t``                 sample time [s], non-decreasing
+``x, y, z``           TCP position ``p_WT`` [m]
+``qw, qx, qy, qz``    TCP orientation ``R_WT`` as a unit quaternion, scalar (w) first
+``distance``          measured beam distance [m]; empty or ``nan`` for no return
+====================  =====================================================================
+
+The sensor pose is ``X_WS = X_WT · X_TS`` with the calibrated ``X_TS`` of the cell's laser.
 """
 
 from __future__ import annotations
@@ -9,14 +29,13 @@ import csv
 import math
 import os
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 from pydrake.math import RigidTransform
 from scipy.spatial.transform import Rotation
 
 from drake_masonry.spec.errors import InputError
-from drake_masonry.spec.io import atomic_output
+from drake_masonry.spec.io import CsvRow, atomic_output, read_csv
 
 CSV_COLUMNS = ("t", "x", "y", "z", "qw", "qx", "qy", "qz", "distance")
 
@@ -73,53 +92,17 @@ class ScanData:
 
     @classmethod
     def from_csv(cls, path: str | os.PathLike, X_TS: RigidTransform) -> ScanData:
-        """Read a recorded scan (schema in the module docstring); bad rows raise InputError."""
-        from drake_masonry.spec.io import read_text
+        """Read a recorded scan (schema in the module docstring) with the sensor ``X_TS``.
 
-        p = Path(path)
-        text = read_text(p)
-        reader = csv.reader(text.splitlines())
-        header = next(reader, None)
-        if header is None:
-            raise InputError(f"{p}: empty scan file (expected a header {','.join(CSV_COLUMNS)})")
-        names = [h.strip() for h in header]
-        missing = [c for c in CSV_COLUMNS if c not in names]
-        if missing:
-            raise InputError(f"{p}: missing column(s) {', '.join(repr(m) for m in missing)}")
-        col = {c: names.index(c) for c in CSV_COLUMNS}
-        rows = []
-        for line_no, row in enumerate(reader, start=2):
-            if not row or all(not x.strip() for x in row):
-                continue
-            vals = []
-            for c in CSV_COLUMNS:
-                i = col[c]
-                s = row[i].strip() if i < len(row) else ""
-                if c == "distance" and s.lower() in ("", "nan"):
-                    vals.append(math.nan)
-                    continue
-                try:
-                    v = float(s)
-                except ValueError:
-                    raise InputError(f"{p}: row {line_no}, column '{c}': "
-                                     f"not a number {s!r}") from None
-                if not math.isfinite(v):
-                    raise InputError(f"{p}: row {line_no}, column '{c}': must be finite, got {s}")
-                if c == "distance" and v < 0:
-                    raise InputError(f"{p}: row {line_no}, column 'distance': negative ({v})")
-                vals.append(v)
-            qn = math.sqrt(sum(x * x for x in vals[4:8]))
-            if abs(qn - 1.0) > 1e-3:
-                raise InputError(f"{p}: row {line_no}, columns 'qw,qx,qy,qz': quaternion norm "
-                                 f"{qn:.6g} is not 1")
-            rows.append(vals)
-        if not rows:
-            raise InputError(f"{p}: no samples after the header")
-        a = np.asarray(rows, dtype=float)
-        dt = np.diff(a[:, 0])
-        if np.any(dt < 0):
-            bad = int(np.argmax(dt < 0)) + 3
-            raise InputError(f"{p}: row {bad}, column 't': time goes backwards")
+        Raises:
+          InputError: naming ``file:line`` and the column of a bad value (not a number, not
+            finite, a negative distance, a quaternion not of unit norm, time going backwards).
+        """
+        rows = read_csv(path, CSV_COLUMNS, rows_called="samples")
+        a = _samples(rows)
+        back = np.flatnonzero(np.diff(a[:, 0]) < 0)
+        if len(back):
+            raise rows[back[0] + 1].error("t", "time goes backwards")
         q = a[:, 4:8] / np.linalg.norm(a[:, 4:8], axis=1, keepdims=True)
         X_WT = np.tile(np.eye(4), (len(a), 1, 1))
         X_WT[:, :3, :3] = Rotation.from_quat(q[:, [1, 2, 3, 0]]).as_matrix()
@@ -141,6 +124,34 @@ class ScanData:
                 w.writerow([repr(float(self.t[i])), *(repr(float(x)) for x in p),
                             repr(float(q[i, 3])), repr(float(q[i, 0])), repr(float(q[i, 1])),
                             repr(float(q[i, 2])), "nan" if not np.isfinite(d) else repr(float(d))])
+
+
+def _samples(rows: list[CsvRow]) -> np.ndarray:
+    """(n, 9) float ``[t, x, y, z, qw, qx, qy, qz, distance]`` of the rows, parsed at once; a
+    row that fails a check is then parsed alone by :func:`_sample`, whose error names it."""
+    try:
+        a = np.array([[row.cells[c] or "nan" for c in CSV_COLUMNS] for row in rows], dtype=float)
+    except ValueError:  # a cell numpy cannot parse
+        return np.array([_sample(row) for row in rows])
+    d = a[:, -1]
+    ok = np.all(np.isfinite(a[:, :-1]), axis=1) & ~np.isinf(d) & ~(d < 0)
+    ok &= np.abs(np.linalg.norm(a[:, 4:8], axis=1) - 1.0) <= 1e-3
+    for i in np.flatnonzero(~ok):
+        a[i] = _sample(rows[i])  # raises, naming the row and the column
+    return a
+
+
+def _sample(row: CsvRow) -> list[float]:
+    """``[t, x, y, z, qw, qx, qy, qz, distance]`` of one CSV row; distance NaN for no return."""
+    vals = [row.number(c) for c in CSV_COLUMNS[:-1]]
+    d = row.cells["distance"]
+    distance = math.nan if d.lower() in ("", "nan") else row.number("distance")
+    if distance < 0:
+        raise row.error("distance", f"negative ({distance})")
+    qn = math.sqrt(sum(x * x for x in vals[4:8]))
+    if abs(qn - 1.0) > 1e-3:
+        raise row.error(None, f"columns qw, qx, qy, qz: quaternion norm {qn:.6g} is not 1")
+    return [*vals, distance]
 
 
 def _segment_passes(t: np.ndarray, p_WS: np.ndarray) -> np.ndarray:

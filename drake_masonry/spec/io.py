@@ -1,8 +1,10 @@
-"""File input/output shared by every module: typed YAML loading and atomic writes.
+"""File input/output shared by every module: typed YAML loading, CSV reading, atomic writes.
 
 Every YAML input goes through :func:`load_yaml_model` so that a malformed file, a missing or
 unknown field, or a NaN becomes one :class:`~drake_masonry.errors.InputError` line naming the
-file and the field. Every output file goes through :func:`atomic_write_text` /
+file and the field. Every CSV input goes through :func:`read_csv` (UTF-8, size-capped, header
+checked), whose errors name the file and, for a row, ``file:line`` and the column. Every
+output file goes through :func:`atomic_write_text` /
 :func:`atomic_write_bytes` / :func:`atomic_output` so that a failure never leaves a partial
 file that looks complete.
 """
@@ -10,11 +12,14 @@ file that looks complete.
 from __future__ import annotations
 
 import contextlib
+import csv
+import dataclasses
+import io
 import math
 import os
 import tempfile
 from pathlib import Path
-from typing import Any, Iterator, TypeVar
+from typing import Any, Iterator, Sequence, TypeVar
 
 import yaml
 from pydantic import BaseModel, ValidationError
@@ -133,3 +138,125 @@ def save_yaml_model(obj: BaseModel, path: str | os.PathLike, header: str = "") -
     if header:
         text = "".join(f"# {line}\n" if line else "#\n" for line in header.splitlines()) + text
     atomic_write_text(path, text)
+
+
+# ------------------------------------------------------------------------------ CSV input
+#: Largest CSV input read [bytes]; a recorded scan of 500 000 laser samples is ≈ 50 MB.
+MAX_CSV_BYTES = 64 * 2**20
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class CsvRow:
+    """One data row of a CSV input, with where it is for error messages.
+
+    Attributes:
+      source: the file's path as given.
+      line: 1-based line number of the row in the file.
+      cells: stripped text per header column ('' where the row has fewer cells).
+    """
+
+    source: str
+    line: int
+    cells: dict[str, str]
+
+    def error(self, column: str | None, message: str) -> InputError:
+        """``<file>:<line>: column '<column>': <message>`` (without the column part if None)."""
+        where = f"{self.source}:{self.line}"
+        return InputError(f"{where}: {message}" if column is None
+                          else f"{where}: column '{column}': {message}")
+
+    def number(self, column: str) -> float:
+        """The cell as a finite float; anything else is an :class:`InputError` naming it."""
+        text = self.cells[column]
+        if not text:
+            raise self.error(column, "empty, expected a number")
+        try:
+            value = float(text)
+        except ValueError:
+            raise self.error(column, f"not a number {text!r}") from None
+        if not math.isfinite(value):
+            raise self.error(column, f"must be finite, got {text}")
+        return value
+
+    def optional_number(self, column: str) -> float | None:
+        """None for an empty (or absent) cell, else :meth:`number`."""
+        return self.number(column) if self.cells.get(column) else None
+
+
+def read_csv(path: str | os.PathLike, columns: Sequence[str], *, rows_called: str = "rows",
+             max_bytes: int = MAX_CSV_BYTES) -> list[CsvRow]:
+    """The data rows of a CSV input whose header row names at least ``columns``.
+
+    The file must be UTF-8 (a leading byte-order mark is skipped) and at most ``max_bytes``
+    [bytes]. Header names are stripped; columns may come in any order and extra columns are
+    kept in :attr:`CsvRow.cells`. Blank lines are skipped; trailing empty cells beyond the
+    header are ignored. Every problem is one :class:`InputError` line naming the file (and
+    ``file:line`` for a row): missing, unreadable or too large; not UTF-8; malformed CSV; no
+    header; a missing or repeated column; a row with more cells than the header; no data rows
+    (``"<file>: no <rows_called> after the header"``).
+    """
+    p = Path(path)
+    text = _read_utf8(p, max_bytes)
+    reader = csv.reader(io.StringIO(text, newline=""), strict=True)
+    rows, header, line = [], None, 0
+    try:
+        for cells in reader:
+            first, line = line + 1, reader.line_num
+            if not any(cells) or "".join(cells).isspace():
+                continue
+            if header is None:
+                header = _csv_header(p, cells, columns)
+                continue
+            rows.append(_csv_row(str(p), first, cells, header))
+    except csv.Error as e:
+        raise InputError(f"{p}:{reader.line_num}: malformed CSV ({e})") from None
+    if header is None:
+        raise InputError(f"{p}: empty file, expected a header row with {', '.join(columns)}")
+    if not rows:
+        raise InputError(f"{p}: no {rows_called} after the header")
+    return rows
+
+
+def _read_utf8(p: Path, max_bytes: int) -> str:
+    """The UTF-8 text of ``p`` (BOM skipped), at most ``max_bytes`` [bytes] of it."""
+    try:
+        size = p.stat().st_size
+        if size > max_bytes:
+            raise InputError(f"{p}: {size:,} bytes is more than the {max_bytes:,} bytes "
+                             "accepted for a CSV input")
+        data = p.read_bytes()
+    except FileNotFoundError:
+        raise InputError(f"{p}: file not found") from None
+    except IsADirectoryError:
+        raise InputError(f"{p}: is a folder, expected a CSV file") from None
+    except OSError as e:
+        raise InputError(f"{p}: cannot read ({e.strerror})") from None
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        line = data.count(b"\n", 0, e.start) + 1
+        raise InputError(f"{p}:{line}: not UTF-8 text (byte 0x{data[e.start]:02x}); "
+                         "save the file as UTF-8 CSV") from None
+
+
+def _csv_header(p: Path, cells: list[str], columns: Sequence[str]) -> list[str]:
+    """The stripped header names; refuses a repeated name or a missing column."""
+    names = [c.strip() for c in cells]
+    repeated = sorted({n for n in names if n and names.count(n) > 1})
+    if repeated:
+        raise InputError(f"{p}: column '{repeated[0]}' appears more than once in the header")
+    missing = [c for c in columns if c not in names]
+    if missing:
+        s = "s" if len(missing) > 1 else ""
+        raise InputError(f"{p}: missing column{s} {', '.join(repr(m) for m in missing)} "
+                         f"(the header needs {', '.join(columns)})")
+    return names
+
+
+def _csv_row(source: str, line: int, cells: list[str], header: list[str]) -> CsvRow:
+    """One data row at ``line`` of ``source``; cells beyond the header must be empty."""
+    n = len(header)
+    if len(cells) > n and any(c.strip() for c in cells[n:]):
+        raise InputError(f"{source}:{line}: {len(cells)} cells, the header has {n} columns")
+    values = [c.strip() for c in cells[:n]] + [""] * (n - len(cells))
+    return CsvRow(source, line, dict(zip(header, values, strict=True)))

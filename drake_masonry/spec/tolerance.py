@@ -6,8 +6,6 @@ Units: m, rad (YAML in mm and degrees where the field name says so).
 
 from __future__ import annotations
 
-import csv
-import math
 from pathlib import Path
 from typing import Literal
 
@@ -15,8 +13,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from drake_masonry import PLANNING_DIR
-from drake_masonry.spec.errors import InputError
-from drake_masonry.spec.io import load_yaml_model
+from drake_masonry.spec.io import load_yaml_model, read_csv
 from drake_masonry.spec.poses import Schema, Vector3
 
 MODES = ("open-loop", "adaptive")
@@ -164,24 +161,13 @@ class ToleranceConfig(Schema):
 
 def read_measured_sizes(path: str | Path) -> list[list[float]]:
     """Rows ``[length, width, height]`` [mm] of a CSV with those column names."""
-    p = Path(path)
-    try:
-        text = p.read_text()
-    except OSError:
-        raise InputError(f"{p}: cannot read the measured brick sizes") from None
-    rows = list(csv.DictReader(text.splitlines()))
+    columns = ("length", "width", "height")
     out = []
-    for i, r in enumerate(rows, start=2):
-        try:
-            v = [float(r["length"]), float(r["width"]), float(r["height"])]
-        except (KeyError, TypeError, ValueError):
-            raise InputError(f"{p}: row {i}: need numeric columns length,width,height [mm]"
-                             ) from None
-        if not all(math.isfinite(x) and x > 0 for x in v):
-            raise InputError(f"{p}: row {i}: sizes must be finite and > 0")
-        out.append(v)
-    if not out:
-        raise InputError(f"{p}: no measured bricks")
+    for row in read_csv(path, columns, rows_called="measured bricks"):
+        out.append([row.number(c) for c in columns])
+        for c, v in zip(columns, out[-1], strict=True):
+            if v <= 0:
+                raise row.error(c, f"must be > 0 [mm], got {v:g}")
     return out
 
 

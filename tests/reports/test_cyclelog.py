@@ -51,13 +51,20 @@ def test_iso_timestamps(tmp_path):
 
 
 @pytest.mark.parametrize("text, match", [
-    ("brick_id,event,start\nb1,traversal,0\n", "missing column 'end'"),
-    ("brick_id,event,start,end\nb1,lunch,0,1\n", "line 2: unknown event 'lunch'"),
+    ("brick_id,event,start\nb1,traversal,0\n",
+     r"log.csv: missing column 'end' \(the header needs brick_id, event, start, end\)"),
+    ("brick_id,event,start,end\nb1,lunch,0,1\n",
+     "log.csv:2: column 'event': unknown event 'lunch'"),
     ("brick_id,event,start,end\nb1,traversal,0,1\nb1,scanning,5,4\n",
-     "line 3: end 4 before start 5"),
-    ("brick_id,event,start,end\nb1,traversal,nan,1\n", "line 2 start: must be finite"),
-    ("brick_id,event,start,end\nb1,traversal,noon,1\n", "neither seconds nor an ISO"),
-    ("brick_id,event,start,end\n", "no events"),
+     "log.csv:3: column 'end': end 4 before start 5"),
+    ("brick_id,event,start,end\nb1,traversal,nan,1\n",
+     "log.csv:2: column 'start': must be finite"),
+    ("brick_id,event,start,end\nb1,traversal,noon,1\n",
+     "log.csv:2: column 'start': 'noon' is neither seconds nor an ISO"),
+    ("brick_id,event,start,end\n", "log.csv: no events after the header"),
+    ("brick_id,event,start,end\n,traversal,0,1\n", "log.csv:2: column 'brick_id': empty"),
+    ("brick_id,event,start,end\nb1,traversal,0,1\nb1,adhesive,2024-05-02T10:00:00,"
+     "2024-05-02T10:00:01\n", "log.csv: mixes seconds and ISO timestamps"),
 ])
 def test_bad_logs_named(tmp_path, text, match):
     with pytest.raises(InputError, match=match):

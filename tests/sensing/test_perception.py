@@ -1,4 +1,4 @@
-"""Tests of drake_masonry.perception: rasters, simulated/recorded scans, brick and course estimates.
+"""Tests of drake_masonry.sensing: rasters, simulated/recorded scans, brick and course estimates.
 
 Frames: W world, T TCP, S laser (+z along the beam), O brick (top-face centre). Units: m, rad.
 """
@@ -21,7 +21,6 @@ from drake_masonry.sensing.raster import (
     course_top_raster,
     scan_raster,
     sensor_down,
-    sensor_poses_to_tcp,
 )
 from drake_masonry.sensing.scan import ScanData
 from drake_masonry.sensing.scan_sim import brick_mesh, simulate_scan
@@ -119,17 +118,6 @@ def test_scan_raster_rejects_bad_input():
         scan_raster([0, 0, 0], 0.0, [0.1, 0.1], 0.15, 0.0)
     with pytest.raises(InputError, match="center_W"):
         scan_raster([0, 0, math.nan], 0.0, [0.1, 0.1], 0.15, 0.01)
-
-
-def test_sensor_poses_to_tcp_round_trip():
-    X_TS = pose([0.05, 0.0, 0.02], [0.0, 10.0, 0.0])
-    passes = brick_scan_raster(X_WOnom, SIZE_NOM, LaserSpec())
-    dut = sensor_poses_to_tcp(passes, X_TS)
-    for (X_WSa, X_WSb), (X_WTa, X_WTb) in zip(passes, dut):
-        assert (X_WTa @ X_TS).IsNearlyEqualTo(X_WSa, 1e-12)
-        assert (X_WTb @ X_TS).IsNearlyEqualTo(X_WSb, 1e-12)
-    single = sensor_poses_to_tcp([passes[0][0]], X_TS)
-    assert (single[0] @ X_TS).IsNearlyEqualTo(passes[0][0], 1e-12)
 
 
 # ---------------------------------------------------------------------------- simulation
@@ -357,23 +345,31 @@ def _write(tmp_path, text):
 
 def test_csv_bad_input(tmp_path):
     X_TS = RigidTransform()
-    with pytest.raises(InputError, match=r"missing column\(s\) 'qz'"):
+    with pytest.raises(InputError, match=r"rec.csv: missing column 'qz'"):
         ScanData.from_csv(_write(tmp_path, "t,x,y,z,qw,qx,qy,distance\n0,0,0,0,1,0,0,0.1\n"),
                               X_TS)
     head = "t,x,y,z,qw,qx,qy,qz,distance\n"
     good = "0.0,0,0,1,0,1,0,0,0.2\n"
-    with pytest.raises(InputError, match=r"row 3, column 'qx': must be finite"):
+    with pytest.raises(InputError, match=r"rec.csv:3: column 'qx': must be finite"):
         ScanData.from_csv(_write(tmp_path, head + good + "0.001,0,0,1,0,nan,0,0,0.2\n"), X_TS)
-    with pytest.raises(InputError, match=r"row 2, column 'y': not a number 'abc'"):
+    with pytest.raises(InputError, match=r"rec.csv:2: column 'y': not a number 'abc'"):
         ScanData.from_csv(_write(tmp_path, head + "0,0,abc,1,0,1,0,0,0.2\n"), X_TS)
-    with pytest.raises(InputError, match="quaternion norm"):
+    with pytest.raises(InputError, match="rec.csv:2: columns qw, qx, qy, qz: quaternion norm 2 "):
         ScanData.from_csv(_write(tmp_path, head + "0,0,0,1,0,2,0,0,0.2\n"), X_TS)
-    with pytest.raises(InputError, match="time goes backwards"):
+    with pytest.raises(InputError, match="rec.csv:3: column 't': time goes backwards"):
         ScanData.from_csv(_write(tmp_path, head + "1,0,0,1,0,1,0,0,0.2\n" + good), X_TS)
-    with pytest.raises(InputError, match="no samples"):
+    with pytest.raises(InputError, match="rec.csv: no samples after the header"):
         ScanData.from_csv(_write(tmp_path, head), X_TS)
     with pytest.raises(InputError, match="file not found"):
         ScanData.from_csv(tmp_path / "nope.csv", X_TS)
+    with pytest.raises(InputError, match=r"rec.csv:4: column 'distance': negative \(-0.2\)"):
+        ScanData.from_csv(_write(tmp_path, head + good * 2 + "0,0,0,1,0,1,0,0,-0.2\n"), X_TS)
+    with pytest.raises(InputError, match=r"rec.csv:3: column 'distance': must be finite, got inf"):
+        ScanData.from_csv(_write(tmp_path, head + good + "0,0,0,1,0,1,0,0,inf\n"), X_TS)
+    with pytest.raises(InputError, match=r"rec.csv:5: column 'z': not a number '1m'"):
+        ScanData.from_csv(_write(tmp_path, head + good * 3 + "0,0,0,1m,0,1,0,0,1\n"), X_TS)
+    with pytest.raises(InputError, match=r"rec.csv:3: 10 cells, the header has 9 columns"):
+        ScanData.from_csv(_write(tmp_path, head + good + "0,0,0,1,5,0,1,0,0,0.2\n"), X_TS)
     # No return is allowed: empty or nan distance.
     ok = ScanData.from_csv(_write(tmp_path, head + good + "0.001,0,0,1,0,1,0,0,\n"), X_TS)
     assert np.isnan(ok.distance[1]) and ok.p_W[0, 2] == pytest.approx(0.8)
