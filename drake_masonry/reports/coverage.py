@@ -23,16 +23,17 @@ from pathlib import Path
 from typing import Sequence
 
 import numpy as np
+import shapely
 from matplotlib.path import Path as MplPath
 from PIL import Image
 from pydantic import Field, field_validator
 from scipy import ndimage
+from shapely.geometry import Polygon
+from shapely.validation import explain_validity
 
 from drake_masonry.spec.errors import InputError
-from drake_masonry.spec.io import atomic_output, atomic_write_text
+from drake_masonry.spec.io import CsvRow, atomic_output, atomic_write_text, read_csv
 from drake_masonry.spec.poses import Schema
-
-IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg")
 
 
 class HsvRule(Schema):
@@ -96,14 +97,18 @@ class CoverageConfig(Schema):
 
 
 def polygon_from_vertices(vertices) -> np.ndarray:
-    """(n, 2) float polygon [px] from ≥ 3 ordered vertices; a zero-area one is an error."""
+    """(n, 2) float polygon [px] from ≥ 3 ordered vertices; a zero-area or self-intersecting
+    one is an error."""
     p = np.asarray(vertices, dtype=float)
     if p.ndim != 2 or p.shape[1] != 2 or len(p) < 3:
         raise InputError(f"target polygon: expected >= 3 (x, y) vertices, got shape {p.shape}")
     if not np.all(np.isfinite(p)):
         raise InputError("target polygon: contains NaN")
-    if abs(polygon_area(p)) < 1e-9:
+    poly = Polygon(p)
+    if poly.area < 1e-9:
         raise InputError("target polygon: zero area")
+    if not poly.is_valid:
+        raise InputError(f"target polygon: not a simple polygon ({explain_validity(poly)})")
     return p
 
 
@@ -115,12 +120,6 @@ def polygon_from_corners(corners) -> np.ndarray:
     c = p.mean(axis=0)
     order = np.argsort(np.arctan2(p[:, 1] - c[1], p[:, 0] - c[0]))
     return polygon_from_vertices(p[order])
-
-
-def polygon_area(p: np.ndarray) -> float:
-    """Signed shoelace area [px²] of an (n, 2) polygon."""
-    x, y = p[:, 0], p[:, 1]
-    return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
 
 
 def rasterize_polygon(polygon_px, shape: tuple[int, int]) -> np.ndarray:
@@ -141,25 +140,11 @@ def rasterize_polygon(polygon_px, shape: tuple[int, int]) -> np.ndarray:
     return mask
 
 
-def _clipped_area(p: np.ndarray, shape: tuple[int, int]) -> float:
-    """Area [px²] of the polygon inside the image rectangle (Sutherland–Hodgman)."""
+def visible_fraction(polygon_px: np.ndarray, shape: tuple[int, int]) -> float:
+    """Share of the polygon's area (n, 2) [px] inside the image ``shape`` (h, w) [px]."""
+    poly = Polygon(polygon_px)
     h, w = shape
-    poly = [tuple(v) for v in p]
-    for axis, bound, keep_less in ((0, 0.0, False), (0, float(w), True),
-                                   (1, 0.0, False), (1, float(h), True)):
-        out = []
-        for a, b in zip(poly, poly[1:] + poly[:1]):
-            ina = a[axis] <= bound if keep_less else a[axis] >= bound
-            inb = b[axis] <= bound if keep_less else b[axis] >= bound
-            if ina:
-                out.append(a)
-            if ina != inb:
-                t = (bound - a[axis]) / (b[axis] - a[axis])
-                out.append((a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])))
-        poly = out
-        if not poly:
-            return 0.0
-    return abs(polygon_area(np.array(poly)))
+    return poly.intersection(shapely.box(0.0, 0.0, float(w), float(h))).area / poly.area
 
 
 @dataclasses.dataclass
@@ -198,7 +183,7 @@ def coverage_metrics(adhesive_mask: np.ndarray, polygon_px,
     if A.ndim != 2:
         raise InputError(f"adhesive mask: expected a 2D array, got shape {A.shape}")
     p = polygon_from_vertices(polygon_px)
-    visible = _clipped_area(p, A.shape) / abs(polygon_area(p))
+    visible = visible_fraction(p, A.shape)
     T = rasterize_polygon(p, A.shape)
     n_T = int(T.sum())
     if n_T == 0 or visible <= 0.0:
@@ -279,49 +264,36 @@ def save_png(img: Image.Image, path) -> None:
 METRICS = ("region_coverage", "exposed_adhesive", "largest_missed_patch")
 
 
-def _parse_corners_field(text: str, where: str) -> np.ndarray | None:
-    text = (text or "").strip()
+def _corners_cell(row: CsvRow) -> np.ndarray | None:
+    """The ``corners_px`` cell (8 numbers ``x y x y ...`` [px]) as a polygon, or None."""
+    text = row.cells.get("corners_px", "")
     if not text:
         return None
     try:
         vals = [float(x) for x in text.replace(",", " ").replace(";", " ").split()]
     except ValueError:
-        raise InputError(f"{where}: corners_px must be 8 numbers 'x y x y ...' [px]") from None
+        raise row.error("corners_px", "must be 8 numbers 'x y x y ...' [px]") from None
     if len(vals) != 8:
-        raise InputError(f"{where}: corners_px must be 8 numbers, got {len(vals)}")
-    return polygon_from_corners(np.array(vals).reshape(4, 2))
+        raise row.error("corners_px", f"must be 8 numbers, got {len(vals)}")
+    try:
+        return polygon_from_corners(np.array(vals).reshape(4, 2))
+    except InputError as e:
+        raise row.error("corners_px", str(e)) from None
 
 
 def read_labels(csv_path) -> list[dict]:
-    """Rows of the labels CSV: ``image``, ``condition``, optional ``application_time_s``,
-    ``corners_px`` (8 numbers) and ``mask`` (file name in the folder)."""
-    p = Path(csv_path)
-    try:
-        with open(p, newline="") as f:
-            rows = list(csv.DictReader(f))
-    except FileNotFoundError:
-        raise InputError(f"{p}: file not found") from None
-    if not rows:
-        raise InputError(f"{p}: no rows")
-    for col in ("image", "condition"):
-        if col not in rows[0]:
-            raise InputError(f"{p}: missing column '{col}'")
+    """Rows of the labels CSV: ``image``, ``condition``, optional ``application_time_s`` [s],
+    ``corners_px`` (8 numbers [px]) and ``mask`` (file name in the folder)."""
     out = []
-    for n, r in enumerate(rows, start=2):
-        where = f"{p} line {n}"
-        t = (r.get("application_time_s") or "").strip()
-        try:
-            t_s = float(t) if t else None
-        except ValueError:
-            raise InputError(f"{where}: application_time_s '{t}' is not a number") from None
-        if t_s is not None and not (math.isfinite(t_s) and t_s >= 0):
-            raise InputError(f"{where}: application_time_s must be finite and >= 0")
-        if not r["image"].strip():
-            raise InputError(f"{where}: empty image name")
-        out.append({"image": r["image"].strip(), "condition": r["condition"].strip(),
-                    "application_time_s": t_s,
-                    "polygon_px": _parse_corners_field(r.get("corners_px", ""), where),
-                    "mask": (r.get("mask") or "").strip() or None})
+    for row in read_csv(csv_path, ("image", "condition")):
+        t_s = row.optional_number("application_time_s")
+        if t_s is not None and t_s < 0:
+            raise row.error("application_time_s", f"must be >= 0, got {t_s:g}")
+        if not row.cells["image"]:
+            raise row.error("image", "empty image name")
+        out.append({"image": row.cells["image"], "condition": row.cells["condition"],
+                    "application_time_s": t_s, "polygon_px": _corners_cell(row),
+                    "mask": row.cells.get("mask") or None})
     return out
 
 

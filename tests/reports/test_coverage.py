@@ -109,3 +109,39 @@ def test_cli_single_and_batch(tmp_path):
     assert main(["coverage", str(imgs), "--labels", str(bad), "--config", str(cfg),
                  "-o", str(tmp_path / "o2")]) == 2
     assert not (tmp_path / "o2").exists()
+
+
+def test_visible_fraction_is_the_area_inside_the_image():
+    # Triangle of 800 px² cut by the image's right edge (x = 160): 600 px² inside.
+    tri = mut.polygon_from_vertices([[140, 10], [180, 10], [140, 50]])
+    assert mut.visible_fraction(tri, (H, W)) == pytest.approx(0.75, rel=1e-12)
+    # A concave L of 300 px², 200 px² inside.
+    ell = mut.polygon_from_vertices([[150, 0], [170, 0], [170, 10], [160, 10], [160, 20],
+                                     [150, 20]])
+    assert mut.visible_fraction(ell, (H, W)) == pytest.approx(2 / 3, rel=1e-12)
+    assert mut.visible_fraction(np.array(TARGET, float), (H, W)) == 1.0
+    assert mut.visible_fraction(np.array([[200, 0], [210, 0], [210, 5]], float), (H, W)) == 0.0
+    with pytest.raises(InputError, match="target polygon: not a simple polygon"):
+        mut.polygon_from_vertices([[0, 0], [40, 20], [40, 0], [0, 30]])
+
+
+@pytest.mark.parametrize("text, match", [
+    ("image\na.png\n", r"labels.csv: missing column 'condition'"),
+    ("image,condition,application_time_s\na.png,x,1\nb.png,x,-2\n",
+     r"labels.csv:3: column 'application_time_s': must be >= 0, got -2"),
+    ("image,condition,application_time_s\na.png,x,soon\n",
+     r"labels.csv:2: column 'application_time_s': not a number 'soon'"),
+    ("image,condition,corners_px\na.png,x,1 2 3 4 5 6\n",
+     r"labels.csv:2: column 'corners_px': must be 8 numbers, got 6"),
+    ("image,condition,corners_px\na.png,x,1 2 3 4 5 6 7 z\n",
+     r"labels.csv:2: column 'corners_px': must be 8 numbers 'x y x y ...'"),
+    ("image,condition,corners_px\na.png,x,0 0 1 1 2 2 3 3\n",
+     r"labels.csv:2: column 'corners_px': target polygon: zero area"),
+    ("image,condition\n,x\n", r"labels.csv:2: column 'image': empty image name"),
+    ("image,condition\n", r"labels.csv: no rows after the header"),
+])
+def test_labels_csv_errors_name_line_and_column(tmp_path, text, match):
+    p = tmp_path / "labels.csv"
+    p.write_text(text)
+    with pytest.raises(InputError, match=match):
+        mut.read_labels(p)
