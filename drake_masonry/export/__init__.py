@@ -78,7 +78,7 @@ def check_format(fmt: str, cell: Workcell) -> None:
 
 
 def _image_bytes(programs: list[BrickProgram], cell: Workcell) -> dict[str, bytes]:
-    from drake_masonry.sensing.projector import render_footprint
+    from drake_masonry.sensing.footprint_image import render_footprint
 
     projector = Projector.from_spec(cell.tool.projector)
     out = {}

@@ -1,4 +1,4 @@
-"""Projector model: inverse pinhole, projection poses, distortion/error figures and rendering.
+"""Projector model: the inverse pinhole, image margins, and distortion and error figures.
 
 Frames: W world, T tool centre point (TCP), P projector optical frame (origin at the lens
 apex, +z along the projection direction, +x right, +y down in the image).
@@ -6,27 +6,24 @@ Units: metres and radians inside the code; image coordinates are normalised ``(u
 [0, 1] (u left→right, v top→bottom) or pixels ``(u·width, v·height)`` where pixel ``(i, j)``
 covers ``[i, i+1) × [j, j+1)`` (its centre is at ``(i + 0.5, j + 0.5)``).
 
-The mapping (DESIGN.md): a point ``p_PQ = (X, Y, Z)`` maps to
+The mapping: a point ``p_PQ = (X, Y, Z)`` maps to
 ``u = ½(1 + X / (Z tan(αx/2)))``, ``v = ½(1 + Y / (Z tan(αy/2)))``; a cue is displayable only
 if every point has ``Z > 0`` and ``(u, v)`` in ``[m, 1 − m]²`` (margin ``m``, a fraction of the
-image). Equivalently pixels are ``K_P · p_PQ / Z`` with the intrinsics ``K_P`` below.
+image). Equivalently pixels are ``K_P · p_PQ / Z`` with the intrinsics ``K_P`` below. The image
+itself is drawn by :mod:`drake_masonry.sensing.footprint_image`.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-import os
-from pathlib import Path
-from typing import Iterable, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
-from PIL import Image, ImageDraw, ImageFont
 from pydrake.math import RigidTransform
 
 from drake_masonry.spec.cell import ProjectorSpec
 from drake_masonry.spec.errors import InputError
-from drake_masonry.spec.io import atomic_output
 
 _WORLD_Z = np.array([0.0, 0.0, 1.0])
 
@@ -238,65 +235,3 @@ def pixel_footprint(projector: Projector, distance: float) -> tuple[float, float
     """Size [m] of one pixel (x, y) on a surface square to the axis at ``distance`` [m]."""
     return (2.0 * distance * math.tan(projector.fov_x / 2.0) / projector.width,
             2.0 * distance * math.tan(projector.fov_y / 2.0) / projector.height)
-
-
-@dataclasses.dataclass(frozen=True)
-class RenderStyle:
-    """How a footprint is drawn (colours are RGB 0–255)."""
-
-    line_width_px: int = 4  #: outline width [px]; 0 draws no outline
-    line_color: tuple[int, int, int] = (255, 255, 255)
-    fill_color: tuple[int, int, int] | None = None  #: None leaves the inside black
-    text_color: tuple[int, int, int] = (255, 255, 255)
-    text_size_px: int = 48
-
-
-def _font(size: int):
-    try:
-        return ImageFont.load_default(size=size)
-    except TypeError:  # Pillow < 10.1
-        return ImageFont.load_default()
-
-
-def render_footprint(projector: Projector, Q_W, X_WP: RigidTransform,
-                     brick_id: str | None = None, style: RenderStyle = RenderStyle()
-                     ) -> Image.Image:
-    """The RGB image the projector shows: black, with the footprint polygon (and brick id).
-
-    Vertex ``j`` is drawn at pixel coordinates ``px_j`` (so the pixel whose centre is nearest
-    ``px_j`` is lit). Raises :class:`InputError` when the footprint is not displayable.
-    """
-    Q = as_points(Q_W, "Q_W")
-    if not displayable(projector, Q, X_WP):
-        raise InputError(f"brick {brick_id}: footprint does not fit the projector image"
-                         if brick_id is not None else "footprint does not fit the projector image")
-    _, px = project(projector, Q, X_WP)
-    img = Image.new("RGB", (projector.width, projector.height), (0, 0, 0))
-    draw = ImageDraw.Draw(img)
-    # Pillow addresses pixel centres at integer coordinates: shift by half a pixel.
-    verts = [(float(x) - 0.5, float(y) - 0.5) for x, y in px]
-    if style.fill_color is not None:
-        draw.polygon(verts, fill=tuple(style.fill_color))
-    if style.line_width_px > 0:
-        draw.line(verts + [verts[0]], fill=tuple(style.line_color), width=style.line_width_px,
-                  joint="curve")
-    if brick_id is not None:
-        cx, cy = px.mean(axis=0)
-        draw.text((float(cx), float(cy)), str(brick_id), fill=tuple(style.text_color),
-                  font=_font(style.text_size_px), anchor="mm")
-    return img
-
-
-def write_footprint_pngs(projector: Projector,
-                         cues: Iterable[tuple[str, np.ndarray, RigidTransform]],
-                         out_dir: str | os.PathLike, style: RenderStyle = RenderStyle(),
-                         draw_id: bool = True) -> list[Path]:
-    """One PNG per brick, ``<out_dir>/footprint_<id>.png``, from ``(brick_id, Q_W, X_WP)``."""
-    paths = []
-    for brick_id, Q_W, X_WP in cues:
-        img = render_footprint(projector, Q_W, X_WP, str(brick_id) if draw_id else None, style)
-        path = Path(out_dir) / f"footprint_{brick_id}.png"
-        with atomic_output(path, "wb") as f:
-            img.save(f, format="PNG")
-        paths.append(path)
-    return paths
