@@ -53,7 +53,7 @@ from drake_masonry.planner.timing.path_move import time_path
 from drake_masonry.scene.diagram import Scene
 from drake_masonry.scene.sweep import PathChecker
 from drake_masonry.sensing.projector import Projector, image_margin, project
-from drake_masonry.sensing.raster import course_top_raster, scan_raster
+from drake_masonry.sensing.raster import brick_scan_raster, course_top_raster
 from drake_masonry.spec.cell import Workcell
 from drake_masonry.spec.errors import PlanningError
 from drake_masonry.spec.wall import BrickSpec, WallDesign, brick_corners
@@ -63,9 +63,6 @@ LOCAL_TRANSIT = 0.35  # [m] TCP distance under which a direct joint move is trie
 
 
 BRICK_DENSITY = 1800.0  # [kg/m³] clay brick, for the payload switch
-
-
-SCAN_PASS_ANGLE = math.pi / 4  # [rad] brick raster at 45° so every pass crosses two edges
 
 
 class _Stopwatch:
@@ -390,11 +387,7 @@ class Planner:
         X_WTgrasp = self.X_WTgrasp(X_WOpickup, att.flip)
         # 1. scan the brick on the pickup platform, sensor oriented like the grasp
         R_WS = X_WTgrasp.rotation() @ self.X_TS.rotation()
-        yaw_p = math.atan2(X_WOpickup.rotation().matrix()[1, 0],
-                           X_WOpickup.rotation().matrix()[0, 0])
-        passes = scan_raster(X_WOpickup.translation(), yaw_p, brick.size[:2],
-                             self.laser.working_distance, self.laser.pass_spacing,
-                             self.laser.scan_margin, R_WS=R_WS, pass_angle=SCAN_PASS_ANGLE)
+        passes = brick_scan_raster(X_WOpickup, brick.size, self.laser, R_WS=R_WS)
         self._scan_moves(att, "scan_brick", passes, as_built, "brick", brick.course)
         # 2. pre-grasp -> grasp -> grip -> lift
         X_pre = _shift_z(X_WTgrasp, m.approach_distance)
