@@ -19,9 +19,6 @@ from drake_masonry.spec.errors import InputError
 from drake_masonry.spec.wall import brick_corners, brick_size3
 
 
-# --------------------------------------------------------------------------------------------
-# Course top
-# --------------------------------------------------------------------------------------------
 @dataclass
 class CourseTopEstimate:
     """As-built height of a course from the points on its bricks' top faces.
@@ -42,6 +39,8 @@ class CourseTopEstimate:
 
 
 def footprint_polygon_of(item, who: str) -> tuple[Polygon, float | None]:
+    """(top-face polygon in W (x, y) [m], its height [m] or None) of ``(X_WO, size (3,) [m])``
+    or of a shapely Polygon (height None); ``who`` names the caller in errors."""
     if isinstance(item, Polygon):
         return item, None
     try:
@@ -79,14 +78,8 @@ def estimate_course_top(scan: ScanData, course_footprints: Sequence, exclude_edg
     if not course_footprints:
         raise InputError(f"{who}: no brick footprints given")
     polys = [footprint_polygon_of(f, who)[0].buffer(-exclude_edge) for f in course_footprints]
-    valid = np.all(np.isfinite(scan.p_W), axis=1)
-    pts = scan.p_W[valid]
-    which = np.full(len(pts), -1, dtype=int)
-    for k, poly in enumerate(polys):
-        if poly.is_empty:
-            continue
-        inside = shapely.contains_xy(poly, pts[:, 0], pts[:, 1]) & (which < 0)
-        which[inside] = k
+    pts = scan.p_W[np.all(np.isfinite(scan.p_W), axis=1)]
+    which = _footprint_index(pts, polys)
     sel = which >= 0
     z = pts[sel, 2]
     brick = which[sel]
@@ -97,19 +90,8 @@ def estimate_course_top(scan: ScanData, course_footprints: Sequence, exclude_edg
     # by far more than the sensor noise, so one course-wide median would discard whole bricks.
     keep = np.zeros(len(z), dtype=bool)
     for k in range(len(polys)):
-        on = brick == k
-        if not np.any(on):
-            continue
-        zb = z[on]
-        kb = np.ones(len(zb), dtype=bool)
-        for _ in range(5):
-            med = float(np.median(zb[kb]))
-            sig = max(1.4826 * float(np.median(np.abs(zb[kb] - med))), min_sigma)
-            new = np.abs(zb - med) <= mad_k * sig
-            if np.array_equal(new, kb):
-                break
-            kb = new
-        keep[np.flatnonzero(on)[kb]] = True
+        on = np.flatnonzero(brick == k)
+        keep[on[_consistent(z[on], mad_k, min_sigma)]] = True
     if np.count_nonzero(keep) < min_points:
         raise InputError(f"{who}: only {np.count_nonzero(keep)} consistent points on the "
                          f"course's top faces, need ≥ {min_points}")
@@ -119,3 +101,28 @@ def estimate_course_top(scan: ScanData, course_footprints: Sequence, exclude_edg
     return CourseTopEstimate(z_top_mean=float(np.mean(zk)), z_std=float(np.std(zk)),
                              n_points=int(len(zk)), z_top_per_brick=per,
                              n_rejected=int(np.count_nonzero(~keep)))
+
+
+def _footprint_index(p_W: np.ndarray, polys: list[Polygon]) -> np.ndarray:
+    """(m,) int index of the first polygon containing each point (m, 3) [m] in (x, y), or −1."""
+    which = np.full(len(p_W), -1, dtype=int)
+    for k, poly in enumerate(polys):
+        if not poly.is_empty:
+            which[shapely.contains_xy(poly, p_W[:, 0], p_W[:, 1]) & (which < 0)] = k
+    return which
+
+
+def _consistent(z: np.ndarray, mad_k: float, min_sigma: float) -> np.ndarray:
+    """(m,) bool heights ``z`` [m] within ``mad_k`` robust sigmas (1.4826 · MAD, at least
+    ``min_sigma`` [m]) of their median, iterated on the kept ones (at most 5 rounds)."""
+    keep = np.ones(len(z), dtype=bool)
+    if len(z) == 0:
+        return keep
+    for _ in range(5):
+        med = float(np.median(z[keep]))
+        sig = max(1.4826 * float(np.median(np.abs(z[keep] - med))), min_sigma)
+        new = np.abs(z - med) <= mad_k * sig
+        if np.array_equal(new, keep):
+            break
+        keep = new
+    return keep

@@ -1,6 +1,8 @@
 """Laser scan rasters: straight sensor passes over a brick or a course top.
 
-Frames: W world, S laser sensor (+z along the beam), T TCP, O brick. Units: m, rad, s.
+Frames: W world (+z up), S laser sensor (+z along the beam), O brick (top-face centre).
+Units: m, rad. A raster is a list of passes ``(X_WS_start, X_WS_end)``, run in order with the
+laser on along each pass; successive passes alternate direction (boustrophedon).
 """
 
 from __future__ import annotations
@@ -22,9 +24,6 @@ from drake_masonry.spec.wall import brick_size3
 BRICK_PASS_ANGLE = math.pi / 4  # [rad] default angle of brick-scan passes to the brick's +x
 
 
-# --------------------------------------------------------------------------------------------
-# Scan rasters
-# --------------------------------------------------------------------------------------------
 def sensor_down(yaw: float = 0.0) -> RotationMatrix:
     """``R_WS`` of a sensor with its beam (+z_S) pointing down (−z_W), +x_S at ``yaw`` [rad]."""
     return RotationMatrix.MakeZRotation(yaw) @ RotationMatrix.MakeXRotation(math.pi)
@@ -50,20 +49,7 @@ def scan_raster(center_W, yaw: float, extent_xy, working_distance: float, pass_s
     Returns:
       list of ``(X_WS_start, X_WS_end)`` per pass, in scan order (directions alternate).
     """
-    c = np.asarray(center_W, dtype=float).reshape(-1)
-    ext = np.asarray(extent_xy, dtype=float).reshape(-1)
-    if c.shape != (3,) or not np.all(np.isfinite(c)):
-        raise InputError(f"scan raster: center_W must be 3 finite numbers, got {center_W!r}")
-    if ext.shape != (2,) or not np.all(np.isfinite(ext)) or np.any(ext < 0):
-        raise InputError(f"scan raster: extent_xy must be 2 non-negative numbers, "
-                         f"got {extent_xy!r}")
-    if not (pass_spacing > 0 and math.isfinite(pass_spacing)):
-        raise InputError(f"scan raster: pass_spacing must be > 0, got {pass_spacing}")
-    if not (margin >= 0 and math.isfinite(margin)):
-        raise InputError(f"scan raster: margin must be ≥ 0, got {margin}")
-    half = ext / 2 + margin
-    if np.any(half <= 0):
-        raise InputError("scan raster: the rectangle (with margin) has zero area")
+    c, half = _raster_region(center_W, extent_xy, pass_spacing, margin)
     rect = Polygon([(-half[0], -half[1]), (half[0], -half[1]), (half[0], half[1]),
                     (-half[0], half[1])])
     u = np.array([math.cos(pass_angle), math.sin(pass_angle)])
@@ -92,6 +78,26 @@ def scan_raster(center_W, yaw: float, extent_xy, working_distance: float, pass_s
             ends.append(RigidTransform(R_WS, p))
         passes.append((ends[0], ends[1]))
     return passes
+
+
+def _raster_region(center_W, extent_xy, pass_spacing: float, margin: float
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Checked ``(centre (3,) [m], half sizes (2,) [m] grown by margin)`` of a raster."""
+    c = np.asarray(center_W, dtype=float).reshape(-1)
+    ext = np.asarray(extent_xy, dtype=float).reshape(-1)
+    if c.shape != (3,) or not np.all(np.isfinite(c)):
+        raise InputError(f"scan raster: center_W must be 3 finite numbers, got {center_W!r}")
+    if ext.shape != (2,) or not np.all(np.isfinite(ext)) or np.any(ext < 0):
+        raise InputError(f"scan raster: extent_xy must be 2 non-negative numbers, "
+                         f"got {extent_xy!r}")
+    if not (pass_spacing > 0 and math.isfinite(pass_spacing)):
+        raise InputError(f"scan raster: pass_spacing must be > 0, got {pass_spacing}")
+    if not (margin >= 0 and math.isfinite(margin)):
+        raise InputError(f"scan raster: margin must be ≥ 0, got {margin}")
+    half = ext / 2 + margin
+    if np.any(half <= 0):
+        raise InputError("scan raster: the rectangle (with margin) has zero area")
+    return c, half
 
 
 def brick_scan_raster(nominal_X_WO: RigidTransform, nominal_size, laser: LaserSpec,

@@ -40,9 +40,6 @@ from drake_masonry.spec.io import CsvRow, atomic_output, read_csv
 CSV_COLUMNS = ("t", "x", "y", "z", "qw", "qx", "qy", "qz", "distance")
 
 
-# --------------------------------------------------------------------------------------------
-# Scan data
-# --------------------------------------------------------------------------------------------
 @dataclass
 class ScanData:
     """One scan: per-sample time, sensor pose, distance and world point.

@@ -18,9 +18,6 @@ from drake_masonry.spec.errors import InputError
 from drake_masonry.spec.wall import brick_size3
 
 
-# --------------------------------------------------------------------------------------------
-# Simulation
-# --------------------------------------------------------------------------------------------
 def brick_mesh(X_WO: RigidTransform, size) -> trimesh.Trimesh:
     """Box mesh of a brick: ``size`` (3,) [length, width, height] [m] at ``X_WO`` (top centre)."""
     s = brick_size3(size, "brick mesh")
@@ -50,17 +47,38 @@ def simulate_scan(passes_X_WS, meshes, laser: LaserSpec, rng: np.random.Generato
     Returns:
       ScanData with one sample per beam.
     """
-    if isinstance(meshes, trimesh.Trimesh):
-        mesh = meshes
-    else:
-        meshes = list(meshes)
-        if not meshes:
-            raise InputError("simulate scan: no geometry to scan")
-        mesh = meshes[0] if len(meshes) == 1 else trimesh.util.concatenate(meshes)
+    mesh = _one_mesh(meshes)
     if X_TS is None:
         X_TS = laser.X_TS.to_rigid_transform()
-    ds = laser.sample_spacing
-    v = laser.scan_speed
+    t, X_WS, pass_index = _sample_passes(passes_X_WS, laser.sample_spacing, laser.scan_speed)
+    origins, beams = X_WS[:, :3, 3], X_WS[:, :3, 2]
+    n = len(t)
+    locations, index_ray, _ = mesh.ray.intersects_location(origins, beams, multiple_hits=False)
+    true_d = np.full(n, np.nan)
+    true_d[index_ray] = np.einsum("ij,ij->i", locations - origins[index_ray], beams[index_ray])
+    noise = rng.normal(0.0, laser.noise_sigma, n) if laser.noise_sigma > 0 else np.zeros(n)
+    drop = rng.random(n) < laser.dropout_prob if laser.dropout_prob > 0 else np.zeros(n, bool)
+    ok = np.isfinite(true_d) & (true_d >= laser.range_min) & (true_d <= laser.range_max) & ~drop
+    distance = np.where(ok, true_d + noise, np.nan)
+    p_W = origins + distance[:, None] * beams
+    X_WT = X_WS @ X_TS.inverse().GetAsMatrix4()
+    return ScanData(t=t, X_WS=X_WS, distance=distance, p_W=p_W, pass_index=pass_index, X_WT=X_WT)
+
+
+def _one_mesh(meshes) -> trimesh.Trimesh:
+    """``meshes`` itself if one mesh, else the concatenation of the list."""
+    if isinstance(meshes, trimesh.Trimesh):
+        return meshes
+    meshes = list(meshes)
+    if not meshes:
+        raise InputError("simulate scan: no geometry to scan")
+    return meshes[0] if len(meshes) == 1 else trimesh.util.concatenate(meshes)
+
+
+def _sample_passes(passes_X_WS, ds: float, v: float
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Sensor poses every ``ds`` [m] along each pass at speed ``v`` [m/s]: (t (n,) [s],
+    X_WS (n, 4, 4), pass index (n,) int); the straight moves between passes take time too."""
     t_list, X_list, k_list = [], [], []
     t0 = 0.0
     prev_end = None
@@ -74,12 +92,7 @@ def simulate_scan(passes_X_WS, meshes, laser: LaserSpec, rng: np.random.Generato
         f = s / length if length > 0 else np.zeros(n)
         X = np.tile(np.eye(4), (n, 1, 1))
         X[:, :3, 3] = p_a + f[:, None] * (p_b - p_a)
-        R_a, R_b = X_a.rotation().matrix(), X_b.rotation().matrix()
-        if np.allclose(R_a, R_b, atol=1e-12):
-            X[:, :3, :3] = R_a
-        else:
-            slerp = Slerp([0.0, 1.0], Rotation.from_matrix(np.stack([R_a, R_b])))
-            X[:, :3, :3] = slerp(f).as_matrix()
+        X[:, :3, :3] = _slerp(X_a.rotation().matrix(), X_b.rotation().matrix(), f)
         t_list.append(t0 + s / v)
         X_list.append(X)
         k_list.append(np.full(n, k, dtype=int))
@@ -87,19 +100,11 @@ def simulate_scan(passes_X_WS, meshes, laser: LaserSpec, rng: np.random.Generato
         prev_end = p_b
     if not X_list:
         raise InputError("simulate scan: no passes")
-    t = np.concatenate(t_list)
-    X_WS = np.concatenate(X_list)
-    pass_index = np.concatenate(k_list)
-    origins = X_WS[:, :3, 3]
-    beams = X_WS[:, :3, 2]
-    n = len(t)
-    locations, index_ray, _ = mesh.ray.intersects_location(origins, beams, multiple_hits=False)
-    true_d = np.full(n, np.nan)
-    true_d[index_ray] = np.einsum("ij,ij->i", locations - origins[index_ray], beams[index_ray])
-    noise = rng.normal(0.0, laser.noise_sigma, n) if laser.noise_sigma > 0 else np.zeros(n)
-    drop = rng.random(n) < laser.dropout_prob if laser.dropout_prob > 0 else np.zeros(n, bool)
-    ok = np.isfinite(true_d) & (true_d >= laser.range_min) & (true_d <= laser.range_max) & ~drop
-    distance = np.where(ok, true_d + noise, np.nan)
-    p_W = origins + distance[:, None] * beams
-    X_WT = X_WS @ X_TS.inverse().GetAsMatrix4()
-    return ScanData(t=t, X_WS=X_WS, distance=distance, p_W=p_W, pass_index=pass_index, X_WT=X_WT)
+    return np.concatenate(t_list), np.concatenate(X_list), np.concatenate(k_list)
+
+
+def _slerp(R_a: np.ndarray, R_b: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """(n, 3, 3) rotations at fractions ``f`` (n,) of the way from ``R_a`` to ``R_b``."""
+    if np.allclose(R_a, R_b, atol=1e-12):
+        return np.broadcast_to(R_a, (len(f), 3, 3))
+    return Slerp([0.0, 1.0], Rotation.from_matrix(np.stack([R_a, R_b])))(f).as_matrix()
