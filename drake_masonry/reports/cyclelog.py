@@ -2,7 +2,8 @@
 
 Frames: none. Units: seconds [s]; shares are fractions of the brick's cycle time.
 
-Log CSV (``drake-masonry cycle LOG.csv``), one row per event, columns
+Log CSV (``drake-masonry cycle LOG.csv``, read with :func:`drake_masonry.spec.io.read_csv`, so
+errors name ``file:line`` and the column), one row per event, columns
 ``brick_id, event, start, end`` (extra columns ignored). ``event`` is one of
 :data:`CATEGORIES`; ``start``/``end`` are seconds (any common origin) or ISO 8601
 timestamps (``2024-05-02T10:31:07.250``), all rows in one kind.
@@ -259,27 +260,3 @@ def write_cycles_csv(cycles: Sequence[BrickCycle], path) -> None:
         for c in cycles:
             w.writerow([c.brick_id, f"{c.cycle_time:.6g}",
                         *[f"{c.breakdown[k]:.6g}" for k in CATEGORIES], f"{c.idle:.6g}"])
-
-
-def simulate_log(n_bricks: int, seed: int = 0, mean_s: dict | None = None,
-                 rel_std: float = 0.15) -> list[Event]:
-    """A sequential synthetic log: per brick the events in :data:`CATEGORIES` order with
-    durations N(mean, (rel_std·mean)²) clipped at 0 (``mean_s`` [s] per category)."""
-    mean_s = mean_s or {"traversal": 14.0, "scanning": 4.0, "data_collection": 1.5,
-                        "adhesive": 35.0, "operator_wait": 6.0}
-    rng = np.random.default_rng(seed)
-    t, out = 0.0, []
-    for i in range(n_bricks):
-        for k in CATEGORIES:
-            d = max(0.0, float(rng.normal(mean_s[k], rel_std * mean_s[k])))
-            out.append(Event(f"b{i:02d}", k, t, t + d))
-            t += d
-    return out
-
-
-def write_log(events: Sequence[Event], path) -> None:
-    with atomic_output(path, "w") as f:
-        w = csv.writer(f, lineterminator="\n")
-        w.writerow(["brick_id", "event", "start", "end"])
-        for e in events:
-            w.writerow([e.brick_id, e.event, repr(e.start), repr(e.end)])

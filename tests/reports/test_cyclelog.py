@@ -1,6 +1,5 @@
 import json
 
-import numpy as np
 import pytest
 
 import drake_masonry.reports.cyclelog as mut
@@ -96,14 +95,3 @@ def test_compare_and_cli(tmp_path):
         mut.read_plan(bad)
     assert main(["cycle", str(tmp_path / "log.csv"), "--plan", str(bad),
                  "-o", str(tmp_path / "o2")]) == 2
-
-
-def test_simulated_log_repeats_and_round_trips(tmp_path):
-    a = mut.simulate_log(5, seed=4)
-    assert a == mut.simulate_log(5, seed=4) and a != mut.simulate_log(5, seed=5)
-    mut.write_log(a, tmp_path / "sim.csv")
-    cycles = mut.brick_cycles(mut.read_log(tmp_path / "sim.csv"))
-    assert len(cycles) == 5 and all(c.idle == pytest.approx(0.0, abs=1e-9) for c in cycles)
-    total = sum(e.end - e.start for e in a)
-    assert sum(c.cycle_time for c in cycles) == pytest.approx(total, rel=1e-12)
-    assert np.isfinite(mut.summarize(cycles)["cycle_time_s"]["std"])
