@@ -103,7 +103,7 @@ def polygon_from_vertices(vertices) -> np.ndarray:
     if p.ndim != 2 or p.shape[1] != 2 or len(p) < 3:
         raise InputError(f"target polygon: expected >= 3 (x, y) vertices, got shape {p.shape}")
     if not np.all(np.isfinite(p)):
-        raise InputError("target polygon: contains NaN")
+        raise InputError("target polygon: contains NaN or infinite values")
     poly = Polygon(p)
     if poly.area < 1e-9:
         raise InputError("target polygon: zero area")

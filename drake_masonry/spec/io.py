@@ -51,19 +51,33 @@ def _reject_nan(obj: Any, path: str, source: str) -> None:
             _reject_nan(v, f"{path}.{i}" if path else str(i), source)
 
 
-def read_text(path: str | os.PathLike) -> str:
-    """The text of an input file; a missing or unreadable file is an :class:`InputError`."""
+#: Largest input file read [bytes]; a recorded scan CSV of 400 000 laser samples is ≈ 64 MiB.
+MAX_INPUT_BYTES = 64 * 2**20
+
+
+def read_text(path: str | os.PathLike, max_bytes: int = MAX_INPUT_BYTES) -> str:
+    """The UTF-8 text of an input file (a leading byte-order mark skipped), at most
+    ``max_bytes`` [bytes]; a missing, unreadable, too large or non-UTF-8 file is an
+    :class:`InputError` (naming the line of the first bad byte)."""
     p = Path(path)
     try:
-        return p.read_text()
+        size = p.stat().st_size
+        if size > max_bytes:
+            raise InputError(f"{p}: {size:,} bytes is more than the {max_bytes:,} bytes "
+                             "accepted for an input file")
+        data = p.read_bytes()
     except FileNotFoundError:
         raise InputError(f"{p}: file not found") from None
     except IsADirectoryError:
         raise InputError(f"{p}: is a folder, expected a file") from None
     except OSError as e:
         raise InputError(f"{p}: cannot read ({e.strerror})") from None
-    except UnicodeDecodeError:
-        raise InputError(f"{p}: not a text file") from None
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        line = data.count(b"\n", 0, e.start) + 1
+        raise InputError(f"{p}:{line}: not UTF-8 text (byte 0x{data[e.start]:02x}); "
+                         "save the file as UTF-8") from None
 
 
 def read_yaml(path: str | os.PathLike) -> Any:
@@ -141,10 +155,6 @@ def save_yaml_model(obj: BaseModel, path: str | os.PathLike, header: str = "") -
 
 
 # ------------------------------------------------------------------------------ CSV input
-#: Largest CSV input read [bytes]; a recorded scan of 500 000 laser samples is ≈ 50 MB.
-MAX_CSV_BYTES = 64 * 2**20
-
-
 @dataclasses.dataclass(frozen=True, slots=True)
 class CsvRow:
     """One data row of a CSV input, with where it is for error messages.
@@ -184,7 +194,7 @@ class CsvRow:
 
 
 def read_csv(path: str | os.PathLike, columns: Sequence[str], *, rows_called: str = "rows",
-             max_bytes: int = MAX_CSV_BYTES) -> list[CsvRow]:
+             max_bytes: int = MAX_INPUT_BYTES) -> list[CsvRow]:
     """The data rows of a CSV input whose header row names at least ``columns``.
 
     The file must be UTF-8 (a leading byte-order mark is skipped) and at most ``max_bytes``
@@ -196,7 +206,7 @@ def read_csv(path: str | os.PathLike, columns: Sequence[str], *, rows_called: st
     (``"<file>: no <rows_called> after the header"``).
     """
     p = Path(path)
-    text = _read_utf8(p, max_bytes)
+    text = read_text(p, max_bytes)
     reader = csv.reader(io.StringIO(text, newline=""), strict=True)
     rows, header, line = [], None, 0
     try:
@@ -215,28 +225,6 @@ def read_csv(path: str | os.PathLike, columns: Sequence[str], *, rows_called: st
     if not rows:
         raise InputError(f"{p}: no {rows_called} after the header")
     return rows
-
-
-def _read_utf8(p: Path, max_bytes: int) -> str:
-    """The UTF-8 text of ``p`` (BOM skipped), at most ``max_bytes`` [bytes] of it."""
-    try:
-        size = p.stat().st_size
-        if size > max_bytes:
-            raise InputError(f"{p}: {size:,} bytes is more than the {max_bytes:,} bytes "
-                             "accepted for a CSV input")
-        data = p.read_bytes()
-    except FileNotFoundError:
-        raise InputError(f"{p}: file not found") from None
-    except IsADirectoryError:
-        raise InputError(f"{p}: is a folder, expected a CSV file") from None
-    except OSError as e:
-        raise InputError(f"{p}: cannot read ({e.strerror})") from None
-    try:
-        return data.decode("utf-8-sig")
-    except UnicodeDecodeError as e:
-        line = data.count(b"\n", 0, e.start) + 1
-        raise InputError(f"{p}:{line}: not UTF-8 text (byte 0x{data[e.start]:02x}); "
-                         "save the file as UTF-8 CSV") from None
 
 
 def _csv_header(p: Path, cells: list[str], columns: Sequence[str]) -> list[str]:

@@ -49,7 +49,7 @@ def test_file_errors_name_the_file_and_line(tmp_path, data, match):
 def test_missing_folder_and_too_large(tmp_path):
     with pytest.raises(InputError, match=r"nope.csv: file not found"):
         mut.read_csv(tmp_path / "nope.csv", ("a",))
-    with pytest.raises(InputError, match=r": is a folder, expected a CSV file"):
+    with pytest.raises(InputError, match=r": is a folder, expected a file"):
         mut.read_csv(tmp_path, ("a",))
     p = write(tmp_path, "a\n" + "1\n" * 600)
     with pytest.raises(InputError, match=r"in.csv: 1,202 bytes is more than the 1,000 bytes accepted"):
