@@ -87,6 +87,7 @@ class CoverageConfig(Schema):
         return v
 
     def target_polygon(self) -> np.ndarray | None:
+        """(n, 2) float target polygon [px] of the config, or None when it gives none."""
         if self.polygon_px is not None and self.corners_px is not None:
             raise InputError("config: give either polygon_px or corners_px, not both")
         if self.polygon_px is not None:
@@ -165,6 +166,7 @@ class CoverageResult:
     missed_mask: np.ndarray = dataclasses.field(repr=False)  #: (h, w) bool largest patch
 
     def metrics(self) -> dict:
+        """The scalar metrics and pixel counts by name (the JSON / CSV row of one image)."""
         return {k: getattr(self, k) for k in (
             "region_coverage", "exposed_adhesive", "largest_missed_patch", "target_px",
             "adhesive_px", "adhesive_in_target_px", "adhesive_outside_px",
@@ -257,6 +259,7 @@ def overlay(rgb: np.ndarray, result: CoverageResult) -> Image.Image:
 
 
 def save_png(img: Image.Image, path) -> None:
+    """Write ``img`` as PNG at ``path``, atomically."""
     with atomic_output(path, "wb") as f:
         img.save(f, format="PNG")
 
@@ -316,6 +319,7 @@ def summarize(rows: Sequence[dict]) -> dict:
 
 
 def plot_by_condition(summary: dict, rows: Sequence[dict], path) -> None:
+    """PNG at ``path``: per metric, bars of mean ± std per condition with each image's dot."""
     from matplotlib.figure import Figure
 
     keys = list(METRICS) + (["application_time_s"]

@@ -33,6 +33,7 @@ class RenderStyle:
 
 
 def _font(size: int):
+    """Pillow's default font at ``size`` [px] (fixed size before Pillow 10.1)."""
     try:
         return ImageFont.load_default(size=size)
     except TypeError:  # Pillow < 10.1

@@ -72,6 +72,7 @@ class Projector:
                    width=spec.width_px, height=spec.height_px, X_TP=spec.X_TP.to_rigid_transform())
 
     def with_X_TP(self, X_TP: RigidTransform) -> Projector:
+        """The same projector mounted at ``X_TP`` (e.g. a calibrated pose)."""
         return dataclasses.replace(self, X_TP=X_TP)
 
     def project(self, p_WQ, X_WP: RigidTransform) -> tuple[np.ndarray, np.ndarray]:
@@ -84,6 +85,7 @@ class Projector:
 
 
 def as_points(p, name: str = "points") -> np.ndarray:
+    """(n, 3) float finite points [m] from (3,) or (n, 3) input; else an InputError naming it."""
     a = np.asarray(p, dtype=float)
     if a.ndim == 1 and a.shape[0] == 3:
         a = a[None, :]
@@ -175,6 +177,8 @@ def fit_plane(p_WQ) -> tuple[np.ndarray, np.ndarray, float]:
 
 
 class Distortion(NamedTuple):
+    """Scale of a projected footprint's edges (:func:`footprint_distortion`)."""
+
     edge_px: np.ndarray  #: (n,) float pixel length of each polygon edge [px]
     edge_m: np.ndarray  #: (n,) float true length of each edge [m]
     ratio: np.ndarray  #: (n,) float ``edge_px / edge_m`` [px/m]
@@ -200,6 +204,8 @@ def footprint_distortion(projector: Projector, Q_W, X_WP: RigidTransform) -> Dis
 
 
 class SurfaceError(NamedTuple):
+    """Where a footprint lands with a wrong projector model (:func:`surface_error`)."""
+
     p_W_shown: np.ndarray  #: (n, 3) float where the corners actually land [m]
     corner_error: np.ndarray  #: (n,) float corner displacement on the surface [m]
     #: (n,) float max in-plane offset of each shown edge from the true edge line [m]
