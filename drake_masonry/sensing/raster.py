@@ -1,6 +1,8 @@
 """Laser scan rasters: straight sensor passes over a brick or a course top.
 
-Frames: W world, S laser sensor (+z along the beam), T TCP, O brick. Units: m, rad, s.
+Frames: W world (+z up), S laser sensor (+z along the beam), O brick (top-face centre).
+Units: m, rad. A raster is a list of passes ``(X_WS_start, X_WS_end)``, run in order with the
+laser on along each pass; successive passes alternate direction (boustrophedon).
 """
 
 from __future__ import annotations
@@ -22,9 +24,6 @@ from drake_masonry.spec.wall import brick_size3
 BRICK_PASS_ANGLE = math.pi / 4  # [rad] default angle of brick-scan passes to the brick's +x
 
 
-# --------------------------------------------------------------------------------------------
-# Scan rasters
-# --------------------------------------------------------------------------------------------
 def sensor_down(yaw: float = 0.0) -> RotationMatrix:
     """``R_WS`` of a sensor with its beam (+z_S) pointing down (−z_W), +x_S at ``yaw`` [rad]."""
     return RotationMatrix.MakeZRotation(yaw) @ RotationMatrix.MakeXRotation(math.pi)
@@ -50,20 +49,7 @@ def scan_raster(center_W, yaw: float, extent_xy, working_distance: float, pass_s
     Returns:
       list of ``(X_WS_start, X_WS_end)`` per pass, in scan order (directions alternate).
     """
-    c = np.asarray(center_W, dtype=float).reshape(-1)
-    ext = np.asarray(extent_xy, dtype=float).reshape(-1)
-    if c.shape != (3,) or not np.all(np.isfinite(c)):
-        raise InputError(f"scan raster: center_W must be 3 finite numbers, got {center_W!r}")
-    if ext.shape != (2,) or not np.all(np.isfinite(ext)) or np.any(ext < 0):
-        raise InputError(f"scan raster: extent_xy must be 2 non-negative numbers, "
-                         f"got {extent_xy!r}")
-    if not (pass_spacing > 0 and math.isfinite(pass_spacing)):
-        raise InputError(f"scan raster: pass_spacing must be > 0, got {pass_spacing}")
-    if not (margin >= 0 and math.isfinite(margin)):
-        raise InputError(f"scan raster: margin must be ≥ 0, got {margin}")
-    half = ext / 2 + margin
-    if np.any(half <= 0):
-        raise InputError("scan raster: the rectangle (with margin) has zero area")
+    c, half = _raster_region(center_W, extent_xy, pass_spacing, margin)
     rect = Polygon([(-half[0], -half[1]), (half[0], -half[1]), (half[0], half[1]),
                     (-half[0], half[1])])
     u = np.array([math.cos(pass_angle), math.sin(pass_angle)])
@@ -94,16 +80,41 @@ def scan_raster(center_W, yaw: float, extent_xy, working_distance: float, pass_s
     return passes
 
 
+def _raster_region(center_W, extent_xy, pass_spacing: float, margin: float
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Checked ``(centre (3,) [m], half sizes (2,) [m] grown by margin)`` of a raster."""
+    c = np.asarray(center_W, dtype=float).reshape(-1)
+    ext = np.asarray(extent_xy, dtype=float).reshape(-1)
+    if c.shape != (3,) or not np.all(np.isfinite(c)):
+        raise InputError(f"scan raster: center_W must be 3 finite numbers, got {center_W!r}")
+    if ext.shape != (2,) or not np.all(np.isfinite(ext)) or np.any(ext < 0):
+        raise InputError(f"scan raster: extent_xy must be 2 non-negative numbers, "
+                         f"got {extent_xy!r}")
+    if not (pass_spacing > 0 and math.isfinite(pass_spacing)):
+        raise InputError(f"scan raster: pass_spacing must be > 0, got {pass_spacing}")
+    if not (margin >= 0 and math.isfinite(margin)):
+        raise InputError(f"scan raster: margin must be ≥ 0, got {margin}")
+    half = ext / 2 + margin
+    if np.any(half <= 0):
+        raise InputError("scan raster: the rectangle (with margin) has zero area")
+    return c, half
+
+
 def brick_scan_raster(nominal_X_WO: RigidTransform, nominal_size, laser: LaserSpec,
-                      pass_angle: float = BRICK_PASS_ANGLE
+                      pass_angle: float = BRICK_PASS_ANGLE, R_WS: RotationMatrix | None = None
                       ) -> list[tuple[RigidTransform, RigidTransform]]:
-    """The default raster over a brick on the pickup platform: passes at 45° to its axes.
+    """The raster over a brick on the pickup platform: passes at 45° to its axes by default.
+
+    Covers the brick's nominal top face grown by ``laser.scan_margin`` on every side, at
+    ``laser.working_distance`` above it, ``laser.pass_spacing`` between passes.
 
     Args:
       nominal_X_WO: nominal brick pose (top-face centre).
       nominal_size: (3,) float, nominal [length, width, height] [m].
       laser: sensor and scan settings (working distance, pass spacing, margin).
       pass_angle: pass direction relative to the brick's +x [rad]; 45° crosses all four edges.
+      R_WS: sensor orientation for every sample (e.g. the grasp's); default
+        :func:`sensor_down` along the passes.
 
     Returns:
       list of ``(X_WS_start, X_WS_end)``; see :func:`scan_raster`.
@@ -111,32 +122,7 @@ def brick_scan_raster(nominal_X_WO: RigidTransform, nominal_size, laser: LaserSp
     size = brick_size3(nominal_size, "brick scan raster")
     return scan_raster(nominal_X_WO.translation(), yaw_of(nominal_X_WO.rotation()), size[:2],
                        laser.working_distance, laser.pass_spacing, laser.scan_margin,
-                       pass_angle=pass_angle)
-
-
-def sensor_poses_to_tcp(X_WS_list, X_TS: RigidTransform):
-    """TCP poses ``X_WT = X_WS · X_TS⁻¹`` for a list of sensor poses or (start, end) pairs."""
-    X_ST = X_TS.inverse()
-    out = []
-    for item in X_WS_list:
-        if isinstance(item, RigidTransform):
-            out.append(item @ X_ST)
-        else:
-            out.append(tuple(X @ X_ST for X in item))
-    return out
-
-
-def raster_duration(passes_X_WS, scan_speed: float) -> float:
-    """Time [s] to run the passes and the straight moves between them at ``scan_speed`` [m/s]."""
-    length = 0.0
-    prev = None
-    for X_a, X_b in passes_X_WS:
-        p_a, p_b = X_a.translation(), X_b.translation()
-        if prev is not None:
-            length += float(np.linalg.norm(p_a - prev))
-        length += float(np.linalg.norm(p_b - p_a))
-        prev = p_b
-    return length / scan_speed
+                       R_WS=R_WS, pass_angle=pass_angle)
 
 
 def course_top_raster(course_footprints: Sequence, working_distance: float, n_passes: int = 2,

@@ -1,6 +1,5 @@
 import json
 
-import numpy as np
 import pytest
 
 import drake_masonry.reports.cyclelog as mut
@@ -51,13 +50,20 @@ def test_iso_timestamps(tmp_path):
 
 
 @pytest.mark.parametrize("text, match", [
-    ("brick_id,event,start\nb1,traversal,0\n", "missing column 'end'"),
-    ("brick_id,event,start,end\nb1,lunch,0,1\n", "line 2: unknown event 'lunch'"),
+    ("brick_id,event,start\nb1,traversal,0\n",
+     r"log.csv: missing column 'end' \(the header needs brick_id, event, start, end\)"),
+    ("brick_id,event,start,end\nb1,lunch,0,1\n",
+     "log.csv:2: column 'event': unknown event 'lunch'"),
     ("brick_id,event,start,end\nb1,traversal,0,1\nb1,scanning,5,4\n",
-     "line 3: end 4 before start 5"),
-    ("brick_id,event,start,end\nb1,traversal,nan,1\n", "line 2 start: must be finite"),
-    ("brick_id,event,start,end\nb1,traversal,noon,1\n", "neither seconds nor an ISO"),
-    ("brick_id,event,start,end\n", "no events"),
+     "log.csv:3: column 'end': end 4 before start 5"),
+    ("brick_id,event,start,end\nb1,traversal,nan,1\n",
+     "log.csv:2: column 'start': must be finite"),
+    ("brick_id,event,start,end\nb1,traversal,noon,1\n",
+     "log.csv:2: column 'start': 'noon' is neither seconds nor an ISO"),
+    ("brick_id,event,start,end\n", "log.csv: no events after the header"),
+    ("brick_id,event,start,end\n,traversal,0,1\n", "log.csv:2: column 'brick_id': empty"),
+    ("brick_id,event,start,end\nb1,traversal,0,1\nb1,adhesive,2024-05-02T10:00:00,"
+     "2024-05-02T10:00:01\n", "log.csv: mixes seconds and ISO timestamps"),
 ])
 def test_bad_logs_named(tmp_path, text, match):
     with pytest.raises(InputError, match=match):
@@ -89,14 +95,3 @@ def test_compare_and_cli(tmp_path):
         mut.read_plan(bad)
     assert main(["cycle", str(tmp_path / "log.csv"), "--plan", str(bad),
                  "-o", str(tmp_path / "o2")]) == 2
-
-
-def test_simulated_log_repeats_and_round_trips(tmp_path):
-    a = mut.simulate_log(5, seed=4)
-    assert a == mut.simulate_log(5, seed=4) and a != mut.simulate_log(5, seed=5)
-    mut.write_log(a, tmp_path / "sim.csv")
-    cycles = mut.brick_cycles(mut.read_log(tmp_path / "sim.csv"))
-    assert len(cycles) == 5 and all(c.idle == pytest.approx(0.0, abs=1e-9) for c in cycles)
-    total = sum(e.end - e.start for e in a)
-    assert sum(c.cycle_time for c in cycles) == pytest.approx(total, rel=1e-12)
-    assert np.isfinite(mut.summarize(cycles)["cycle_time_s"]["std"])
