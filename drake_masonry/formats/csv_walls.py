@@ -30,7 +30,7 @@ from pathlib import Path
 
 from drake_masonry.formats.boxes import ImportedBrick, wall_from_bricks
 from drake_masonry.spec.errors import InputError
-from drake_masonry.spec.io import atomic_write_text, read_text
+from drake_masonry.spec.io import CsvRow, atomic_write_text, read_csv
 from drake_masonry.spec.poses import yaw_of, yaw_transform
 from drake_masonry.spec.wall import WallDesign
 
@@ -38,60 +38,45 @@ LENGTHS = ("x", "y", "z", "length", "width", "height")
 UNITS = {"mm": 1e-3, "m": 1.0}
 
 
-def _unit(header: list[str], path) -> tuple[str, float]:
+def _unit(header, path) -> tuple[str, float]:
+    """The unit suffix of the length columns (all ``_mm`` or all ``_m``) and its scale."""
     found = {c.rsplit("_", 1)[1] for c in header if "_" in c and c.rsplit("_", 1)[0] in LENGTHS}
-    if len(found) != 1 or found.pop() not in UNITS:
+    if len(found) != 1 or next(iter(found)) not in UNITS:
         raise InputError(f"{path}: the length columns must all end in _mm or _m "
-                         f"({', '.join(f'{n}_mm' for n in LENGTHS)}), got {header}")
-    suffix = next(c.rsplit("_", 1)[1] for c in header if c.rsplit("_", 1)[0] in LENGTHS)
+                         f"({', '.join(f'{n}_mm' for n in LENGTHS)}), got {list(header)}")
+    suffix = found.pop()
     return suffix, UNITS[suffix]
 
 
-def _number(row: dict, col: str, path, line: int) -> float:
-    try:
-        v = float(row[col])
-    except (TypeError, ValueError):
-        raise InputError(f"{path}:{line}: column '{col}': expected a number, got "
-                         f"{row.get(col)!r}") from None
-    if not math.isfinite(v):
-        raise InputError(f"{path}:{line}: column '{col}': must be finite, got {v}")
-    return v
-
-
-def _optional_int(row: dict, col: str, path, line: int) -> int | None:
-    raw = (row.get(col) or "").strip()
+def _optional_int(row: CsvRow, col: str) -> int | None:
+    raw = row.cells.get(col, "")
     if not raw:
         return None
     if not raw.isdigit():
-        raise InputError(f"{path}:{line}: column '{col}': expected a whole number >= 0, got "
-                         f"{raw!r}")
+        raise row.error(col, f"expected a whole number >= 0, got {raw!r}")
     return int(raw)
 
 
 def read_csv_bricks(path: str | Path) -> list[ImportedBrick]:
     """The bricks of a CSV file (see the module docstring for the columns)."""
-    text = read_text(path)
-    reader = csv.DictReader(io.StringIO(text.lstrip("\ufeff")))
-    header = [c.strip() for c in (reader.fieldnames or [])]
-    reader.fieldnames = header
+    rows = read_csv(path, ["id", "yaw_deg"], rows_called="bricks")
+    header = list(rows[0].cells)
     suffix, scale = _unit(header, path)
-    needed = ["id", "yaw_deg"] + [f"{n}_{suffix}" for n in LENGTHS]
-    missing = [c for c in needed if c not in header]
+    missing = [f"{n}_{suffix}" for n in LENGTHS if f"{n}_{suffix}" not in header]
     if missing:
         raise InputError(f"{path}: missing column(s) {', '.join(missing)}")
     out = []
-    for line, row in enumerate(reader, start=2):
-        bid = (row["id"] or "").strip()
+    for row in rows:
+        bid = row.cells["id"]
         if not bid:
-            raise InputError(f"{path}:{line}: column 'id' is empty")
-        v = {n: _number(row, f"{n}_{suffix}", path, line) * scale for n in LENGTHS}
-        yaw = math.radians(_number(row, "yaw_deg", path, line))
+            raise row.error("id", "empty")
+        v = {n: row.number(f"{n}_{suffix}") * scale for n in LENGTHS}
+        yaw = math.radians(row.number("yaw_deg"))
         size = (v["length"], v["width"], v["height"])
         if min(size) <= 0:
-            raise InputError(f"{path}:{line}: brick '{bid}': size must be > 0, got {size} m")
+            raise row.error(None, f"brick '{bid}': size must be > 0, got {size} m")
         out.append(ImportedBrick(bid, yaw_transform(yaw, (v["x"], v["y"], v["z"])), size,
-                                 _optional_int(row, "order", path, line),
-                                 _optional_int(row, "course", path, line)))
+                                 _optional_int(row, "order"), _optional_int(row, "course")))
     return out
 
 

@@ -90,7 +90,7 @@ def test_import_errors(tmp_path, capsys):
     csv = tmp_path / "w.csv"
     csv.write_text("id,x_mm\n")
     assert main(["import", str(csv), "-o", str(tmp_path / "o.yaml")]) == 2
-    one_line_error(capsys, "w.csv", "missing column(s) yaw_deg, y_mm")
+    one_line_error(capsys, "w.csv", "missing column 'yaw_deg'")
     assert main(["import", str(tmp_path / "none.3dm"), "-o", str(tmp_path / "o.yaml")]) == 2
     one_line_error(capsys, "file not found")
     assert not (tmp_path / "o.yaml").exists()

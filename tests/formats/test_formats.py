@@ -77,10 +77,12 @@ def test_csv_without_course_and_order_is_ordered_by_course(tmp_path):
 
 
 @pytest.mark.parametrize("text, match", [
-    ("id,x,y,z,yaw_deg,length,width,height\n", "must all end in _mm or _m"),
-    ("id,x_mm,y_mm,z_mm,yaw_deg,length_mm,width_mm\n", "missing column"),
+    ("id,x,y,z,yaw_deg,length,width,height\nb,1,2,3,0,1,1,1\n", "must all end in _mm or _m"),
+    ("id,x_mm,y_mm,z_mm,yaw_deg,length_mm,width_mm\nb,1,2,3,0,1,1\n",
+     r"missing column\(s\) height_mm"),
+    ("id,x_mm,y_mm,z_mm,yaw_deg,length_mm,width_mm,height_mm\n", "no bricks after the header"),
     ("id,x_mm,y_mm,z_mm,yaw_deg,length_mm,width_mm,height_mm\nb,1,2,x,0,1,1,1\n",
-     r"w.csv:2: column 'z_mm': expected a number"),
+     r"w.csv:2: column 'z_mm': not a number 'x'"),
     ("id,x_mm,y_mm,z_mm,yaw_deg,length_mm,width_mm,height_mm\nb,1,2,3,nan,1,1,1\n",
      r"w.csv:2: column 'yaw_deg': must be finite"),
     ("id,x_mm,y_mm,z_mm,yaw_deg,length_mm,width_mm,height_mm\nb,1,2,3,0,-1,1,1\n",
