@@ -6,7 +6,7 @@ Frames: W world, P projector optical frame, T TCP. Units: m, rad.
 from __future__ import annotations
 
 import math
-from typing import Iterable, NamedTuple, Sequence
+from typing import NamedTuple, Sequence
 
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
@@ -84,7 +84,7 @@ def projection_pose_candidates(Q_W, projector: Projector, X_TP: RigidTransform |
     ``n_roll`` rolls evenly spaced in [0, 2π). Each carries the TCP target
     ``X_WT = X_WP · X_TP⁻¹`` (``X_TP`` defaults to ``projector.X_TP``) and whether the
     footprint fits the image with ``margin`` [fraction]. The caller picks the first one IK
-    reaches (the planner) or :func:`best_candidate` the largest margin.
+    reaches (the planner does, with the rolls and approaches it names).
     """
     if rolls is None:
         if n_roll < 1:
@@ -100,9 +100,3 @@ def projection_pose_candidates(Q_W, projector: Projector, X_TP: RigidTransform |
                 m = image_margin(projector, Q_W, X_WP)
                 out.append(ProjectionCandidate(X_WP, X_WP @ X_PT, float(roll), m >= margin, m))
     return out
-
-
-def best_candidate(candidates: Iterable[ProjectionCandidate]) -> ProjectionCandidate | None:
-    """The fitting candidate with the largest margin, or None when none fits."""
-    fitting = [c for c in candidates if c.fits]
-    return max(fitting, key=lambda c: c.min_margin) if fitting else None

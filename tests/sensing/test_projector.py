@@ -5,7 +5,6 @@ import pytest
 from pydrake.math import RigidTransform
 
 from drake_masonry.planner.projection_pose import (
-    best_candidate,
     bounding_box_centre,
     projection_pose,
     projection_pose_candidates,
@@ -101,8 +100,11 @@ def test_candidates_tcp_and_fit():
     assert fits[(0.65, 0.0)] and fits[(0.65, round(math.pi, 3))]
     assert not fits[(0.65, round(math.pi / 2, 3))]
     assert not any(c.fits for c in cands if abs(c.X_WP.translation()[2] - 0.5) < 1e-9)
-    best = best_candidate(cands)
-    assert best.fits and best.min_margin == max(c.min_margin for c in cands)
+    # explicit rolls [rad] in the given order, roll fastest
+    rolled = projection_pose_candidates(Q_W, dut, standoffs=[0.35], approach_dirs=[(0, 0, 1)],
+                                        rolls=[0.3, -0.3], margin=0.05)
+    assert [c.roll for c in rolled] == [0.3, -0.3]
+    assert rolled[0].X_WP.IsNearlyEqualTo(projection_pose(Q_W, 0.35, (0, 0, 1), 0.3), 1e-12)
 
 
 def test_projector_spec_schema():
