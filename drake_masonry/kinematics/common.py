@@ -1,6 +1,7 @@
-"""Helpers shared by the solver families: IK solution records, angle wrapping, pose checks.
+"""Helpers shared by the solver families: IK records, branch names, angle wrapping, input checks
+and the elementwise 3×3 algebra their single chains are written in.
 
-Units: m, rad.
+Frames: B base, F flange. Units: m, rad.
 """
 
 from __future__ import annotations
@@ -9,7 +10,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.math import RigidTransform
 
 from drake_masonry.spec.errors import InputError
 
@@ -24,7 +25,18 @@ WRIST_SINGULAR = 1e-10
 
 
 #: Slack on acos arguments that leave [-1, 1] by rounding only.
-_ACOS_SLACK = 1e-10
+ACOS_SLACK = 1e-10
+
+
+#: Branch names by code: bit 2 = shoulder ``back``, bit 1 = elbow ``down``, bit 0 = wrist ``flip``.
+BRANCHES = tuple(f"{s}/{e}/{w}" for s in ("front", "back") for e in ("up", "down")
+                 for w in ("noflip", "flip"))
+
+
+def branch_code(back, down, flip):
+    """Branch code(s) (see :data:`BRANCHES`) from boolean shoulder/elbow/wrist flags (arrays)."""
+    return (4 * np.asarray(back, np.int8) + 2 * np.asarray(down, np.int8)
+            + np.asarray(flip, np.int8)).astype(np.int8)
 
 
 @dataclass(frozen=True)
@@ -35,7 +47,27 @@ class IKSolution:
     branch: str
 
 
+@dataclass(frozen=True)
+class IKBatch:
+    """Every analytic IK solution of ``n`` flange poses, in fixed branch slots.
+
+    ``q`` (n, 8, 6) float: controller angles [rad] wrapped into (-π, π], NaN where ``valid`` is
+    False; ``valid`` (n, 8) bool: the slot holds a solution; ``branch`` (n, 8) int8: branch code
+    of each slot (index into :data:`BRANCHES`, meaningful where ``valid``).
+    """
+
+    q: np.ndarray
+    valid: np.ndarray
+    branch: np.ndarray
+
+    def solutions(self, i: int) -> list[IKSolution]:
+        """The valid solutions of pose ``i`` in slot order."""
+        return [IKSolution(self.q[i, k].copy(), BRANCHES[self.branch[i, k]])
+                for k in np.flatnonzero(self.valid[i])]
+
+
 def as_q(q) -> np.ndarray:
+    """``q`` as a finite (6,) float array [rad]; :class:`InputError` otherwise."""
     q = np.asarray(q, dtype=float).reshape(-1)
     if q.shape != (6,):
         raise InputError(f"joint vector must have 6 entries, got {q.shape[0]}")
@@ -44,39 +76,69 @@ def as_q(q) -> np.ndarray:
     return q
 
 
-def check_pose(X_BF: RigidTransform) -> None:
-    if not np.all(np.isfinite(X_BF.GetAsMatrix4())):
-        raise InputError("IK target pose X_BF is not finite")
+def as_poses(X_BF) -> np.ndarray:
+    """Flange poses as (n, 4, 4) float: from a RigidTransform, a list of them or an array."""
+    if isinstance(X_BF, RigidTransform):
+        T = X_BF.GetAsMatrix4()[None]
+    elif isinstance(X_BF, (list, tuple)) and X_BF and isinstance(X_BF[0], RigidTransform):
+        T = np.array([X.GetAsMatrix4() for X in X_BF])
+    else:
+        T = np.asarray(X_BF, dtype=float)
+        if T.ndim == 2:
+            T = T[None]
+    if T.ndim != 3 or T.shape[1:] != (4, 4):
+        raise InputError(f"IK target poses must be (n, 4, 4), got shape {T.shape}")
+    bad = np.flatnonzero(~np.all(np.isfinite(T), axis=(1, 2)))
+    if bad.size:
+        raise InputError(f"IK target pose X_BF[{bad[0]}] is not finite")
+    return T
 
 
-def wrap_pi(x):
-    """Angle(s) wrapped into (-π, π] [rad]."""
-    return np.pi - np.mod(np.pi - np.asarray(x, dtype=float), TWO_PI)
+def pose_components(T: np.ndarray) -> np.ndarray:
+    """(n, 4, 4) poses as contiguous components (3, 4, n): ``C[i, j]`` is entry (i, j) of every
+    pose (columns 0–2 the rotation, column 3 the origin)."""
+    return np.ascontiguousarray(T[:, :3, :].transpose(1, 2, 0))
 
 
-def safe_acos(x: float) -> float | None:
-    if abs(x) > 1.0 + _ACOS_SLACK or not math.isfinite(x):
+def batch_result(q: np.ndarray, ok: np.ndarray, code: np.ndarray) -> IKBatch:
+    """:class:`IKBatch` from branch-leading arrays: ``q`` (6, 2, 2, 2, n) [rad], ``ok``
+    (2, 2, 2, n) and branch codes broadcastable to it."""
+    n = q.shape[-1]
+    valid = np.ascontiguousarray(ok.reshape(8, n).T)
+    q = np.ascontiguousarray(q.reshape(6, 8, n).transpose(2, 1, 0))
+    q[~valid] = np.nan
+    code = np.broadcast_to(code, ok.shape).reshape(8, n).T
+    return IKBatch(q, valid, np.ascontiguousarray(code))
+
+
+def reference_angles(q_ref, n: int) -> np.ndarray | None:
+    """``q_ref`` [rad] broadcast to (n, 6), or None."""
+    if q_ref is None:
         return None
-    return math.acos(min(1.0, max(-1.0, x)))
+    q_ref = np.asarray(q_ref, float)
+    if q_ref.ndim == 1:
+        q_ref = as_q(q_ref)
+    elif q_ref.shape != (n, 6) or not np.all(np.isfinite(q_ref)):
+        raise InputError(f"q_ref must be (6,) or ({n}, 6) finite angles, got shape {q_ref.shape}")
+    return np.broadcast_to(q_ref, (n, 6))
 
 
-def _rot_x(t: float) -> np.ndarray:
-    c, s = math.cos(t), math.sin(t)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+def wrap_pi(x, out: np.ndarray | None = None):
+    """Angle(s) wrapped into (-π, π] [rad]: ``x − 2π ⌈(x − π) / 2π⌉``, into ``out`` if given
+    (same shape as ``x``, not overlapping it; no temporaries)."""
+    x = np.asarray(x, dtype=float)
+    t = np.subtract(x, np.pi, out=out)
+    t *= 1.0 / TWO_PI
+    np.ceil(t, out=t)
+    t *= -TWO_PI
+    t += x
+    return t
 
 
-def rot_y(t: float) -> np.ndarray:
-    c, s = math.cos(t), math.sin(t)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-
-
-def rot_z(t: float) -> np.ndarray:
-    c, s = math.cos(t), math.sin(t)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def homogeneous(R: np.ndarray, p) -> RigidTransform:
-    return RigidTransform(RotationMatrix(R), np.asarray(p, dtype=float))
+def acos_checked(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(acos(clip(x)), ok)`` elementwise; ``ok`` False where |x| > 1 beyond rounding or NaN."""
+    ok = np.abs(x) <= 1.0 + ACOS_SLACK
+    return np.arccos(np.clip(np.where(ok, x, 0.0), -1.0, 1.0)), ok
 
 
 def wrap_to_limits(q, lower, upper, q_ref=None, tol: float = 1e-9) -> np.ndarray | None:
@@ -102,26 +164,73 @@ def wrap_to_limits(q, lower, upper, q_ref=None, tol: float = 1e-9) -> np.ndarray
     return out
 
 
-def branch_label(h, shoulder, elbow, wrist, wrist_centre, q5: float) -> str:
-    front = float(h @ wrist_centre) >= 0.0
+# --------------------------------------------------------- elementwise 3×3 algebra
+# A matrix is a tuple of 3 rows of 3 entries, a vector a tuple of 3 entries; entries are floats
+# (one configuration, fast scalar arithmetic) or equal-shape arrays (a batch), so each family
+# writes its chain once for both.
+def mat_mul(A, B):
+    """``A @ B`` for row-tuple 3×3 matrices of floats or arrays."""
+    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = A
+    (b00, b01, b02), (b10, b11, b12), (b20, b21, b22) = B
+    return ((a00 * b00 + a01 * b10 + a02 * b20, a00 * b01 + a01 * b11 + a02 * b21,
+             a00 * b02 + a01 * b12 + a02 * b22),
+            (a10 * b00 + a11 * b10 + a12 * b20, a10 * b01 + a11 * b11 + a12 * b21,
+             a10 * b02 + a11 * b12 + a12 * b22),
+            (a20 * b00 + a21 * b10 + a22 * b20, a20 * b01 + a21 * b11 + a22 * b21,
+             a20 * b02 + a21 * b12 + a22 * b22))
 
-    def plane(p):
-        return np.array([h @ p, p[2]])
 
-    e = plane(elbow) - plane(shoulder)
-    w = plane(wrist) - plane(elbow)
-    cross = e[0] * w[1] - e[1] * w[0]
-    up = (cross <= 0.0) if front else (cross >= 0.0)
-    return "/".join(("front" if front else "back", "up" if up else "down",
-                     "noflip" if math.sin(q5) >= 0.0 else "flip"))
+def mat_vec(A, v):
+    """``A @ v`` for a row-tuple 3×3 matrix and a 3-tuple of floats or arrays."""
+    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = A
+    return (a00 * v[0] + a01 * v[1] + a02 * v[2], a10 * v[0] + a11 * v[1] + a12 * v[2],
+            a20 * v[0] + a21 * v[1] + a22 * v[2])
 
 
-def rot_batch(axis: str, t: np.ndarray) -> np.ndarray:
-    """(n, 3, 3) rotations about a principal axis by angles ``t`` (n,) [rad]."""
-    c, s = np.cos(t), np.sin(t)
-    z, o = np.zeros_like(t), np.ones_like(t)
-    if axis == "z":
-        rows = [[c, -s, z], [s, c, z], [z, z, o]]
-    else:  # "y"
-        rows = [[c, z, s], [z, o, z], [-s, z, c]]
-    return np.moveaxis(np.array(rows), [0, 1], [1, 2])
+def column(A, j: int):
+    """Column ``j`` of a row-tuple 3×3 matrix."""
+    return (A[0][j], A[1][j], A[2][j])
+
+
+def rz(c, s):
+    """Rotation about z from its cosine ``c`` and sine ``s``."""
+    return ((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0))
+
+
+def ry(c, s):
+    """Rotation about y from its cosine ``c`` and sine ``s``."""
+    return ((c, 0.0, s), (0.0, 1.0, 0.0), (-s, 0.0, c))
+
+
+def jacobian(axes, points, p_BF) -> np.ndarray:
+    """Geometric Jacobian (6, 6) ``[ω; v] = J q̇`` from unit joint axes and points on them (6
+    3-tuples each, [-], [m]) and the flange origin ``p_BF`` (3-tuple [m]), all in B."""
+    px, py, pz = p_BF
+    cols = []
+    for (ax, ay, az), (ox, oy, oz) in zip(axes, points):
+        dx, dy, dz = px - ox, py - oy, pz - oz
+        cols.append((ax, ay, az, ay * dz - az * dy, az * dx - ax * dz, ax * dy - ay * dx))
+    return np.array(cols).T
+
+
+def cos_sin(theta) -> tuple[list, list]:
+    """Per-joint cosines and sines of ``theta``: (6,) → lists of floats; (n, 6) → of (n,) arrays."""
+    theta = np.asarray(theta, float)
+    if theta.ndim == 1:
+        t = theta.tolist()
+        return [math.cos(x) for x in t], [math.sin(x) for x in t]
+    return list(np.cos(theta).T), list(np.sin(theta).T)
+
+
+def to_matrix4(R, p) -> np.ndarray:
+    """4×4 pose(s) from a row-tuple rotation and a 3-tuple origin: (4, 4), or (n, 4, 4)."""
+    if isinstance(p[0], float):
+        return np.array([R[0] + (p[0],), R[1] + (p[1],), R[2] + (p[2],), (0.0, 0.0, 0.0, 1.0)])
+    n = np.shape(p[0])
+    T = np.zeros(n + (4, 4))
+    for i in range(3):
+        for j in range(3):
+            T[..., i, j] = R[i][j]
+        T[..., i, 3] = p[i]
+    T[..., 3, 3] = 1.0
+    return T

@@ -11,7 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 
-from drake_masonry.kinematics.arm import ARMS, ArmKinematics, arm_kinematics
+from drake_masonry.kinematics.arm import ARMS, arm_kinematics
+from drake_masonry.kinematics.base import ArmKinematics
 from drake_masonry.spec.errors import InputError
 from drake_masonry.spec.poses import pose_error
 

@@ -1,34 +1,23 @@
-"""Dense IK along a straight TCP line: Newton steps on the analytic Jacobian from sample
-to sample, failing on a branch flip or a singularity.
+"""Dense IK along a straight flange line: the line's poses from Drake's
+``PiecewisePose.MakeLinear`` (linear position, quaternion slerp: the controller's MoveL
+interpolation), Newton steps on the analytic Jacobian from sample to sample, failing on a
+branch flip or a singularity.
 
-Frames: W world, T TCP. Units: m, rad.
+Frames: B base, F flange. Units: m, rad.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RigidTransform
+from pydrake.trajectories import PiecewisePose
 
-from drake_masonry.kinematics.arm import ArmKinematics
+from drake_masonry.kinematics.base import ArmKinematics
 
 
 # ------------------------------------------------------------------------ LinearMove IK
 class LineIKError(Exception):
     """The straight TCP line cannot be followed on one branch (reason in the message)."""
-
-
-def _slerp(R0, R1, f: float):
-    q0 = R0.ToQuaternion()
-    q1 = R1.ToQuaternion()
-    return q0.slerp(f, q1)
-
-
-def interpolate_pose(X0: RigidTransform, X1: RigidTransform, f: float) -> RigidTransform:
-    """Linear position, slerp orientation (the controller's MoveL interpolation)."""
-    q = _slerp(X0.rotation(), X1.rotation(), f)
-    p = (1 - f) * X0.translation() + f * X1.translation()
-    return RigidTransform(Quaternion(q.wxyz() / np.linalg.norm(q.wxyz())), p)
 
 
 def newton_ik(arm: ArmKinematics, X_BF_goal: RigidTransform, q_seed: np.ndarray,
@@ -67,7 +56,7 @@ def line_ik(arm: ArmKinematics, X_BF_start: RigidTransform, X_BF_end: RigidTrans
     where a joint would move more than ``max_joint_step`` [rad] between samples. The
     collision check then runs along the joint-space polyline through these samples; its
     deviation from the exact line IK is second order in the spacing (measured < 3e-5 m at
-    10 mm, see ``tests/test_motion.py``). Raises :class:`LineIKError` on a branch change, a
+    10 mm, see ``tests/scene/test_sweep.py``). Raises :class:`LineIKError` on a branch change, a
     joint limit or a singularity.
     """
     p0, p1 = X_BF_start.translation(), X_BF_end.translation()
@@ -75,6 +64,7 @@ def line_ik(arm: ArmKinematics, X_BF_start: RigidTransform, X_BF_end: RigidTrans
     ang = float((X_BF_start.rotation().inverse() @ X_BF_end.rotation()).ToAngleAxis().angle())
     n = max(1, int(np.ceil(max(length / tcp_step, ang / 0.05))))
     fs = list(np.linspace(0.0, 1.0, n + 1))
+    line = PiecewisePose.MakeLinear([0.0, 1.0], [X_BF_start, X_BF_end])
     qs = [np.asarray(q_start, float)]
     fs_done = [0.0]
     branch0 = arm.branch_of(q_start)
@@ -93,7 +83,7 @@ def line_ik(arm: ArmKinematics, X_BF_start: RigidTransform, X_BF_end: RigidTrans
             seed = w0 * qs[-3] + w1 * qs[-2] + w2 * qs[-1]
         elif len(qs) >= 2 and f - f_prev > 0:  # linear predictor from the last two samples
             seed = qs[-1] + (qs[-1] - qs[-2]) * (f - f_prev) / max(f_prev - fs_done[-2], 1e-12)
-        X_goal = interpolate_pose(X_BF_start, X_BF_end, f)
+        X_goal = line.GetPose(f)
         q = newton_ik(arm, X_goal, seed)
         if seed is not qs[-1] and (q is None or float(np.max(np.abs(q - qs[-1])))
                                    > max_joint_step):
@@ -117,7 +107,3 @@ def line_ik(arm: ArmKinematics, X_BF_start: RigidTransform, X_BF_end: RigidTrans
                           f"{arm.branch_of(path[-1])})")
     return path
 
-
-def joint_path(q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
-    """The joint-space linear path as its two vertices ``(2, 6)``."""
-    return np.vstack([q0, q1]).astype(float)

@@ -1,30 +1,37 @@
-"""OPW arms (ortho-parallel base, spherical wrist; e.g. ABB IRB 4600): forward kinematics,
-the closed-form inverse (all 8 branches) and batched FK.
+"""OPW arms (ortho-parallel base, spherical wrist; e.g. ABB IRB 4600, KUKA KR QUANTEC): the
+chain (one implementation for one configuration and for batches), the closed-form inverse of
+every branch over arrays of poses (Brandstötter et al. 2014) and branch labels in closed form.
 
-Frames: B base, F flange. Units: m, rad.
+Frames: B base (the controller's base frame), F flange (tool0). Units: m, rad.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.math import RigidTransform
 
+from drake_masonry.kinematics.base import ArmKinematics
 from drake_masonry.kinematics.common import (
     WRIST_SINGULAR,
-    IKSolution,
+    IKBatch,
+    acos_checked,
+    as_poses,
     as_q,
-    branch_label,
-    check_pose,
-    homogeneous,
-    rot_batch,
-    rot_y,
-    rot_z,
-    safe_acos,
+    branch_code,
+    column,
+    cos_sin,
+    jacobian,
+    mat_mul,
+    mat_vec,
+    reference_angles,
+    ry,
+    rz,
+    to_matrix4,
     wrap_pi,
 )
+from drake_masonry.spec.errors import InputError
 
 
 @dataclass(frozen=True)
@@ -47,151 +54,207 @@ class OPWParameters:
     sign_corrections: tuple[int, ...] = (1,) * 6  # ±1, (6,)
 
 
-#: ABB IRB 4600-40/2.55. ABB axis 3 is zero with the upper arm horizontal, the OPW model's θ3 is
-#: zero with it vertical: θ3 = q3 + π/2 (``offsets[2] = -π/2``, as opw_kinematics' ABB IRB 2400
-#: set). All axis directions agree with ABB's (sign corrections +1): 1 about +z, 2 and 3 about +y
-#: (q2 > 0 tilts the lower arm forward, q3 > 0 tilts the upper arm down), 4 about the forearm,
-#: 5 about +y, 6 about the flange normal — as in ROS-Industrial ``abb_irb4600_support``.
+#: ABB IRB 4600-40/2.55 (ABB product specification dimensions). ABB axis 3 is zero with the upper
+#: arm horizontal, the OPW model's θ3 is zero with it vertical: θ3 = q3 + π/2 (``offsets[2] =
+#: -π/2``, as opw_kinematics' ABB IRB 2400 set). All axis directions agree with ABB's (sign
+#: corrections +1): 1 about +z, 2 and 3 about +y (q2 > 0 tilts the lower arm forward, q3 > 0
+#: tilts the upper arm down), 4 about the forearm, 5 about +y, 6 about the flange normal — as in
+#: ROS-Industrial ``abb_irb4600_support``.
 IRB4600_OPW = OPWParameters(
     a1=0.175, a2=-0.175, b=0.0, c1=0.495, c2=1.095, c3=1.271, c4=0.135,
     offsets=(0.0, 0.0, -math.pi / 2, 0.0, 0.0, 0.0),
     sign_corrections=(1, 1, 1, 1, 1, 1),
 )
 
-
-def _opw_theta(q: np.ndarray, opw: OPWParameters) -> np.ndarray:
-    return np.asarray(opw.sign_corrections, float) * q - np.asarray(opw.offsets, float)
-
-
-def _opw_q(theta: np.ndarray, opw: OPWParameters) -> np.ndarray:
-    return (np.asarray(theta, float) + np.asarray(opw.offsets, float)) * np.asarray(
-        opw.sign_corrections, float)
-
-
-def opw_chain(q, opw: OPWParameters):
-    """Model angles, R_0c (arm), R_0e (flange), wrist centre c, flange origin u, all in B."""
-    t = _opw_theta(as_q(q), opw)
-    psi3 = math.atan2(opw.a2, opw.c3)
-    k = math.hypot(opw.a2, opw.c3)
-    cx1 = opw.c2 * math.sin(t[1]) + k * math.sin(t[1] + t[2] + psi3) + opw.a1
-    cz1 = opw.c2 * math.cos(t[1]) + k * math.cos(t[1] + t[2] + psi3)
-    c = rot_z(t[0]) @ np.array([cx1, opw.b, cz1]) + np.array([0.0, 0.0, opw.c1])
-    R_0c = rot_z(t[0]) @ rot_y(t[1] + t[2])
-    R_0e = R_0c @ rot_z(t[3]) @ rot_y(t[4]) @ rot_z(t[5])
-    u = c + opw.c4 * R_0e[:, 2]
-    return t, R_0c, R_0e, c, u
+#: KUKA KR 120 R2700-2 (KR QUANTEC) from KUKA's dimension drawing: axis 2 675 mm above the
+#: floor and 350 mm in front of axis 1, lower arm 1150 mm, axis 4 41 mm above axis 3, axis 3 to
+#: the wrist 1200 mm, wrist to flange 215 mm (reach to the wrist point 2701 mm, as published).
+#: KUKA angles: A2 = -90° with the lower arm vertical (θ2 = q2 + π/2), A3 = 0 with the forearm
+#: in line with the lower arm; A1, A4, A6 turn about -z / the negative tool axis (sign -1), as
+#: opw_kinematics' KUKA sets.
+KR120_R2700_OPW = OPWParameters(
+    a1=0.350, a2=-0.041, b=0.0, c1=0.675, c2=1.150, c3=1.200, c4=0.215,
+    offsets=(0.0, -math.pi / 2, 0.0, 0.0, 0.0, 0.0),
+    sign_corrections=(-1, 1, 1, -1, 1, -1),
+)
 
 
-def opw_fk(q, opw: OPWParameters = IRB4600_OPW) -> RigidTransform:
-    """Flange pose ``X_BF`` of an OPW arm at controller angles ``q`` [rad], (6,). Pure numpy."""
-    _, _, R_0e, _, u = opw_chain(q, opw)
-    return homogeneous(R_0e, u)
+def check_opw_structure(opw: OPWParameters) -> None:
+    """:class:`InputError` unless ``opw`` is usable by the closed-form inverse."""
+    if not (opw.c2 > 0 and opw.c3 > 0 and opw.c4 >= 0 and len(opw.offsets) == 6
+            and len(opw.sign_corrections) == 6
+            and all(s in (1, -1) for s in opw.sign_corrections)):
+        raise InputError("OPW kinematics need c2 > 0, c3 > 0, c4 >= 0, 6 offsets and 6 sign "
+                         "corrections of ±1")
 
 
-def opw_fk_batch(Q: np.ndarray, opw: OPWParameters = IRB4600_OPW) -> np.ndarray:
-    """Flange poses ``X_BF`` as (n, 4, 4) for controller angles ``Q`` (n, 6) [rad] (vectorised)."""
-    Q = np.atleast_2d(np.asarray(Q, float))
-    t = Q * np.asarray(opw.sign_corrections, float) - np.asarray(opw.offsets, float)
-    psi3 = math.atan2(opw.a2, opw.c3)
-    k = math.hypot(opw.a2, opw.c3)
-    cx1 = opw.c2 * np.sin(t[:, 1]) + k * np.sin(t[:, 1] + t[:, 2] + psi3) + opw.a1
-    cz1 = opw.c2 * np.cos(t[:, 1]) + k * np.cos(t[:, 1] + t[:, 2] + psi3)
-    Rz1 = rot_batch("z", t[:, 0])
-    local = np.stack([cx1, np.full_like(cx1, opw.b), cz1], axis=1)
-    c = np.einsum("nij,nj->ni", Rz1, local) + np.array([0.0, 0.0, opw.c1])
-    R_0c = Rz1 @ rot_batch("y", t[:, 1] + t[:, 2])
-    R_0e = R_0c @ rot_batch("z", t[:, 3]) @ rot_batch("y", t[:, 4]) @ rot_batch("z", t[:, 5])
-    u = c + opw.c4 * R_0e[:, :, 2]
-    T = np.zeros((len(Q), 4, 4))
-    T[:, :3, :3] = R_0e
-    T[:, :3, 3] = u
-    T[:, 3, 3] = 1.0
-    return T
+@dataclass(frozen=True)
+class OPWKinematics(ArmKinematics):
+    """An OPW arm (axes 2 ∥ 3 ⟂ 1, spherical wrist) with its limits.
 
-
-def opw_ik_raw(X_BF: RigidTransform, opw: OPWParameters, q_ref=None) -> list[np.ndarray]:
-    """Controller angles (each wrapped into (-π, π]) of every analytic OPW solution, up to 8."""
-    check_pose(X_BF)
-    T = X_BF.GetAsMatrix4()
-    R, p = T[:3, :3], T[:3, 3]
-    a1, a2, b, c1, c2, c3, c4 = opw.a1, opw.a2, opw.b, opw.c1, opw.c2, opw.c3, opw.c4
-    c = p - c4 * R[:, 2]  # wrist centre
-    rho2 = c[0] ** 2 + c[1] ** 2 - b * b
-    if rho2 < 0.0:
-        return []
-    nx1 = math.sqrt(rho2) - a1
-    base_angle = math.atan2(c[1], c[0])
-    lateral = math.atan2(b, nx1 + a1)
-    dz = c[2] - c1
-    kappa2 = a2 * a2 + c3 * c3
-    psi3 = math.atan2(a2, c3)
-    theta_ref = None if q_ref is None else _opw_theta(as_q(q_ref), opw)
-    out = []
-    # Shoulder front (reach nx1) and back (reach nx1 + 2 a1, axis 1 turned by π).
-    for theta1, reach, sgn in ((base_angle - lateral, nx1, 1.0),
-                               (base_angle + lateral - math.pi, nx1 + 2.0 * a1, -1.0)):
-        s2 = math.hypot(reach, dz)
-        if s2 == 0.0:
-            continue
-        acos2 = safe_acos((s2 * s2 + c2 * c2 - kappa2) / (2.0 * s2 * c2))
-        acos3 = safe_acos((s2 * s2 - c2 * c2 - kappa2) / (2.0 * c2 * math.sqrt(kappa2)))
-        if acos2 is None or acos3 is None:
-            continue
-        aim = math.atan2(reach, dz)
-        for theta2, theta3 in ((sgn * aim - acos2, acos3 - psi3),
-                               (sgn * aim + acos2, -acos3 - psi3)):
-            R_0c = rot_z(theta1) @ rot_y(theta2 + theta3)
-            R_ce = R_0c.T @ R  # = Rz(θ4) Ry(θ5) Rz(θ6)
-            m = max(-1.0, min(1.0, float(R_ce[2, 2])))
-            for s5_sign in (1.0, -1.0):
-                s5 = s5_sign * math.hypot(R_ce[0, 2], R_ce[1, 2])  # accurate near s5 = 0
-                theta5 = math.atan2(s5, m)
-                if abs(s5) < WRIST_SINGULAR:
-                    theta4 = 0.0 if theta_ref is None else float(theta_ref[3])
-                    if m > 0.0:  # Rz(θ4 + θ6)
-                        theta6 = math.atan2(R_ce[1, 0], R_ce[0, 0]) - theta4
-                    else:  # Rz(θ4 - θ6) Ry(π)
-                        theta6 = theta4 - math.atan2(-R_ce[0, 1], R_ce[1, 1])
-                else:
-                    theta4 = math.atan2(R_ce[1, 2] / s5, R_ce[0, 2] / s5)
-                    theta6 = math.atan2(R_ce[2, 1] / s5, -R_ce[2, 0] / s5)
-                theta = np.array([theta1, theta2, theta3, theta4, theta5, theta6])
-                out.append(wrap_pi(_opw_q(theta, opw)))
-    return out
-
-
-def opw_ik(X_BF: RigidTransform, opw: OPWParameters = IRB4600_OPW, q_ref=None) -> list[IKSolution]:
-    """All analytic IK solutions of an OPW arm for flange pose ``X_BF`` (up to 8), with branches.
-
-    Angles are wrapped into (-π, π] [rad] and **not** checked against joint limits (see
-    :meth:`ArmKinematics.ik_all`). At the wrist singularity θ4 is taken from ``q_ref`` (or 0).
-    Branches out of reach (e.g. ``back`` when the lower arm cannot lean over) are omitted.
+    The chain: wrist centre ``c = Rz(θ1)·(a1 + c2 sθ2 + k sin(θ2 + θ3 + ψ3), b, c2 cθ2 +
+    k cos(θ2 + θ3 + ψ3)) + (0, 0, c1)`` with ``k = sqrt(a2² + c3²)``, ``ψ3 = atan2(a2, c3)``;
+    ``R_BF = Rz(θ1) Ry(θ2 + θ3) Rz(θ4) Ry(θ5) Rz(θ6)``; flange ``c + c4 z_F``.
     """
-    return [IKSolution(q, opw_branch(q, opw)) for q in opw_ik_raw(X_BF, opw, q_ref)]
 
+    params: OPWParameters = field(default=IRB4600_OPW)
 
-def opw_arm_points(q, opw: OPWParameters):
-    t, _, _, c, _ = opw_chain(q, opw)
-    Rz1 = rot_z(t[0])
-    h = Rz1[:, 0]  # OPW arms point along +x1 at q = 0
-    shoulder = Rz1 @ np.array([opw.a1, opw.b, opw.c1])
-    elbow = Rz1 @ np.array([opw.a1 + opw.c2 * math.sin(t[1]), opw.b,
-                            opw.c1 + opw.c2 * math.cos(t[1])])
-    return h, shoulder, elbow, c, c
+    def __post_init__(self):
+        check_opw_structure(self.params)
 
+    # -- the chain ---------------------------------------------------------------------------
+    def _theta(self, Q: np.ndarray) -> np.ndarray:
+        p = self.params
+        return np.asarray(p.sign_corrections, float) * Q - np.asarray(p.offsets, float)
 
-def opw_branch(q, opw: OPWParameters) -> str:
-    q = as_q(q)
-    return branch_label(*opw_arm_points(q, opw), q5=float(q[4]))
+    def _chain(self, theta):
+        """Rotations R_0c (arm), R_04, R_0e (flange), shoulder, elbow, wrist centre c and flange
+        origin u, all in B (floats for one configuration, arrays for a batch)."""
+        p = self.params
+        ct, st = cos_sin(theta)
+        k = math.hypot(p.a2, p.c3)
+        cpsi, spsi = p.c3 / k, p.a2 / k  # ψ3 = atan2(a2, c3)
+        c23 = ct[1] * ct[2] - st[1] * st[2]
+        s23 = st[1] * ct[2] + ct[1] * st[2]
+        cu, su = c23 * cpsi - s23 * spsi, s23 * cpsi + c23 * spsi  # of θ2 + θ3 + ψ3
+        Rz1 = rz(ct[0], st[0])
+        shoulder = mat_vec(Rz1, (p.a1, p.b, p.c1))
+        elbow = mat_vec(Rz1, (p.a1 + p.c2 * st[1], p.b, p.c1 + p.c2 * ct[1]))
+        c = mat_vec(Rz1, (p.a1 + p.c2 * st[1] + k * su, p.b, p.c1 + p.c2 * ct[1] + k * cu))
+        R_0c = mat_mul(Rz1, ry(c23, s23))
+        R_04 = mat_mul(R_0c, rz(ct[3], st[3]))
+        R_0e = mat_mul(mat_mul(R_04, ry(ct[4], st[4])), rz(ct[5], st[5]))
+        u = (c[0] + p.c4 * R_0e[0][2], c[1] + p.c4 * R_0e[1][2], c[2] + p.c4 * R_0e[2][2])
+        return R_0c, R_04, R_0e, shoulder, elbow, c, u
 
+    def fk_matrix(self, q) -> np.ndarray:
+        _, _, R_0e, _, _, _, u = self._chain(self._theta(as_q(q)))
+        return to_matrix4(R_0e, u)
 
-def opw_axes(q, opw: OPWParameters):
-    t, R_0c, R_0e, c, u = opw_chain(q, opw)
-    Rz1 = rot_z(t[0])
-    y1 = Rz1[:, 1]
-    _, shoulder, elbow, _, _ = opw_arm_points(q, opw)
-    R_04 = R_0c @ rot_z(t[3])
-    axes = np.array([[0.0, 0.0, 1.0], y1, y1, R_0c[:, 2], R_04[:, 1], R_0e[:, 2]])
-    axes *= np.asarray(opw.sign_corrections, float)[:, None]
-    points = np.array([np.zeros(3), shoulder, elbow, c, c, c])
-    return axes, points, u
+    def fk_jacobian(self, q) -> tuple[np.ndarray, np.ndarray]:
+        theta = self._theta(as_q(q))
+        R_0c, R_04, R_0e, shoulder, elbow, c, u = self._chain(theta)
+        y1 = (-math.sin(theta[0]), math.cos(theta[0]), 0.0)
+        sg = self.params.sign_corrections
+        axes = [tuple(sg[i] * v for v in axis) for i, axis in enumerate(
+            ((0.0, 0.0, 1.0), y1, y1, column(R_0c, 2), column(R_04, 1), column(R_0e, 2)))]
+        points = ((0.0, 0.0, 0.0), shoulder, elbow, c, c, c)
+        return to_matrix4(R_0e, u), jacobian(axes, points, u)
+
+    def fk_batch(self, Q) -> np.ndarray:
+        Q = np.atleast_2d(np.asarray(Q, float))
+        _, _, R_0e, _, _, _, u = self._chain(self._theta(Q))
+        return to_matrix4(R_0e, u)
+
+    # -- branches ----------------------------------------------------------------------------
+    def branch_codes(self, Q) -> np.ndarray:
+        """Closed form: along h = x1 the wrist centre lies at ``a1 + c2 sθ2 + k sin(θ2 + θ3 +
+        ψ3)`` (front when ≥ 0); the elbow's turn in the arm plane is ``−c2 k sin(θ3 + ψ3)`` (up
+        when ≤ 0 in front, ≥ 0 at the back)."""
+        p = self.params
+        Q = np.asarray(Q, float)
+        t = self._theta(Q)
+        psi3, k = math.atan2(p.a2, p.c3), math.hypot(p.a2, p.c3)
+        front = p.a1 + p.c2 * np.sin(t[..., 1]) + k * np.sin(t[..., 1] + t[..., 2] + psi3) >= 0.0
+        return self._codes(front, -p.c2 * k * np.sin(t[..., 2] + psi3), Q[..., 4])
+
+    @staticmethod
+    def _codes(front, turn, q5):
+        up = np.where(front, turn <= 0.0, turn >= 0.0)
+        return branch_code(~front, ~up, np.sin(q5) < 0.0)
+
+    # -- the inverse -------------------------------------------------------------------------
+    def ik_batch(self, X_BF, q_ref=None) -> IKBatch:
+        """Slots ``(shoulder front/back, elbow pair, sign of sin θ5)``, 2 × 2 × 2, in that order."""
+        T = as_poses(X_BF)
+        n = len(T)
+        ref = reference_angles(q_ref, n)
+        t4_ref = 0.0 if ref is None else self._theta(ref)[:, 3, None, None, None]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            theta, ok, front, turn = self._solve(T, t4_ref)
+        p = self.params
+        q = theta + np.asarray(p.offsets)
+        q *= np.asarray(p.sign_corrections)
+        q = wrap_pi(q)
+        valid = ok.reshape(n, 8)
+        q = np.where(valid[..., None], q.reshape(n, 8, 6), np.nan)
+        codes = self._codes(np.broadcast_to(front[:, :, None, None], ok.shape).reshape(n, 8),
+                            np.broadcast_to(turn[..., None], ok.shape).reshape(n, 8), q[..., 4])
+        return IKBatch(q, valid, codes)
+
+    def _solve(self, T: np.ndarray, t4_ref):
+        """Angles θ (n, 2, 2, 2, 6), validity (n, 2, 2, 2), front flags (n, 2) and the elbow's
+        turn (n, 2, 2) of the closed-form OPW inverse."""
+        p = self.params
+        a1, a2, b, c1, c2, c3 = p.a1, p.a2, p.b, p.c1, p.c2, p.c3
+        R, pos = T[:, :3, :3], T[:, :3, 3]
+        c = pos - p.c4 * R[:, :, 2]  # wrist centre
+        rho2 = c[:, 0] ** 2 + c[:, 1] ** 2 - b * b
+        nx1 = np.sqrt(rho2) - a1
+        base = np.arctan2(c[:, 1], c[:, 0])
+        lateral = np.arctan2(b, nx1 + a1)
+        dz = (c[:, 2] - c1)[:, None]
+        kappa2 = a2 * a2 + c3 * c3
+        psi3 = math.atan2(a2, c3)
+        # Shoulder front (reach nx1) and back (reach nx1 + 2 a1, axis 1 turned by π).
+        theta1 = np.stack([base - lateral, base + lateral - math.pi], axis=1)  # (n, 2)
+        reach = np.stack([nx1, nx1 + 2.0 * a1], axis=1)
+        sgn = np.array([1.0, -1.0])
+        s2 = np.sqrt(reach * reach + dz * dz)
+        acos2, ok2 = acos_checked((s2 * s2 + c2 * c2 - kappa2) / (2.0 * s2 * c2))
+        acos3, ok3 = acos_checked((s2 * s2 - c2 * c2 - kappa2) / (2.0 * c2 * math.sqrt(kappa2)))
+        ok = (rho2 >= 0.0)[:, None] & (s2 > 0.0) & ok2 & ok3
+        aim = sgn * np.arctan2(reach, dz)
+        theta2 = np.stack([aim - acos2, aim + acos2], axis=-1)  # (n, 2, 2)
+        theta3 = np.stack([acos3 - psi3, -acos3 - psi3], axis=-1)
+        theta4, theta5, theta6 = self._wrist(R, theta1, theta2 + theta3, t4_ref)
+        shape = theta4.shape  # (n, 2, 2, 2)
+        theta = np.stack([np.broadcast_to(theta1[:, :, None, None], shape),
+                          np.broadcast_to(theta2[..., None], shape),
+                          np.broadcast_to(theta3[..., None], shape), theta4, theta5, theta6],
+                         axis=-1)
+        ok = np.broadcast_to(ok[:, :, None, None], shape)
+        front = np.cos(theta1) * c[:, None, 0] + np.sin(theta1) * c[:, None, 1] >= 0.0
+        s3 = np.sqrt(np.maximum(0.0, 1.0 - np.clip(
+            (s2 * s2 - c2 * c2 - kappa2) / (2.0 * c2 * math.sqrt(kappa2)), -1.0, 1.0) ** 2))
+        turn = -c2 * math.sqrt(kappa2) * np.stack([s3, -s3], axis=-1)  # sin(θ3 + ψ3) = ±s3
+        return theta, ok, front, turn
+
+    @staticmethod
+    def _wrist(R: np.ndarray, theta1: np.ndarray, beta: np.ndarray, t4_ref):
+        """θ4, θ5, θ6 (n, 2, 2, 2) from ``R_ce = (Rz(θ1) Ry(β))ᵀ R = Rz(θ4) Ry(θ5) Rz(θ6)``."""
+        c1, s1 = np.cos(theta1)[..., None], np.sin(theta1)[..., None]
+        cb, sb = np.cos(beta), np.sin(beta)
+        zero = np.zeros_like(cb)
+        e = ((c1 * cb, s1 * cb, -sb), (zero - s1, zero + c1, zero),
+             (c1 * sb, s1 * sb, cb))  # columns of R_0c, each (n, 2, 2)
+
+        def entry(i, j):  # R_ce[i, j] = e_i · R[:, j]
+            return sum(e[i][k] * R[:, None, None, k, j] for k in range(3))
+
+        m = np.clip(entry(2, 2), -1.0, 1.0)[..., None]
+        r02, r12 = entry(0, 2)[..., None], entry(1, 2)[..., None]
+        h = np.sqrt(r02 * r02 + r12 * r12)
+        s5 = np.concatenate([h, -h], axis=-1)  # (n, 2, 2, 2), accurate near s5 = 0
+        theta5 = np.arctan2(s5, m)
+        singular = np.abs(s5) < WRIST_SINGULAR
+        theta4 = np.where(singular, t4_ref, np.arctan2(r12 / s5, r02 / s5))
+        t6_singular = np.where(m > 0.0,
+                               np.arctan2(entry(1, 0), entry(0, 0))[..., None] - theta4,
+                               theta4 - np.arctan2(-entry(0, 1), entry(1, 1))[..., None])
+        theta6 = np.where(singular, t6_singular,
+                          np.arctan2(entry(2, 1)[..., None] / s5, -entry(2, 0)[..., None] / s5))
+        return theta4, theta5, theta6
+
+    # -- workspace ---------------------------------------------------------------------------
+    @property
+    def p_B_shoulder(self) -> np.ndarray:
+        return np.array([0.0, 0.0, self.params.c1])
+
+    @property
+    def reach(self) -> float:
+        """``sqrt((a1 + c2 + sqrt(a2² + c3²) + c4)² + b²)`` [m], attained with the arm stretched
+        horizontally: 2.688 m for the IRB 4600 (ABB's 2.55 m is measured to the wrist centre,
+        i.e. without c4)."""
+        p = self.params
+        return float(math.hypot(p.a1 + p.c2 + math.hypot(p.a2, p.c3) + p.c4, p.b))

@@ -10,7 +10,8 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.math import RigidTransform
 
-from drake_masonry.kinematics.arm import ArmKinematics, arm_kinematics
+from drake_masonry.kinematics.arm import arm_kinematics
+from drake_masonry.kinematics.base import ArmKinematics
 
 
 @dataclass(frozen=True)

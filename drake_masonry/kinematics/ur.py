@@ -1,25 +1,31 @@
-"""Universal Robots arms: standard DH forward kinematics, the closed-form inverse (all 8
-branches), batched FK and the analytic Jacobian.
+"""Universal Robots arms: standard DH chain (one implementation for one configuration and for
+batches), the closed-form inverse of every branch over arrays of poses, branch labels in closed
+form, and the published DH tables of the e-Series and UR20/UR30.
 
-Frames: B base (DH frame 0, the controller's Base), F flange. Units: m, rad.
+Frames: B base (DH frame 0, the controller's Base), F flange (DH frame 6, UR tool0). Units: m, rad.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.math import RigidTransform
 
+from drake_masonry.kinematics.base import ArmKinematics
 from drake_masonry.kinematics.common import (
     WRIST_SINGULAR,
-    IKSolution,
+    IKBatch,
+    acos_checked,
+    as_poses,
     as_q,
-    branch_label,
-    check_pose,
-    homogeneous,
-    safe_acos,
+    batch_result,
+    branch_code,
+    cos_sin,
+    jacobian,
+    pose_components,
+    reference_angles,
+    to_matrix4,
     wrap_pi,
 )
 from drake_masonry.spec.errors import InputError
@@ -35,213 +41,215 @@ class DHParameters:
 
     d: tuple[float, ...]  # [m], (6,)
     a: tuple[float, ...]  # [m], (6,)
-    alpha: tuple[float, ...]  # [rad], (6,)
+    alpha: tuple[float, ...] = (math.pi / 2, 0.0, 0.0, math.pi / 2, -math.pi / 2, 0.0)  # [rad]
     theta_offset: tuple[float, ...] = (0.0,) * 6  # [rad], (6,)
     sign: tuple[int, ...] = (1,) * 6  # ±1, (6,)
 
 
-#: UR10e, standard DH from Universal Robots' published table; controller angles = DH angles.
-UR10E_DH = DHParameters(
-    d=(0.1807, 0.0, 0.0, 0.17415, 0.11985, 0.11655),
-    a=(0.0, -0.6127, -0.57155, 0.0, 0.0, 0.0),
-    alpha=(math.pi / 2, 0.0, 0.0, math.pi / 2, -math.pi / 2, 0.0),
-)
+def _ur(d1: float, a2: float, a3: float, d4: float, d5: float, d6: float) -> DHParameters:
+    return DHParameters(d=(d1, 0.0, 0.0, d4, d5, d6), a=(0.0, a2, a3, 0.0, 0.0, 0.0))
 
 
-def _dh_matrix(theta: float, d: float, a: float, alpha: float) -> np.ndarray:
-    """4×4 ``Rz(θ) Tz(d) Tx(a) Rx(α)``."""
-    ct, st = math.cos(theta), math.sin(theta)
-    ca, sa = math.cos(alpha), math.sin(alpha)
-    return np.array([
-        [ct, -st * ca, st * sa, a * ct],
-        [st, ct * ca, -ct * sa, a * st],
-        [0.0, sa, ca, d],
-        [0.0, 0.0, 0.0, 1.0],
-    ])
+#: Standard DH tables [m] from Universal Robots' published "DH parameters for calculations of
+#: kinematics and dynamics" (α = (π/2, 0, 0, π/2, -π/2, 0), offsets 0 for every model);
+#: controller angles = DH angles.
+UR_DH = {
+    "ur3e": _ur(0.15185, -0.24355, -0.2132, 0.13105, 0.08535, 0.0921),
+    "ur5e": _ur(0.1625, -0.425, -0.3922, 0.1333, 0.0997, 0.0996),
+    "ur10e": _ur(0.1807, -0.6127, -0.57155, 0.17415, 0.11985, 0.11655),
+    "ur16e": _ur(0.1807, -0.4784, -0.36, 0.17415, 0.11985, 0.11655),
+    "ur20": _ur(0.2363, -0.862, -0.7287, 0.201, 0.1593, 0.1543),
+    "ur30": _ur(0.2363, -0.637, -0.5037, 0.201, 0.1593, 0.1543),
+}
+UR10E_DH = UR_DH["ur10e"]
 
 
-def _ur_theta(q: np.ndarray, dh: DHParameters) -> np.ndarray:
-    return np.asarray(dh.sign, float) * q + np.asarray(dh.theta_offset, float)
-
-
-def _ur_q(theta: np.ndarray, dh: DHParameters) -> np.ndarray:
-    offset = np.asarray(dh.theta_offset, float)
-    return (np.asarray(theta, float) - offset) * np.asarray(dh.sign, float)
-
-
-def _ur_frames(q, dh: DHParameters) -> list[np.ndarray]:
-    """4×4 poses of DH frames 0..6 in B, shape 7 × (4, 4)."""
-    theta = _ur_theta(as_q(q), dh)
-    T = np.eye(4)
-    frames = [T]
-    for i in range(6):
-        T = T @ _dh_matrix(theta[i], dh.d[i], dh.a[i], dh.alpha[i])
-        frames.append(T)
-    return frames
-
-
-def ur_fk(q, dh: DHParameters = UR10E_DH) -> RigidTransform:
-    """Flange pose ``X_BF`` of a UR arm at controller angles ``q`` [rad], (6,). Pure numpy."""
-    T = _ur_frames(q, dh)[-1]
-    return homogeneous(T[:3, :3], T[:3, 3])
-
-
-def _check_ur_structure(dh: DHParameters) -> None:
+def check_ur_structure(dh: DHParameters) -> None:
+    """:class:`InputError` unless ``dh`` has the UR structure the closed-form inverse needs."""
     ok = (np.allclose(dh.alpha, (math.pi / 2, 0, 0, math.pi / 2, -math.pi / 2, 0))
           and dh.a[0] == 0 and dh.a[3] == 0 and dh.a[4] == 0 and dh.a[5] == 0
-          and dh.d[1] == 0 and dh.d[2] == 0)
+          and dh.d[1] == 0 and dh.d[2] == 0 and all(s in (1, -1) for s in dh.sign))
     if not ok:
-        raise InputError("ur_ik needs UR-type DH parameters (alpha = (π/2, 0, 0, π/2, -π/2, 0), "
-                         "a1 = a4 = a5 = a6 = 0, d2 = d3 = 0)")
+        raise InputError("UR kinematics need UR-type DH parameters (alpha = (π/2, 0, 0, π/2, "
+                         "-π/2, 0), a1 = a4 = a5 = a6 = 0, d2 = d3 = 0, signs ±1)")
 
 
-def ur_ik_raw(X_BF: RigidTransform, dh: DHParameters, q_ref=None) -> list[np.ndarray]:
-    """Controller angles (each wrapped into (-π, π]) of every analytic UR solution, up to 8."""
-    check_pose(X_BF)
-    _check_ur_structure(dh)
-    d1, _, _, d4, d5, d6 = dh.d
-    a2, a3 = dh.a[1], dh.a[2]
-    T06 = X_BF.GetAsMatrix4()
-    R06, p = T06[:3, :3], T06[:3, 3]
-    p5 = p - d6 * R06[:, 2]  # wrist-2/wrist-3 axes intersection (DH origin 5)
-    r_xy = math.hypot(p5[0], p5[1])
-    if r_xy < abs(d4) or r_xy == 0.0:
-        return []
-    phi = math.atan2(p5[1], p5[0])
-    psi = safe_acos(d4 / r_xy)
-    theta_ref = None if q_ref is None else _ur_theta(as_q(q_ref), dh)
-    out = []
-    for theta1 in (phi + psi + math.pi / 2, phi - psi + math.pi / 2):
-        T01 = _dh_matrix(theta1, d1, 0.0, dh.alpha[0])
-        z1 = T01[:3, 2]
-        row = z1 @ R06  # = (s5 c6, -s5 s6, c5): the z1 row of R_16
-        c5 = max(-1.0, min(1.0, float(row[2])))
-        for s5_sign in (1.0, -1.0):
-            s5 = s5_sign * math.hypot(row[0], row[1])  # accurate near s5 = 0
-            theta5 = math.atan2(s5, c5)
-            if abs(s5) < WRIST_SINGULAR:
-                theta6 = 0.0 if theta_ref is None else float(theta_ref[5])
-            else:
-                theta6 = math.atan2(-row[1] / s5, row[0] / s5)
-            T46 = (_dh_matrix(theta5, d5, 0.0, dh.alpha[4])
-                   @ _dh_matrix(theta6, d6, 0.0, dh.alpha[5]))
-            T14 = np.linalg.inv(T01) @ T06 @ np.linalg.inv(T46)
-            x, y = T14[0, 3], T14[1, 3]
-            theta234 = math.atan2(T14[1, 0], T14[0, 0])
-            c3 = (x * x + y * y - a2 * a2 - a3 * a3) / (2.0 * a2 * a3)
-            acos3 = safe_acos(c3)
-            if acos3 is None:
-                continue
-            for theta3 in (acos3, -acos3):
-                theta2 = math.atan2(y, x) - math.atan2(a3 * math.sin(theta3),
-                                                       a2 + a3 * math.cos(theta3))
-                theta4 = theta234 - theta2 - theta3
-                theta = np.array([theta1, theta2, theta3, theta4, theta5, theta6])
-                out.append(wrap_pi(_ur_q(theta, dh)))
-    return out
+@dataclass(frozen=True)
+class URKinematics(ArmKinematics):
+    """A UR-type arm (standard DH, three parallel axes, offset wrist) with its limits.
 
-
-def ur_ik(X_BF: RigidTransform, dh: DHParameters = UR10E_DH, q_ref=None) -> list[IKSolution]:
-    """All analytic IK solutions of a UR arm for flange pose ``X_BF`` (up to 8), with branches.
-
-    Angles are wrapped into (-π, π] [rad] and **not** checked against joint limits (see
-    :meth:`ArmKinematics.ik_all`). At the wrist singularity (sin θ5 = 0) θ6 is taken from
-    ``q_ref`` (or 0). An unreachable pose gives an empty list.
+    The chain (:meth:`fk_matrix`, :meth:`fk_jacobian`, :meth:`fk_batch`) runs once per joint on columns of the
+    current DH frame: with ``u = x cθ + y sθ`` and ``w = y cθ − x sθ`` the next frame is
+    ``(u, w cα + z sα, z cα − w sα, p + a u + d z)`` — floats for one configuration, (n,)
+    arrays for a batch.
     """
-    return [IKSolution(q, ur_branch(q, dh)) for q in ur_ik_raw(X_BF, dh, q_ref)]
 
+    params: DHParameters = field(default=UR10E_DH)
 
-def ur_arm_points(q, dh: DHParameters):
-    frames = _ur_frames(q, dh)
-    x1 = frames[1][:3, 0]
-    h = -np.array([x1[0], x1[1], 0.0])  # UR arm points along -x1 at q = 0
-    h /= np.linalg.norm(h)
-    shoulder, elbow, wrist = frames[1][:3, 3], frames[2][:3, 3], frames[3][:3, 3]
-    wrist_centre = frames[5][:3, 3]
-    return h, shoulder, elbow, wrist, wrist_centre
+    def __post_init__(self):
+        check_ur_structure(self.params)
 
+    # -- the chain ---------------------------------------------------------------------------
+    def _theta(self, Q: np.ndarray) -> np.ndarray:
+        dh = self.params
+        return np.asarray(dh.sign, float) * Q + np.asarray(dh.theta_offset, float)
 
-def ur_branch(q, dh: DHParameters) -> str:
-    q = as_q(q)
-    return branch_label(*ur_arm_points(q, dh), q5=float(q[4]))
+    def _chain(self, theta, record: bool):
+        """Rotation rows, origin, and (if ``record``) joint axes and points of the flange."""
+        dh = self.params
+        ct, st = cos_sin(theta)
+        x0, x1, x2, y0, y1, y2 = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0
+        z0, z1, z2, p0, p1, p2 = 0.0, 0.0, 1.0, 0.0, 0.0, 0.0
+        axes, points = [], []
+        for i in range(6):
+            if record:
+                sg = dh.sign[i]
+                axes.append((sg * z0, sg * z1, sg * z2))
+                points.append((p0, p1, p2))
+            c, s = ct[i], st[i]
+            ca, sa, a, d = math.cos(dh.alpha[i]), math.sin(dh.alpha[i]), dh.a[i], dh.d[i]
+            u0, u1, u2 = x0 * c + y0 * s, x1 * c + y1 * s, x2 * c + y2 * s
+            w0, w1, w2 = y0 * c - x0 * s, y1 * c - x1 * s, y2 * c - x2 * s
+            p0, p1, p2 = p0 + a * u0 + d * z0, p1 + a * u1 + d * z1, p2 + a * u2 + d * z2
+            x0, x1, x2 = u0, u1, u2
+            y0, y1, y2, z0, z1, z2 = (w0 * ca + z0 * sa, w1 * ca + z1 * sa, w2 * ca + z2 * sa,
+                                      z0 * ca - w0 * sa, z1 * ca - w1 * sa, z2 * ca - w2 * sa)
+        R = ((x0, y0, z0), (x1, y1, z1), (x2, y2, z2))
+        return R, (p0, p1, p2), axes, points
 
+    def fk_matrix(self, q) -> np.ndarray:
+        R, p, _, _ = self._chain(self._theta(as_q(q)), record=False)
+        return to_matrix4(R, p)
 
-def ur_axes(q, dh: DHParameters):
-    frames = _ur_frames(q, dh)
-    axes = np.array([frames[i][:3, 2] for i in range(6)]) * np.asarray(dh.sign, float)[:, None]
-    points = np.array([frames[i][:3, 3] for i in range(6)])
-    return axes, points, frames[6][:3, 3]
+    def fk_jacobian(self, q) -> tuple[np.ndarray, np.ndarray]:
+        R, p, axes, points = self._chain(self._theta(as_q(q)), record=True)
+        return to_matrix4(R, p), jacobian(axes, points, p)
 
+    def fk_batch(self, Q) -> np.ndarray:
+        Q = np.atleast_2d(np.asarray(Q, float))
+        R, p, _, _ = self._chain(self._theta(Q), record=False)
+        return to_matrix4(R, p)
 
+    # -- branches ----------------------------------------------------------------------------
+    def branch_codes(self, Q) -> np.ndarray:
+        """Closed form: with h = −x1 (the arm's direction at q = 0), the wrist centre (DH origin 5)
+        lies at ``h·p5 = −(a2 cθ2 + a3 cθ23 + d5 sθ234)`` (front when ≥ 0); the elbow's turn
+        ``−a2 a3 sin θ3`` in the arm plane (up when ≤ 0 in front, ≥ 0 at the back)."""
+        dh = self.params
+        Q = np.asarray(Q, float)
+        t = self._theta(Q)
+        a2, a3, d5 = dh.a[1], dh.a[2], dh.d[4]
+        t2, t23, t234 = t[..., 1], t[..., 1] + t[..., 2], t[..., 1] + t[..., 2] + t[..., 3]
+        front = -(a2 * np.cos(t2) + a3 * np.cos(t23) + d5 * np.sin(t234)) >= 0.0
+        return self._codes(front, -a2 * a3 * np.sin(t[..., 2]), np.sin(Q[..., 4]) < 0.0)
 
+    @staticmethod
+    def _codes(front, turn, flip):
+        up = np.where(front, turn <= 0.0, turn >= 0.0)
+        return branch_code(~front, ~up, flip)
 
-def ur_fk_batch(Q: np.ndarray, dh: DHParameters = UR10E_DH) -> np.ndarray:
-    """Flange poses ``X_BF`` as (n, 4, 4) for controller angles ``Q`` (n, 6) [rad] (vectorised).
+    # -- the inverse -------------------------------------------------------------------------
+    def ik_batch(self, X_BF, q_ref=None) -> IKBatch:
+        """Slots ``(θ1 root, sign of sin θ5, sign of θ3)``, 2 × 2 × 2, in that order. At the
+        wrist singularity θ6 is q_ref's in the sin θ5 ≥ 0 slots and q_ref's + π in the others."""
+        T = as_poses(X_BF)
+        n = len(T)
+        ref = reference_angles(q_ref, n)
+        t6_ref = np.zeros(n) if ref is None else self._theta(ref)[:, 5]
+        q = np.empty((6, 2, 2, 2, n))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ok, front, turn, flip = self._solve(pose_components(T), t6_ref, q)
+        return batch_result(q, ok, self._codes(front[:, None, None], turn, flip[:, :, None]))
 
-    Same chain as :func:`ur_fk` (``Rz(θ) Tz(d) Tx(a) Rx(α)`` per joint), evaluated column by
-    column on (3, n) arrays: with ``u = c₀ cθ + c₁ sθ`` and ``w = c₁ cθ − c₀ sθ`` the new
-    columns are ``(u, w cα + c₂ sα, c₂ cα − w sα, a u + d c₂ + c₃)``.
-    """
-    Q = np.atleast_2d(np.asarray(Q, float))
-    theta = Q * np.asarray(dh.sign, float) + np.asarray(dh.theta_offset, float)
-    n = len(Q)
-    ct, st = np.cos(theta).T, np.sin(theta).T  # (6, n)
-    c0 = np.zeros((3, n))
-    c1 = np.zeros((3, n))
-    c2 = np.zeros((3, n))
-    c3 = np.zeros((3, n))
-    c0[0], c1[1], c2[2] = 1.0, 1.0, 1.0
-    for i in range(6):
-        ca, sa = math.cos(dh.alpha[i]), math.sin(dh.alpha[i])
-        u = c0 * ct[i] + c1 * st[i]
-        w = c1 * ct[i] - c0 * st[i]
-        if dh.a[i] != 0.0:
-            c3 = c3 + dh.a[i] * u
-        if dh.d[i] != 0.0:
-            c3 = c3 + dh.d[i] * c2
-        if dh.alpha[i] == 0.0:  # cα = 1, sα = 0 exactly
-            c0, c1 = u, w
+    def _to_q(self, j: int, theta_j: np.ndarray, out: np.ndarray) -> None:
+        """Controller angle j in (-π, π] from DH angle(s) θ_j, written to ``out``."""
+        dh = self.params
+        if dh.theta_offset[j] != 0.0 or dh.sign[j] != 1:
+            theta_j = (theta_j - dh.theta_offset[j]) * dh.sign[j]
+        if theta_j.shape == out.shape:
+            wrap_pi(theta_j, out=out)
         else:
-            c0, c1, c2 = u, w * ca + c2 * sa, c2 * ca - w * sa
-    T = np.zeros((n, 4, 4))
-    T[:, :3, 0], T[:, :3, 1], T[:, :3, 2], T[:, :3, 3] = c0.T, c1.T, c2.T, c3.T
-    T[:, 3, 3] = 1.0
-    return T
+            out[...] = wrap_pi(theta_j)
 
+    def _solve(self, C: np.ndarray, t6_ref: np.ndarray, q: np.ndarray):
+        """Fill ``q`` (6, 2, 2, 2, n) with the closed-form UR inverse of the poses whose
+        components are ``C`` (3, 4, n); return validity (2, 2, 2, n), front flags (2, n) and
+        the elbow's turn (2, 2, 2, n) and wrist flip flags (2, 2, n). Branch axes lead, poses
+        run along the last axis; only atan2 and acos are evaluated (cosines and sines of the
+        other angles follow algebraically).
 
-def ur_fk_jacobian(q: np.ndarray, dh: DHParameters) -> tuple[np.ndarray, np.ndarray]:
-    """``(X_BF 4×4, J 6×6)`` of a UR arm in scalar arithmetic (same chain and Jacobian as
-    :func:`_ur_frames` / :func:`ur_axes`; ≈ 4× faster for one configuration).
+        Pairs of branches share work exactly: the two signs of sin θ5 give θ5 → −θ5,
+        (c6, s6) → −(c6, s6), θ234 → θ234 + π; the two signs of θ3 give the inner angle of θ2
+        with opposite sign (atan2 is odd in its first argument)."""
+        dh = self.params
+        d1, d4, d5, d6 = dh.d[0], dh.d[3], dh.d[4], dh.d[5]
+        a2, a3 = dh.a[1], dh.a[2]
+        p5 = C[:, 3] - d6 * C[:, 2]  # (3, n): wrist-2/wrist-3 axes intersection (DH origin 5)
+        r = np.sqrt(p5[0] * p5[0] + p5[1] * p5[1])
+        reach_ok = (r >= abs(d4)) & (r > 0.0)
+        phi = np.arctan2(p5[1], p5[0])
+        cpsi = np.clip(d4 / r, -1.0, 1.0)
+        psi = np.arccos(cpsi)
+        theta1 = np.stack([phi + psi, phi - psi]) + math.pi / 2  # (2, n)
+        # cos/sin of θ1 = φ ± ψ + π/2 from cos/sin of φ and ψ
+        cphi, sphi, spsi = p5[0] / r, p5[1] / r, np.sqrt(1.0 - cpsi * cpsi)
+        s1 = np.stack([cphi * cpsi - sphi * spsi, cphi * cpsi + sphi * spsi])
+        c1 = -np.stack([sphi * cpsi + cphi * spsi, sphi * cpsi - cphi * spsi])
+        ca, sa = math.cos(dh.alpha[0]), math.sin(dh.alpha[0])
+        # Frame 1 in B: x1 = (c1, s1, 0), y1 = (-s1 cα, c1 cα, sα), z1 = (s1 sα, -c1 sα, cα).
+        frame1 = ((c1, s1, 0.0), (-s1 * ca, c1 * ca, sa), (s1 * sa, -c1 * sa, ca))
+        columns = (C[:, 0], C[:, 1], C[:, 2], p5)  # n, o, a of R06 and p5, each (3, n)
+        (xn, xo, xa, xp), (yn, yo, ya, yp), (zn, zo, zc5, _) = (
+            [v[0] * w[0] + v[1] * w[1] + v[2] * w[2] for w in columns] for v in frame1)
+        # z1 row of R06 = (s5 c6, -s5 s6, c5); the first slot takes s5 = +h
+        c5 = np.clip(zc5, -1.0, 1.0)
+        h = np.sqrt(zn * zn + zo * zo)  # |s5|, accurate near s5 = 0
+        singular = h < WRIST_SINGULAR
+        theta5 = np.arctan2(h, c5)
+        theta6 = np.arctan2(-zo / h, zn / h)
+        c6, s6 = zn / h, -zo / h
+        if np.any(singular):
+            theta6 = np.where(singular, t6_ref, theta6)
+            c6 = np.where(singular, np.cos(t6_ref), c6)
+            s6 = np.where(singular, np.sin(t6_ref), s6)
+        sign = np.array([1.0, -1.0])[:, None]  # the two signs of s5: axis 1 of (2, 2, n)
+        # Frame 4 from R46 = Rz(θ5) Rx(-π/2) Rz(θ6): x4 = c5 c6 n − c5 s6 o − s5 a,
+        # z4 = −s6 n − c6 o, origin p5 − d5 z4; (x, y) = origin 4 in frame 1 minus origin 1.
+        e2, e3 = sign * (s6 * d5)[:, None], sign * (c6 * d5)[:, None]  # (2, 2, n)
+        x = xp[:, None] + e2 * xn[:, None] + e3 * xo[:, None]
+        y = yp[:, None] + e2 * yn[:, None] + e3 * yo[:, None] - sa * d1
+        theta234 = np.arctan2(c5 * c6 * yn - c5 * s6 * yo - h * ya,
+                              c5 * c6 * xn - c5 * s6 * xo - h * xa)
+        c3 = (x * x + y * y - a2 * a2 - a3 * a3) / (2.0 * a2 * a3)
+        acos3, ok3 = acos_checked(c3)
+        c3 = np.clip(c3, -1.0, 1.0)
+        s3 = np.sqrt(1.0 - c3 * c3)  # sin of acos3
+        inner = np.arctan2(a3 * s3, a2 + a3 * c3)
+        theta2 = np.arctan2(y, x)[:, :, None] - np.stack([inner, -inner], axis=2)
+        theta3 = np.stack([acos3, -acos3], axis=2)  # (2, 2, 2, n)
+        theta234 = np.stack([theta234, theta234 + math.pi], axis=1)[:, :, None]
+        theta234 = theta234 - theta2
+        theta234 -= theta3
+        for j, theta_j in enumerate((theta1[:, None, None], theta2, theta3, theta234,
+                                     (sign * theta5[:, None])[:, :, None],
+                                     np.stack([theta6, theta6 + math.pi], axis=1)[:, :, None])):
+            self._to_q(j, theta_j, q[j])
+        ok = np.broadcast_to((reach_ok & ok3)[:, :, None], theta3.shape)
+        front = -(c1 * p5[0] + s1 * p5[1]) >= 0.0
+        # sin q5 ∝ sign5 · sin(θ5 − offset5), sin θ5 ∝ ±h, cos θ5 ∝ c5
+        off5 = dh.theta_offset[4]
+        flip = dh.sign[4] * (sign * h[:, None] * math.cos(off5)
+                             - c5[:, None] * math.sin(off5)) < 0.0
+        return ok, front, -a2 * a3 * np.stack([s3, -s3], axis=2), flip
 
-    Per joint, with ``u = c₀ cθ + c₁ sθ`` and ``w = c₁ cθ − c₀ sθ`` (columns of the current
-    DH frame in B), the next frame's columns are ``(u, w cα + c₂ sα, c₂ cα − w sα,
-    a u + d c₂ + c₃)``."""
-    sign = dh.sign
-    theta = (q * np.asarray(sign, float) + np.asarray(dh.theta_offset, float)).tolist()
-    x0, y0, z0 = 1.0, 0.0, 0.0  # column 0 (x axis)
-    x1, y1, z1 = 0.0, 1.0, 0.0  # column 1
-    x2, y2, z2 = 0.0, 0.0, 1.0  # column 2 (z axis = joint axis up to the sign)
-    x3, y3, z3 = 0.0, 0.0, 0.0  # origin
-    axes, points = [], []
-    for i in range(6):
-        s = sign[i]
-        axes.append((x2 * s, y2 * s, z2 * s))
-        points.append((x3, y3, z3))
-        ct, st = math.cos(theta[i]), math.sin(theta[i])
-        ca, sa = math.cos(dh.alpha[i]), math.sin(dh.alpha[i])
-        a, d = dh.a[i], dh.d[i]
-        ux, uy, uz = x0 * ct + x1 * st, y0 * ct + y1 * st, z0 * ct + z1 * st
-        wx, wy, wz = x1 * ct - x0 * st, y1 * ct - y0 * st, z1 * ct - z0 * st
-        x3, y3, z3 = a * ux + d * x2 + x3, a * uy + d * y2 + y3, a * uz + d * z2 + z3
-        x0, y0, z0 = ux, uy, uz
-        x1, y1, z1, x2, y2, z2 = (wx * ca + x2 * sa, wy * ca + y2 * sa, wz * ca + z2 * sa,
-                                  x2 * ca - wx * sa, y2 * ca - wy * sa, z2 * ca - wz * sa)
-    rows = []
-    for i in range(6):
-        ax, ay, az = axes[i]
-        px, py, pz = points[i]
-        dx, dy, dz = x3 - px, y3 - py, z3 - pz
-        rows.append((ax, ay, az, ay * dz - az * dy, az * dx - ax * dz, ax * dy - ay * dx))
-    J = np.array(rows).T
-    T = np.array([[x0, x1, x2, x3], [y0, y1, y2, y3], [z0, z1, z2, z3], [0.0, 0.0, 0.0, 1.0]])
-    return T, J
+    # -- workspace ---------------------------------------------------------------------------
+    @property
+    def p_B_shoulder(self) -> np.ndarray:
+        return np.array([0.0, 0.0, self.params.d[0]])
+
+    @property
+    def reach(self) -> float:
+        """``sqrt((|a2| + |a3|)² + d4²) + sqrt(d5² + d6²)`` [m] = 1.3640 m for the UR10e
+        (triangle bound, attained within 0.1 mm)."""
+        p = self.params
+        return float(math.hypot(abs(p.a[1]) + abs(p.a[2]), p.d[3]) + math.hypot(p.d[4], p.d[5]))

@@ -16,8 +16,7 @@ from pydrake.systems.framework import DiagramBuilder
 from drake_masonry.kinematics.arm import arm_kinematics
 from drake_masonry.kinematics.common import wrap_pi, wrap_to_limits
 from drake_masonry.kinematics.drake_ik import solve_pose_ik
-from drake_masonry.kinematics.opw import opw_fk, opw_ik
-from drake_masonry.kinematics.ur import UR10E_DH, DHParameters, ur_fk, ur_ik
+from drake_masonry.kinematics.ur import DHParameters, URKinematics
 from drake_masonry.scene.models import add_package, arm_model_url
 from drake_masonry.spec.errors import InputError
 from drake_masonry.spec.poses import pose_error
@@ -74,23 +73,22 @@ def test_generic_poses_have_eight_branches(name):
             for w in ("noflip", "flip")}
 
 
-def test_free_functions_and_known_branches():
+def test_known_branches_and_signs():
+    ur, abb = arm_kinematics("ur10e"), arm_kinematics("irb4600")
     q = np.deg2rad([0, -90, 90, -90, -90, 0])
-    X_BF = ur_fk(q)
-    assert ur_fk(q, UR10E_DH).IsNearlyEqualTo(X_BF, 0.0)
-    assert any(angle_distance(s.q, q) < 1e-9 for s in ur_ik(X_BF))
-    assert arm_kinematics("ur10e").branch_of(q) == "front/up/flip"
+    assert any(angle_distance(s.q, q) < 1e-9 for s in ur.ik_raw(ur.fk(q)))
+    assert ur.branch_of(q) == "front/up/flip"
     q_abb = np.deg2rad([0, 30, 0, 0, 60, 0])
-    assert any(angle_distance(s.q, q_abb) < 1e-9 for s in opw_ik(opw_fk(q_abb)))
-    assert arm_kinematics("irb4600").branch_of(q_abb) == "front/up/noflip"
+    assert any(angle_distance(s.q, q_abb) < 1e-9 for s in abb.ik_raw(abb.fk(q_abb)))
+    assert abb.branch_of(q_abb) == "front/up/noflip"
     # ABB signs: q2 > 0 moves the flange forward (+x) and down; q3 > 0 moves it down.
-    p0 = opw_fk(np.zeros(6)).translation()
-    p2 = opw_fk(np.deg2rad([0, 10, 0, 0, 0, 0])).translation()
-    p3 = opw_fk(np.deg2rad([0, 0, 10, 0, 0, 0])).translation()
+    p0 = abb.fk(np.zeros(6)).translation()
+    p2 = abb.fk(np.deg2rad([0, 10, 0, 0, 0, 0])).translation()
+    p3 = abb.fk(np.deg2rad([0, 0, 10, 0, 0, 0])).translation()
     assert p2[0] > p0[0] - 1e-3 and p2[2] < p0[2] and p3[2] < p0[2]
     # Unreachable poses give no solutions.
     far = RigidTransform([5.0, 0.0, 0.0])
-    assert ur_ik(far) == [] and opw_ik(far) == []
+    assert ur.ik_raw(far) == [] and abb.ik_raw(far) == []
 
 
 @pytest.mark.parametrize("name", ARMS)
@@ -177,7 +175,12 @@ def test_bad_input():
     with pytest.raises(InputError, match="unknown arm 'kr6'"):
         arm_kinematics("kr6")
     with pytest.raises(InputError, match="UR-type"):
-        ur_ik(RigidTransform(), DHParameters(d=(0.1,) * 6, a=(0.1,) * 6, alpha=(0.0,) * 6))
+        URKinematics(name="bad", joint_names=dut.joint_names, lower=dut.lower, upper=dut.upper,
+                     velocity_limits=dut.velocity_limits,
+                     acceleration_limits=dut.acceleration_limits, jerk_limits=dut.jerk_limits,
+                     params=DHParameters(d=(0.1,) * 6, a=(0.1,) * 6, alpha=(0.0,) * 6))
+    with pytest.raises(InputError, match=r"X_BF\[0\] is not finite"):
+        dut.ik_raw(RigidTransform([math.nan, 0.0, 0.0]))
 
 
 @pytest.fixture(scope="module")

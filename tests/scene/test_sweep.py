@@ -14,7 +14,6 @@ from pydrake.math import RigidTransform
 
 from drake_masonry.kinematics.arm import arm_kinematics
 from drake_masonry.kinematics.line_ik import line_ik
-from drake_masonry.kinematics.ur import ur_fk
 from drake_masonry.scene.diagram import Scene
 from drake_masonry.scene.sweep import PathChecker, sweep_displacement
 
@@ -221,11 +220,11 @@ def test_line_ik_follows_the_line_and_polyline_deviation_is_small():
     p0, p1 = X0.translation(), X1.translation()
     u = (p1 - p0) / np.linalg.norm(p1 - p0)
     for q in path:
-        p = ur_fk(q, arm.params).translation()
+        p = arm.fk(q).translation()
         assert np.linalg.norm((p - p0) - ((p - p0) @ u) * u) < 1e-9
     mid = 0.5 * (path[1:] + path[:-1])
-    dev = max(np.linalg.norm((ur_fk(q, arm.params).translation() - p0)
-                             - ((ur_fk(q, arm.params).translation() - p0) @ u) * u)
+    dev = max(np.linalg.norm((arm.fk(q).translation() - p0)
+                             - ((arm.fk(q).translation() - p0) @ u) * u)
               for q in mid)
     assert dev < 3e-5
     assert np.linalg.norm(arm.fk(path[-1]).translation() - p1) < 1e-9
