@@ -1,5 +1,5 @@
 """The arms drake_masonry knows: kinematics plus limits of each shipped model, and the arm of a
-cell (a shipped model, or an OPW arm from the cell's ``robot.opw`` parameter block).
+cell's ``robot:`` block (a shipped model, or an OPW arm from its ``opw`` parameter block).
 
 Frames: B base, F flange. Units: m, rad; limits in rad, rad/s, rad/s², rad/s³ (tables below in
 degrees, converted once).
@@ -90,3 +90,16 @@ def arm_kinematics(name: str) -> ArmKinematics:
         return ARMS[name]()
     except KeyError:
         raise InputError(f"unknown arm {name!r}; known: {', '.join(sorted(ARMS))}") from None
+
+
+def robot_arm(robot) -> ArmKinematics:
+    """The arm of a cell's ``robot:`` block (:class:`~drake_masonry.spec.cell.RobotSpec`): the
+    shipped model named by ``robot.model``, or with ``model: opw`` the OPW arm of ``robot.opw``
+    (angles there in degrees; default accelerations as :func:`make_opw`)."""
+    if robot.model != "opw":
+        return arm_kinematics(robot.model)
+    o = robot.opw
+    params = OPWParameters(a1=o.a1, a2=o.a2, b=o.b, c1=o.c1, c2=o.c2, c3=o.c3, c4=o.c4,
+                           offsets=tuple(float(x) for x in np.deg2rad(o.offsets_deg)),
+                           sign_corrections=tuple(o.sign_corrections))
+    return make_opw(o.name, params, o.lower_deg, o.upper_deg, o.velocity_deg)

@@ -20,6 +20,7 @@ from drake_masonry.kinematics.common import (
     IKSolution,
     as_poses,
     as_q,
+    jacobian,
     wrap_to_limits,
 )
 
@@ -31,7 +32,7 @@ class ArmKinematics(ABC):
     Limits are per joint, shape (6,): position ``lower``/``upper`` [rad], ``velocity_limits``
     [rad/s], ``acceleration_limits`` [rad/s²], ``jerk_limits`` [rad/s³]. ``joint_names`` are the
     URDF joint names (``joint_1`` … ``joint_6``). A family implements the chain
-    (:meth:`fk_matrix`, :meth:`fk_batch`, :meth:`fk_jacobian`), the batched inverse (:meth:`ik_batch`) and
+    (:meth:`fk_matrix`, :meth:`fk_batch`, :meth:`joint_frames`), the batched inverse (:meth:`ik_batch`) and
     :meth:`branch_codes`; everything else is shared.
     """
 
@@ -53,9 +54,9 @@ class ArmKinematics(ABC):
         """Flange pose ``X_BF`` as a 4×4 matrix at ``q`` [rad], (6,)."""
 
     @abstractmethod
-    def fk_jacobian(self, q) -> tuple[np.ndarray, np.ndarray]:
-        """``(X_BF as 4×4, J 6×6)`` from one pass of the chain (for Newton steps); J is the
-        geometric Jacobian ``[ω_BF_B; v_BFo_B] = J q̇`` ([rad/s; m/s] per rad/s)."""
+    def joint_frames(self, q) -> tuple[np.ndarray, list, list]:
+        """``(X_BF as 4×4, axes, points)`` from one pass of the chain: per joint its unit axis
+        (signed like q) and a point on it [m], six 3-tuples each, in B."""
 
     @abstractmethod
     def ik_batch(self, X_BF, q_ref=None) -> IKBatch:
@@ -86,6 +87,11 @@ class ArmKinematics(ABC):
         """Flange pose ``X_BF`` at ``q`` [rad], (6,)."""
         T = self.fk_matrix(q)
         return RigidTransform(RotationMatrix(T[:3, :3]), T[:3, 3])
+
+    def fk_jacobian(self, q) -> tuple[np.ndarray, np.ndarray]:
+        """``(X_BF as 4×4, J 6×6)`` from one pass of the chain (for Newton steps)."""
+        T, axes, points = self.joint_frames(q)
+        return T, jacobian(axes, points, (T[0, 3], T[1, 3], T[2, 3]))
 
     def jacobian(self, q) -> np.ndarray:
         """Geometric Jacobian ``J`` (6, 6): ``[ω_BF_B; v_BFo_B] = J q̇`` ([rad/s; m/s] per rad/s)."""

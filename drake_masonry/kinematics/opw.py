@@ -22,7 +22,6 @@ from drake_masonry.kinematics.common import (
     branch_code,
     column,
     cos_sin,
-    jacobian,
     mat_mul,
     mat_vec,
     reference_angles,
@@ -131,7 +130,8 @@ class OPWKinematics(ArmKinematics):
         _, _, R_0e, _, _, _, u = self._chain(self._theta(as_q(q)))
         return to_matrix4(R_0e, u)
 
-    def fk_jacobian(self, q) -> tuple[np.ndarray, np.ndarray]:
+    def joint_frames(self, q):
+        """Axis points: base origin, shoulder (axis 2), elbow (axis 3), wrist centre (4–6)."""
         theta = self._theta(as_q(q))
         R_0c, R_04, R_0e, shoulder, elbow, c, u = self._chain(theta)
         y1 = (-math.sin(theta[0]), math.cos(theta[0]), 0.0)
@@ -139,7 +139,7 @@ class OPWKinematics(ArmKinematics):
         axes = [tuple(sg[i] * v for v in axis) for i, axis in enumerate(
             ((0.0, 0.0, 1.0), y1, y1, column(R_0c, 2), column(R_04, 1), column(R_0e, 2)))]
         points = ((0.0, 0.0, 0.0), shoulder, elbow, c, c, c)
-        return to_matrix4(R_0e, u), jacobian(axes, points, u)
+        return to_matrix4(R_0e, u), axes, points
 
     def fk_batch(self, Q) -> np.ndarray:
         Q = np.atleast_2d(np.asarray(Q, float))

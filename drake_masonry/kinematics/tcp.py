@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.math import RigidTransform
 
-from drake_masonry.kinematics.arm import arm_kinematics
+from drake_masonry.kinematics.arm import robot_arm
 from drake_masonry.kinematics.base import ArmKinematics
 
 
@@ -19,7 +19,7 @@ class CellTcp:
     """The TCP of an arm in a cell: ``X_BT(q) = fk(q) · X_FT`` and ``X_WT = X_WB · X_BT``.
 
     ``p_WT(Q)`` is vectorised over joint samples ``Q`` (n, 6) [rad] → (n, 3) [m] (a
-    :class:`drake_masonry.timing.TcpModel`).
+    :class:`drake_masonry.planner.timing.limits.TcpModel`).
     """
 
     arm: ArmKinematics
@@ -28,8 +28,8 @@ class CellTcp:
 
     @classmethod
     def of(cls, cell) -> CellTcp:
-        """From a :class:`~drake_masonry.workcell.Workcell`."""
-        return cls(arm_kinematics(cell.robot.model), cell.robot.X_WBase,
+        """From a :class:`~drake_masonry.spec.cell.Workcell`."""
+        return cls(robot_arm(cell.robot), cell.robot.X_WBase,
                    cell.tool.X_FT.to_rigid_transform())
 
     def X_BT(self, q) -> RigidTransform:

@@ -22,7 +22,6 @@ from drake_masonry.kinematics.common import (
     batch_result,
     branch_code,
     cos_sin,
-    jacobian,
     pose_components,
     reference_angles,
     to_matrix4,
@@ -78,7 +77,7 @@ def check_ur_structure(dh: DHParameters) -> None:
 class URKinematics(ArmKinematics):
     """A UR-type arm (standard DH, three parallel axes, offset wrist) with its limits.
 
-    The chain (:meth:`fk_matrix`, :meth:`fk_jacobian`, :meth:`fk_batch`) runs once per joint on columns of the
+    The chain (:meth:`fk_matrix`, :meth:`joint_frames`, :meth:`fk_batch`) runs once per joint on columns of the
     current DH frame: with ``u = x cθ + y sθ`` and ``w = y cθ − x sθ`` the next frame is
     ``(u, w cα + z sα, z cα − w sα, p + a u + d z)`` — floats for one configuration, (n,)
     arrays for a batch.
@@ -121,9 +120,10 @@ class URKinematics(ArmKinematics):
         R, p, _, _ = self._chain(self._theta(as_q(q)), record=False)
         return to_matrix4(R, p)
 
-    def fk_jacobian(self, q) -> tuple[np.ndarray, np.ndarray]:
+    def joint_frames(self, q):
+        """Axis points are the DH origins 0…5 (origin i−1 lies on axis i)."""
         R, p, axes, points = self._chain(self._theta(as_q(q)), record=True)
-        return to_matrix4(R, p), jacobian(axes, points, p)
+        return to_matrix4(R, p), axes, points
 
     def fk_batch(self, Q) -> np.ndarray:
         Q = np.atleast_2d(np.asarray(Q, float))

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 
-from drake_masonry.kinematics.arm import arm_kinematics
+from drake_masonry.kinematics.arm import robot_arm
 from drake_masonry.kinematics.drake_ik import solve_pose_ik
 from drake_masonry.kinematics.line_ik import LineIKError, line_ik
 from drake_masonry.kinematics.tcp import CellTcp
@@ -126,7 +126,7 @@ class Planner:
         self.wall = wall
         self.cell = cell
         self.scene = scene or Scene(cell, wall)
-        self.arm = arm_kinematics(cell.robot.model)
+        self.arm = robot_arm(cell.robot)
         m = cell.motion
         self.checker = PathChecker(self.scene, self.arm, step=m.max_sample_displacement,
                                    far=max(0.05, 4 * m.clearance_margin))

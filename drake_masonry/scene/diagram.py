@@ -46,7 +46,7 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, CoulombFriction
 from pydrake.multibody.tree import SpatialInertia, UnitInertia
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_masonry.scene.models import add_package, arm_model_url
+from drake_masonry.scene.models import add_package, robot_model_url
 from drake_masonry.spec.cell import BoxSpec, Workcell
 from drake_masonry.spec.wall import WallDesign
 from drake_masonry.state import AsBuiltWall
@@ -95,7 +95,7 @@ def cell_directives(cell: Workcell) -> str:
 directives:
 - add_model:
     name: {model}
-    file: {arm_model_url(model)}
+    file: {robot_model_url(cell.robot)}
 - add_weld:
     parent: world
     child: {model}::base_link

@@ -8,29 +8,29 @@ package once per parser with :func:`add_package` (``drake_models`` is never used
 
 from __future__ import annotations
 
+import hashlib
+import tempfile
 from pathlib import Path
 
 from pydrake.multibody.parsing import PackageMap
 
 from drake_masonry import MODELS_DIR
+from drake_masonry.kinematics.arm import ARMS, robot_arm
+from drake_masonry.kinematics.urdf import arm_urdf
 from drake_masonry.spec.errors import InputError
+from drake_masonry.spec.io import atomic_write_text
 
 #: The ``package://`` name of ``models/`` (the ``<name>`` in ``models/package.xml``).
 PACKAGE_NAME = "drake_masonry_models"
 
 
-#: Arm model name → URDF path inside the package.
-ARM_MODEL_FILES = {
-    "ur10e": "ur10e/ur10e.urdf",
-    "irb4600": "irb4600/irb4600.urdf",
-}
+#: Arm model name → URDF path inside the package (every shipped arm of
+#: :data:`drake_masonry.kinematics.arm.ARMS`).
+ARM_MODEL_FILES = {name: f"{name}/{name}.urdf" for name in ARMS}
 
 
 #: Arm model name → model directives that weld the arm's ``base_link`` to the world at identity.
-ARM_DIRECTIVES_FILES = {
-    "ur10e": "ur10e/ur10e.dmd.yaml",
-    "irb4600": "irb4600/irb4600.dmd.yaml",
-}
+ARM_DIRECTIVES_FILES = {name: f"{name}/{name}.dmd.yaml" for name in ARMS}
 
 
 def add_package(package_map: PackageMap) -> None:
@@ -60,6 +60,16 @@ def arm_directives_url(name: str) -> str:
     return f"package://{PACKAGE_NAME}/{ARM_DIRECTIVES_FILES[name]}"
 
 
-def model_path(relative: str) -> Path:
-    """Absolute path of a file inside ``models/`` (for tools that do not resolve ``package://``)."""
-    return MODELS_DIR / relative
+def robot_model_url(robot) -> str:
+    """URL of the URDF of a cell's ``robot:`` block: the shipped model's ``package://`` URL, or
+    for ``model: opw`` a ``file://`` URL of the URDF generated from ``robot.opw`` (written once
+    per parameter set into the temporary directory, named by a hash of the text)."""
+    if robot.model != "opw":
+        return arm_model_url(robot.model)
+    text = arm_urdf(robot_arm(robot), robot.opw.mass)
+    digest = hashlib.sha256(text.encode()).hexdigest()[:16]
+    path = Path(tempfile.gettempdir()) / "drake_masonry_models" / f"{robot.opw.name}_{digest}.urdf"
+    if not path.exists():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(path, text)
+    return path.as_uri()

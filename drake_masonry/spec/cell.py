@@ -22,7 +22,10 @@ from drake_masonry.spec.errors import InputError
 from drake_masonry.spec.io import load_yaml_model, save_yaml_model
 from drake_masonry.spec.poses import PoseSpec, Schema, Vector3
 
-RobotModel = Literal["ur10e", "irb4600"]
+#: ``robot.model``: a shipped arm (kinematics, limits and a URDF in ``models/``), or ``opw`` for
+#: an OPW arm given by the cell's ``robot.opw`` block.
+RobotModel = Literal["ur3e", "ur5e", "ur10e", "ur16e", "ur20", "ur30", "irb4600", "kr120_r2700",
+                     "opw"]
 
 
 class BoxSpec(Schema):
@@ -48,10 +51,51 @@ class BoxSpec(Schema):
         return bool(np.all(np.abs(p_C[:2]) <= np.asarray(self.size[:2]) / 2 - margin))
 
 
+def _six_numbers(name: str, v, positive: bool = False) -> None:
+    if v is not None and (len(v) != 6 or (positive and any(not (x > 0) for x in v))):
+        raise ValueError(f"{name} needs 6 {'positive ' if positive else ''}numbers, got {v}")
+
+
+class OPWArmSpec(Schema):
+    """An OPW arm (axes 2 ∥ 3 ⟂ 1, spherical wrist) by its parameters (``robot.opw``).
+
+    Parameters as in Brandstötter et al. 2014 / ``opw_kinematics``: in the model's zero pose the
+    arm points straight up; model angle ``θ_i = sign_corrections_i · q_i − offsets_i``.
+    """
+
+    name: str = Field("opw_arm", description="name of the arm (model instance in the scene)")
+    a1: float = Field(description="axis-1 to axis-2 offset along x [m]")
+    a2: float = Field(description="axis-3 to forearm-axis offset [m]")
+    b: float = Field(0.0, description="lateral offset along y [m]")
+    c1: float = Field(gt=0, description="base to axis-2 height [m]")
+    c2: float = Field(gt=0, description="axis 2 to axis 3 (lower arm) [m]")
+    c3: float = Field(gt=0, description="axis 3 to the wrist centre [m]")
+    c4: float = Field(ge=0, description="wrist centre to the flange [m]")
+    offsets_deg: list[float] = Field(default_factory=lambda: [0.0] * 6,
+                                     description="joint offsets [deg] (6)")
+    sign_corrections: list[Literal[1, -1]] = Field(default_factory=lambda: [1] * 6,
+                                                   description="joint directions ±1 (6)")
+    lower_deg: list[float] = Field(description="lower joint limits [deg] (6)")
+    upper_deg: list[float] = Field(description="upper joint limits [deg] (6)")
+    velocity_deg: list[float] = Field(description="joint speed limits [deg/s] (6)")
+    mass: float = Field(gt=0, description="arm mass [kg] (spread over the generated URDF)")
+
+    @model_validator(mode="after")
+    def _sixes(self) -> OPWArmSpec:
+        for name in ("offsets_deg", "sign_corrections", "lower_deg", "upper_deg"):
+            _six_numbers(name, getattr(self, name))
+        _six_numbers("velocity_deg", self.velocity_deg, positive=True)
+        if any(lo >= hi for lo, hi in zip(self.lower_deg, self.upper_deg)):
+            raise ValueError(f"lower_deg must be below upper_deg per joint, got "
+                             f"{self.lower_deg} / {self.upper_deg}")
+        return self
+
+
 class RobotSpec(Schema):
     """The arm and where its base stands."""
 
     model: RobotModel = "ur10e"
+    opw: OPWArmSpec | None = Field(None, description="the arm's parameters when model is 'opw'")
     X_WB: PoseSpec = Field(description="base frame (controller Base) in W")
     pedestal_height: float = Field(0.0, ge=0, description="box under the base [m], 0 = none")
     pedestal_size_xy: Vector3 = Field(default_factory=lambda: [0.3, 0.3, 0.0],
@@ -71,9 +115,10 @@ class RobotSpec(Schema):
         if len(self.home_deg) != 6:
             raise ValueError(f"home_deg needs 6 joint angles, got {len(self.home_deg)}")
         for name in ("velocity_limits_deg", "acceleration_limits_deg", "jerk_limits_deg"):
-            v = getattr(self, name)
-            if v is not None and (len(v) != 6 or any(not (x > 0) for x in v)):
-                raise ValueError(f"{name} needs 6 positive numbers, got {v}")
+            _six_numbers(name, getattr(self, name), positive=True)
+        if (self.model == "opw") != (self.opw is not None):
+            raise ValueError("field 'opw' (the arm's parameters) is required with model 'opw' "
+                             f"and not allowed with model '{self.model}'")
         return self
 
     def rate_limits(self, arm) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

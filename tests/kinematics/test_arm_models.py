@@ -1,4 +1,5 @@
-"""Arm models in models/: Drake FK of the URDFs vs the independent numpy FK, and self-collision.
+"""Arm models in models/: Drake FK of every shipped URDF vs the analytic FK, the generated URDFs
+up to date, and self-collision in working poses.
 
 Frames: B arm base (``base_link``), F flange (``flange``). Units: m, rad.
 """
@@ -18,10 +19,11 @@ from pydrake.systems.framework import DiagramBuilder
 import drake_masonry.kinematics.arm as kin
 import drake_masonry.scene.models as mut
 from drake_masonry import MODELS_DIR
+from drake_masonry.kinematics.urdf import GENERATED, write_models
 from drake_masonry.spec.errors import InputError
 from drake_masonry.spec.poses import pose_error
 
-ARMS = ["ur10e", "irb4600"]
+ARMS = sorted(kin.ARMS)
 # Flange pose at q = 0 in the base frame, as stated by the manufacturers' conventions.
 X_BF_ZERO = {
     # UR tool0 at zero: x along +x, z along -y of the Base frame.
@@ -31,10 +33,15 @@ X_BF_ZERO = {
     "irb4600": RigidTransform(RotationMatrix(np.array([[0.0, 0, 1], [0, 1, 0], [-1, 0, 0]])),
                               [1.581, 0.0, 1.765]),
 }
+UR_POSES_DEG = [[0, -90, 90, -90, -90, 0], [0, -60, 60, -90, -90, 0],
+                [45, -120, 100, -70, -90, 30]]
 WORKING_POSES_DEG = {
-    "ur10e": [[0, -90, 90, -90, -90, 0], [0, -60, 60, -90, -90, 0], [45, -120, 100, -70, -90, 30]],
+    **{name: UR_POSES_DEG for name in kin.UR_SPEEDS_DEG},
     "irb4600": [[0, 30, 0, 0, 60, 0], [0, 20, -10, 0, 80, 0], [30, 40, 20, 0, 30, 0],
                 [0, 0, -60, 0, 90, 0]],
+    # KUKA home (A2 -90°, A3 +90°) and poses around it
+    "kr120_r2700": [[0, -90, 90, 0, 0, 0], [0, -90, 90, 0, 45, 0], [30, -70, 80, 0, 60, 0],
+                    [0, -100, 110, 0, -40, 0], [0, -45, 30, 0, 90, 0]],
 }
 
 
@@ -86,10 +93,11 @@ def test_drake_fk_matches_numpy_fk(name):
     frame_B = plant.GetFrameByName("base_link", model)
     frame_F = plant.GetFrameByName("flange", model)
 
-    plant.SetPositions(context, model, np.zeros(6))
-    X_BF = plant.CalcRelativeTransform(context, frame_B, frame_F)
-    assert X_BF.IsNearlyEqualTo(X_BF_ZERO[name], 1e-12)
-    assert arm.fk(np.zeros(6)).IsNearlyEqualTo(X_BF_ZERO[name], 1e-12)
+    if name in X_BF_ZERO:
+        plant.SetPositions(context, model, np.zeros(6))
+        X_BF = plant.CalcRelativeTransform(context, frame_B, frame_F)
+        assert X_BF.IsNearlyEqualTo(X_BF_ZERO[name], 1e-12)
+        assert arm.fk(np.zeros(6)).IsNearlyEqualTo(X_BF_ZERO[name], 1e-12)
 
     rng = np.random.default_rng(0)
     for _ in range(60):
@@ -99,6 +107,15 @@ def test_drake_fk_matches_numpy_fk(name):
         X_BF_numpy = arm.fk(q)
         dp, angle = pose_error(X_BF_drake, X_BF_numpy)
         assert dp < 1e-9 and angle < 1e-9
+
+
+def test_generated_models_are_up_to_date(tmp_path):
+    written = write_models(tmp_path)
+    assert len(written) == 2 * len(GENERATED)
+    for path in written:
+        shipped = MODELS_DIR / path.relative_to(tmp_path)
+        assert shipped.read_text() == path.read_text(), f"{shipped} is stale: regenerate it"
+    assert set(GENERATED) | {"ur10e", "irb4600"} == set(kin.ARMS)
 
 
 @pytest.mark.parametrize("name", ARMS)

@@ -20,9 +20,9 @@ def register(subparsers) -> None:
 
 
 def summary(wall, cell) -> str:
-    from drake_masonry.kinematics.arm import arm_kinematics
+    from drake_masonry.kinematics.arm import robot_arm
 
-    arm = arm_kinematics(cell.robot.model)
+    arm = robot_arm(cell.robot)
     X_WB = cell.robot.X_WBase
     X_OT = cell.tool.X_OT.to_rigid_transform()
     X_FT = cell.tool.X_FT.to_rigid_transform()
