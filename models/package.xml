@@ -1,7 +1,7 @@
 <?xml version="1.0"?>
 <package format="3">
   <!-- Resolves package://drake_masonry_models/... to this directory (models/).
-       Register with drake_masonry.models.add_package(parser.package_map()). -->
+       Register with drake_masonry.scene.models.add_package(parser.package_map()). -->
   <name>drake_masonry_models</name>
   <version>0.1.0</version>
   <description>

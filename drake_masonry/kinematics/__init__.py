@@ -1,5 +1,6 @@
-"""Arm kinematics: one solver class per family (UR: DH, OPW: spherical wrist), the cell's TCP,
-Drake IK and dense IK along straight TCP lines.
+"""Arm kinematics: one solver class per family (``ur.URKinematics``: DH, ``opw.OPWKinematics``:
+spherical wrist) on ``base.ArmKinematics``, batched analytic IK, the shipped arms (``arm``), the
+cell's TCP, Drake IK, dense IK along straight lines and URDFs written from the kinematics.
 
 Frames: B robot base (the controller's base frame), F flange, T TCP. Units: m, rad.
 """

@@ -32,8 +32,8 @@ class ArmKinematics(ABC):
     Limits are per joint, shape (6,): position ``lower``/``upper`` [rad], ``velocity_limits``
     [rad/s], ``acceleration_limits`` [rad/s²], ``jerk_limits`` [rad/s³]. ``joint_names`` are the
     URDF joint names (``joint_1`` … ``joint_6``). A family implements the chain
-    (:meth:`fk_matrix`, :meth:`fk_batch`, :meth:`joint_frames`), the batched inverse (:meth:`ik_batch`) and
-    :meth:`branch_codes`; everything else is shared.
+    (:meth:`fk_matrix`, :meth:`fk_batch`, :meth:`joint_frames`), the batched inverse
+    (:meth:`ik_batch`) and :meth:`branch_codes`; everything else is shared.
     """
 
     name: str

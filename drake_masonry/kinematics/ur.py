@@ -77,10 +77,10 @@ def check_ur_structure(dh: DHParameters) -> None:
 class URKinematics(ArmKinematics):
     """A UR-type arm (standard DH, three parallel axes, offset wrist) with its limits.
 
-    The chain (:meth:`fk_matrix`, :meth:`joint_frames`, :meth:`fk_batch`) runs once per joint on columns of the
-    current DH frame: with ``u = x cθ + y sθ`` and ``w = y cθ − x sθ`` the next frame is
-    ``(u, w cα + z sα, z cα − w sα, p + a u + d z)`` — floats for one configuration, (n,)
-    arrays for a batch.
+    The chain (:meth:`fk_matrix`, :meth:`joint_frames`, :meth:`fk_batch`) runs once per joint
+    on columns of the current DH frame: with ``u = x cθ + y sθ`` and ``w = y cθ − x sθ`` the
+    next frame is ``(u, w cα + z sα, z cα − w sα, p + a u + d z)`` — floats for one
+    configuration, (n,) arrays for a batch.
     """
 
     params: DHParameters = field(default=UR10E_DH)

@@ -68,19 +68,22 @@ def _zero_chain(arm: ArmKinematics):
 
 
 def _ur_shapes(arm: URKinematics, axes, points, p_F):
-    """Per link (base, 1…6) the cylinders of a UR arm, sized like the UR10e's (× d5 / 0.11985)."""
+    """Per link (base, 1…6) the cylinders of a UR arm, sized like the UR10e's (× d5 / 0.11985):
+    each link a body from its DH origin to the next and a housing on the next joint's axis."""
     k = arm.params.d[4] / 0.11985
-    O = [points[i] for i in range(6)] + [p_F]  # DH origins 0…6 at q = 0
-    O[0] = np.array([0.0, 0.0, 0.09 * k])  # the shoulder column starts clear of the base
-    body = [0.075, 0.055, 0.045, 0.045, 0.045, 0.04]
-    housing = [(0.075, 0.18), (0.065, 0.15), (0.045, 0.10), (0.045, 0.09), (0.045, 0.09)]
+    origin = [points[i] for i in range(6)] + [p_F]  # DH origins 0…6 at q = 0
+    origin[0] = np.array([0.0, 0.0, 0.09 * k])  # the shoulder column starts clear of the base
+    body = [0.075, 0.055, 0.045, 0.045, 0.045, 0.04]  # radii [m] at UR10e size
+    housing = [(0.075, 0.18), (0.065, 0.15), (0.045, 0.10), (0.045, 0.09),
+               (0.045, 0.09)]  # (radius, length) [m] at UR10e size
     links = [[Cylinder(np.zeros(3), np.array([0.0, 0.0, 0.08 * k]), 0.09 * k)]]
     for i in range(6):
-        shapes = [Cylinder(O[i], O[i + 1], body[i] * k)] if np.linalg.norm(O[i + 1] - O[i]) \
-            > 1e-9 else []
+        shapes = []
+        if np.linalg.norm(origin[i + 1] - origin[i]) > 1e-9:
+            shapes.append(Cylinder(origin[i], origin[i + 1], body[i] * k))
         if i < 5:
             r, length = housing[i]
-            shapes.append(_segment(O[i + 1], axes[i + 1], length * k, r * k))
+            shapes.append(_segment(origin[i + 1], axes[i + 1], length * k, r * k))
         links.append(shapes)
     return links
 
@@ -187,8 +190,9 @@ def arm_urdf(arm: ArmKinematics, mass: float, rgba: str = "0.6 0.6 0.6 1") -> st
            f"  Kinematic parameters: {params}.\n",
            "  Frames: base_link = the controller's base frame; link_i on joint i's axis with the\n"
            "  base orientation at q = 0; flange = tool0. Joint angles = the controller's.\n",
-           f"  Units: m, kg, kg m^2, rad, rad/s. Arm mass {_num(mass)} kg (data sheet) spread over\n"
-           "  primitive cylinders at uniform density; visual = collision. Effort: placeholder.\n",
+           f"  Units: m, kg, kg m^2, rad, rad/s. Arm mass {_num(mass)} kg (data sheet) spread\n"
+           "  over primitive cylinders at uniform density; visual = collision. Effort:\n"
+           "  placeholder.\n",
            f'-->\n<robot name="{arm.name}">\n']
     out.append(_link("base_link", shapes[0], origins[0], masses[0], rgba))
     for i in range(6):

@@ -4,6 +4,8 @@ Frames: none (file locations only). Units: none.
 
 Every model of the project is addressed as ``package://drake_masonry_models/<path>``; register the
 package once per parser with :func:`add_package` (``drake_models`` is never used: no download).
+An OPW arm given by a cell's ``robot.opw`` block has no shipped model: :func:`robot_model_url`
+writes its URDF (from :mod:`drake_masonry.kinematics.urdf`) into the temporary directory.
 """
 
 from __future__ import annotations

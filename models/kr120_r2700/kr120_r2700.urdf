@@ -5,8 +5,9 @@
   Kinematic parameters: a1 0.35, a2 -0.041, b 0, c1 0.675, c2 1.15, c3 1.2, c4 0.215, offsets (0.0, -1.5707963267948966, 0.0, 0.0, 0.0, 0.0), sign_corrections (-1, 1, 1, -1, 1, -1).
   Frames: base_link = the controller's base frame; link_i on joint i's axis with the
   base orientation at q = 0; flange = tool0. Joint angles = the controller's.
-  Units: m, kg, kg m^2, rad, rad/s. Arm mass 1049 kg (data sheet) spread over
-  primitive cylinders at uniform density; visual = collision. Effort: placeholder.
+  Units: m, kg, kg m^2, rad, rad/s. Arm mass 1049 kg (data sheet) spread
+  over primitive cylinders at uniform density; visual = collision. Effort:
+  placeholder.
 -->
 <robot name="kr120_r2700">
   <link name="base_link">

@@ -5,8 +5,9 @@
   Kinematic parameters: d (0.1807, 0.0, 0.0, 0.17415, 0.11985, 0.11655), a (0.0, -0.4784, -0.36, 0.0, 0.0, 0.0), alpha (1.5707963267948966, 0.0, 0.0, 1.5707963267948966, -1.5707963267948966, 0.0), theta_offset (0.0, 0.0, 0.0, 0.0, 0.0, 0.0), sign (1, 1, 1, 1, 1, 1).
   Frames: base_link = the controller's base frame; link_i on joint i's axis with the
   base orientation at q = 0; flange = tool0. Joint angles = the controller's.
-  Units: m, kg, kg m^2, rad, rad/s. Arm mass 33.5 kg (data sheet) spread over
-  primitive cylinders at uniform density; visual = collision. Effort: placeholder.
+  Units: m, kg, kg m^2, rad, rad/s. Arm mass 33.5 kg (data sheet) spread
+  over primitive cylinders at uniform density; visual = collision. Effort:
+  placeholder.
 -->
 <robot name="ur16e">
   <link name="base_link">

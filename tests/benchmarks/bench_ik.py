@@ -41,9 +41,10 @@ def test_bench_ik_all_branches():
         arm = arm_kinematics(name)
         T = _poses(arm, N_POSES)
         result = arm.ik_batch(T)
-        rate = _cpu_rate(lambda: arm.ik_batch(T), N_POSES)
+        rate = _cpu_rate(lambda arm=arm, T=T: arm.ik_batch(T), N_POSES)
         few = [arm.fk(q) for q in np.random.default_rng(1).uniform(-3, 3, (500, 6))]
-        rate_one = _cpu_rate(lambda: [arm.ik_raw(X) for X in few], len(few), repeats=3)
+        rate_one = _cpu_rate(lambda arm=arm, few=few: [arm.ik_raw(X) for X in few], len(few),
+                             repeats=3)
         print(f"  {name:8s} ik_batch: {rate:12,.0f} poses/s ({result.valid.sum() / N_POSES:.2f} "
               f"solutions per pose); ik_raw per pose: {rate_one:,.0f} poses/s")
     try:
