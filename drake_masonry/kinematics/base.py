@@ -134,9 +134,10 @@ class ArmKinematics(ABC):
     def branch_of(self, q) -> str:
         """Branch label ``"<front|back>/<up|down>/<noflip|flip>"`` of configuration ``q``.
 
-        Shoulder ``front`` when the wrist centre lies on the side the arm points to at q = 0
-        (seen along the direction set by q1), elbow ``up`` when the elbow bends away from the
-        floor on that side, wrist ``noflip`` when sin q5 ≥ 0.
+        Shoulder ``front`` when the wrist centre lies on the front side of axis 1 (the side
+        link 1 points to: UR −x1, OPW +x1), elbow ``up`` when the elbow bends upwards as seen
+        from that side, wrist ``noflip`` when sin q5 ≥ 0. The same rule as a geometric test on
+        the shoulder, elbow and wrist points, in closed form.
         """
         return BRANCHES[int(self.branch_codes(as_q(q)))]
 
