@@ -156,12 +156,13 @@ class OPWKinematics(ArmKinematics):
         t = self._theta(Q)
         psi3, k = math.atan2(p.a2, p.c3), math.hypot(p.a2, p.c3)
         front = p.a1 + p.c2 * np.sin(t[..., 1]) + k * np.sin(t[..., 1] + t[..., 2] + psi3) >= 0.0
-        return self._codes(front, -p.c2 * k * np.sin(t[..., 2] + psi3), Q[..., 4])
+        return self._codes(front, -p.c2 * k * np.sin(t[..., 2] + psi3),
+                           np.sin(Q[..., 4]) < 0.0)
 
     @staticmethod
-    def _codes(front, turn, q5):
+    def _codes(front, turn, flip):
         up = np.where(front, turn <= 0.0, turn >= 0.0)
-        return branch_code(~front, ~up, np.sin(q5) < 0.0)
+        return branch_code(~front, ~up, flip)
 
     # -- the inverse -------------------------------------------------------------------------
     def ik_batch(self, X_BF, q_ref=None) -> IKBatch:
@@ -179,7 +180,8 @@ class OPWKinematics(ArmKinematics):
         valid = ok.reshape(n, 8)
         q = np.where(valid[..., None], q.reshape(n, 8, 6), np.nan)
         codes = self._codes(np.broadcast_to(front[:, :, None, None], ok.shape).reshape(n, 8),
-                            np.broadcast_to(turn[..., None], ok.shape).reshape(n, 8), q[..., 4])
+                            np.broadcast_to(turn[..., None], ok.shape).reshape(n, 8),
+                            np.sin(q[..., 4]) < 0.0)
         return IKBatch(q, valid, codes)
 
     def _solve(self, T: np.ndarray, t4_ref):

@@ -176,7 +176,7 @@ class URKinematics(ArmKinematics):
         components are ``C`` (3, 4, n); return validity (2, 2, 2, n), front flags (2, n) and
         the elbow's turn (2, 2, 2, n) and wrist flip flags (2, 2, n). Branch axes lead, poses
         run along the last axis; only atan2 and acos are evaluated (cosines and sines of the
-        other angles follow algebraically).
+        other angles follow algebraically; q_ref's θ6 needs cos/sin at the wrist singularity).
 
         Pairs of branches share work exactly: the two signs of sin θ5 give θ5 → −θ5,
         (c6, s6) → −(c6, s6), θ234 → θ234 + π; the two signs of θ3 give the inner angle of θ2
@@ -227,10 +227,9 @@ class URKinematics(ArmKinematics):
         inner = np.arctan2(a3 * s3, a2 + a3 * c3)
         theta2 = np.arctan2(y, x)[:, :, None] - np.stack([inner, -inner], axis=2)
         theta3 = np.stack([acos3, -acos3], axis=2)  # (2, 2, 2, n)
-        theta234 = np.stack([theta234, theta234 + math.pi], axis=1)[:, :, None]
-        theta234 = theta234 - theta2
-        theta234 -= theta3
-        for j, theta_j in enumerate((theta1[:, None, None], theta2, theta3, theta234,
+        theta4 = np.stack([theta234, theta234 + math.pi], axis=1)[:, :, None] - theta2
+        theta4 -= theta3
+        for j, theta_j in enumerate((theta1[:, None, None], theta2, theta3, theta4,
                                      (sign * theta5[:, None])[:, :, None],
                                      np.stack([theta6, theta6 + math.pi], axis=1)[:, :, None])):
             self._to_q(j, theta_j, q[j])

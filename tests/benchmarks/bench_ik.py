@@ -57,6 +57,7 @@ def test_bench_ik_all_branches():
     peer = [np.ascontiguousarray(t) for t in T]
     rate_peer = _cpu_rate(lambda: [ur_analytic_ik.ur10e.inverse_kinematics(t) for t in peer],
                           N_POSES, repeats=3)
-    n_peer = sum(len(ur_analytic_ik.ur10e.inverse_kinematics(t)) for t in peer[:1000])
+    n_peer = sum(len(ur_analytic_ik.ur10e.inverse_kinematics(t)) for t in peer)
+    n_ours = int(arm.ik_batch(T).valid.sum())
     print(f"  ur10e    ur-analytic-ik (per-pose calls, same poses): {rate_peer:12,.0f} poses/s "
-          f"({n_peer / 1000:.2f} solutions per pose)")
+          f"({n_peer / N_POSES:.3f} solutions per pose; ours {n_ours / N_POSES:.3f})")
