@@ -3,6 +3,7 @@
 name: irb4600_cell
 robot:
   model: irb4600
+  opw: null
   X_WB:
     xyz: [0.45, -1.3, 0.0]
     rpy_deg: [0.0, 0.0, 90.0]

@@ -3,6 +3,7 @@
 name: ur10e_cell
 robot:
   model: ur10e
+  opw: null
   X_WB:
     xyz: [0.45, -0.42, 0.6]
     rpy_deg: [0.0, 0.0, 0.0]
