@@ -153,14 +153,14 @@ class Planner:
         g = self.cell.tool.gripper
         ext = g.finger_tip_z
         X_TO = self.X_OT.inverse()
-        for size in self.scene.held_bodies:
+        for size in self.scene.brick_sizes:
             for p_O in brick_corners(RigidTransform(), size, "both"):
                 ext = max(ext, float((X_TO @ p_O)[2]))
         return ext
 
     def safe_z(self, as_built: AsBuiltWall) -> float:
         """TCP height [m] of the safe transit plane for the current as-built wall."""
-        tops = [self.cell.pickup_platform.top_z + max(s[2] for s in self.scene.held_bodies),
+        tops = [self.cell.pickup_platform.top_z + max(s[2] for s in self.scene.brick_sizes),
                 self.cell.construction_platform.top_z]
         tops += [b.X_WO.translation()[2] for b in as_built.bricks]
         return max(tops) + self.cell.motion.transit_clearance + self.below_T
@@ -383,10 +383,11 @@ class Planner:
                course_scan: list | None, size_measured=None) -> None:
         m = self.cell.motion
         scene = self.scene
-        size = tuple(brick.size)  # the held-brick body (collision envelope) is nominal
+        size = tuple(brick.size)
+        # the brick's own size: nominal in validation, measured in an adaptive re-check
         size_now = np.asarray(brick.size if size_measured is None else size_measured, float)
         scene.set_holding(None)
-        scene.set_as_built(as_built, X_WOpickup)
+        scene.set_as_built(as_built, PlacedBrick(brick.id, X_WOpickup, size_now))
         X_WTgrasp = self.X_WTgrasp(X_WOpickup, att.flip)
         # 1. scan the brick on the pickup platform, sensor oriented like the grasp
         R_WS = X_WTgrasp.rotation() @ self.X_TS.rotation()
@@ -404,7 +405,7 @@ class Planner:
         del q_grasp
         att.steps.append(Grip(label="grip", time=self.cell.process.grip_time,
                               mass=BRICK_DENSITY * float(np.prod(brick.size))))
-        scene.set_holding(size, size_now)
+        scene.set_holding(size_now)
         att.holding = size
         lift_ignore = frozenset({frozenset({"held_brick", "pickup_platform"})})
         self.linear(att, "lift", X_pre, m.clearance_margin, lift_ignore)

@@ -40,7 +40,8 @@ def write_animation_html(scene, frames, path: str | Path, fps: float = 25.0) -> 
     """Record an animation and write it as standalone HTML.
 
     Args:
-      frames: iterable of ``(t [s], q (6,), as_built, holding_size | None, pickup_X_WO | None)``
+      frames: iterable of ``(t [s], q (6,), as_built, holding_size | None,
+        pickup PlacedBrick | None)``
         in increasing time; each becomes one published frame of the recording.
     """
     if scene.meshcat is None:
@@ -65,7 +66,8 @@ def write_animation_html(scene, frames, path: str | Path, fps: float = 25.0) -> 
 
 def animation_frames(plan: BuildPlan, wall, cell, fps: float = 5.0, hold: float = 1.0,
                      scan_speedup: float = 4.0):
-    """Frames ``(t, q, as_built, holding, pickup_X_WO)`` replaying the plan in Meshcat.
+    """Frames ``(t, q, as_built, holding, pickup)`` replaying the plan in Meshcat (``pickup``:
+    the brick waiting on the pickup platform, at its own size).
 
     Motions play in real time from their timings, laser scans ``scan_speedup`` times faster;
     each non-motion step (grip, wait, ...) is shown as a ``hold`` [s] pause. Failed bricks
@@ -81,7 +83,7 @@ def animation_frames(plan: BuildPlan, wall, cell, fps: float = 5.0, hold: float 
         b = design[task.brick_id]
         size = tuple(b.size)
         holding = None
-        pickup = task.X_WOpickup
+        pickup = PlacedBrick(b.id, task.X_WOpickup, np.asarray(b.size))
         if not task.ok:
             as_built = as_built.copy()
             as_built.place(PlacedBrick(b.id, task.X_WOtarget, np.asarray(b.size)))

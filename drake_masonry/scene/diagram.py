@@ -1,4 +1,4 @@
-"""The Drake scene of a workcell and a wall, and the collision/clearance query API.
+"""The Drake scene of a workcell and a wall: building the diagram and keeping its state.
 
 Frames: W world, B robot base, F flange, T TCP (body frame of the tool body), P projector,
 S laser, O brick (top-face centre; the body frame of every brick body).
@@ -7,18 +7,25 @@ Units: metres, radians.
 One diagram (``MultibodyPlant`` + ``SceneGraph``) per (workcell, wall): every brick of the wall
 is a free body that is *parked* far below the floor until it is placed, so a new as-built
 state only moves bodies (microseconds) instead of rebuilding the diagram (tens of
-milliseconds, see ``tests/benchmarks/bench_scene.py``). Drake's collision filtering is set up
-once:
+milliseconds, see ``tests/benchmarks/bench_scene.py``). Besides the wall's bricks there is one
+*pickup brick* (the brick waiting on the pickup platform) and one *held brick* welded to the
+tool at ``X_TO = X_OT⁻¹``. Every brick's collision box is reshaped to the size of the brick it
+stands for (``SceneGraph.ChangeShape`` in the query context): the placed bricks, the pickup
+brick and the held brick each have their own size — nominal in validation, measured in an
+adaptive re-check — so walls of several brick sizes are checked with the right boxes.
+
+Drake's collision filtering is set up once:
 
 * bricks never collide with each other, the platforms, the floor or the safety zone (placed
   bricks touch through adhesive; the safety zone keeps out the robot only);
-* the held brick is welded to the tool at ``X_TO = X_OT⁻¹`` (so it is filtered against the
-  tool body automatically); while the gripper is empty it is filtered against everything
-  (a transient declaration in a dedicated context);
+* the held brick is welded to the tool (so it is filtered against the tool body
+  automatically); while the gripper is empty it is filtered against everything (a transient
+  declaration in a dedicated context);
 * adjacent links and bodies welded together are filtered by Drake itself.
 
 The arm and the whole cell are loaded through model directives (:func:`cell_directives`), with
-our own package ``drake_masonry_models`` registered in the parser's ``PackageMap``.
+our own package ``drake_masonry_models`` registered in the parser's ``PackageMap``. The
+queries (collision, clearance, rays) are in :mod:`drake_masonry.scene.queries`.
 """
 
 from __future__ import annotations
@@ -43,15 +50,23 @@ from pydrake.multibody.parsing import (
     ProcessModelDirectives,
 )
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, CoulombFriction, MultibodyPlant
-from pydrake.multibody.tree import SpatialInertia, UnitInertia
+from pydrake.multibody.tree import FixedOffsetFrame, SpatialInertia, UnitInertia
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_masonry.scene.models import add_package, arm_model_url
-from drake_masonry.spec.cell import BoxSpec, Workcell
-from drake_masonry.spec.wall import WallDesign
-from drake_masonry.state import AsBuiltWall
+from drake_masonry.scene.queries import SceneQueries
+from drake_masonry.scene.tool import tool_boxes
+from drake_masonry.spec.cell import Workcell
+from drake_masonry.spec.wall import US_MODULAR_BRICK, WallDesign
+from drake_masonry.state import AsBuiltWall, PlacedBrick
 
 PARK_Z = -100.0  # [m] height where unplaced bricks wait (far from everything)
+
+
+BRICK_MASS = 2.0  # [kg] inertia of the brick bodies (no dynamics is simulated)
+
+
+PICKUP_BRICK = "pickup_brick"  # body name of the brick waiting on the pickup platform
 
 
 _FRICTION = CoulombFriction(0.8, 0.6)
@@ -67,23 +82,6 @@ _COLORS = {
     "laser": [0.8, 0.1, 0.1, 1.0],
     "floor": [0.9, 0.9, 0.9, 1.0],
 }
-
-
-@dataclass(frozen=True)
-class Clearance:
-    """The closest pair of a query: signed distance [m] (negative = penetration)."""
-
-    distance: float
-    body_a: str
-    body_b: str
-    p_WA: np.ndarray
-    p_WB: np.ndarray
-
-    def pair(self) -> str:
-        return f"{self.body_a} <-> {self.body_b}"
-
-
-NO_CLEARANCE = Clearance(float("inf"), "", "", np.full(3, np.nan), np.full(3, np.nan))
 
 
 # -------------------------------------------------------------------------- directives
@@ -105,10 +103,7 @@ directives:
 """
 
 
-def _box_inertia(mass: float, size) -> SpatialInertia:
-    return SpatialInertia(mass, np.zeros(3), UnitInertia.SolidBox(*size))
-
-
+# ------------------------------------------------------------------------------- build
 def _register_box(plant: MultibodyPlant, body, X_BG: RigidTransform, size, name: str,
                   color, collision: bool = True) -> None:
     shape = Box(*[float(s) for s in size])
@@ -117,16 +112,144 @@ def _register_box(plant: MultibodyPlant, body, X_BG: RigidTransform, size, name:
     plant.RegisterVisualGeometry(body, X_BG, shape, name, np.asarray(color))
 
 
+def _brick_body(plant: MultibodyPlant, name: str, instance, size, roles=("collision", "visual"),
+                color=_COLORS["brick"], geometry: str = "brick"):
+    """A body whose frame is the top-face centre O of a box brick of ``size`` [m], with a
+    collision and/or a visual box (``roles``)."""
+    body = plant.AddRigidBody(name, instance,
+                              SpatialInertia(BRICK_MASS, np.zeros(3), UnitInertia.SolidBox(*size)))
+    X_OC = RigidTransform([0.0, 0.0, -size[2] / 2])
+    if "collision" in roles:
+        plant.RegisterCollisionGeometry(body, X_OC, Box(*size), geometry, _FRICTION)
+    if "visual" in roles:
+        plant.RegisterVisualGeometry(body, X_OC, Box(*size), geometry, np.asarray(color))
+    return body
+
+
+def _add_static_geometry(plant: MultibodyPlant, cell: Workcell) -> None:
+    """Floor (a large box: a HalfSpace breaks signed distances to cylinders), platforms,
+    pedestal and safety zone, anchored to the world."""
+    world = plant.world_body()
+    _register_box(plant, world, RigidTransform([0, 0, -0.05]), [20, 20, 0.1], "floor",
+                  _COLORS["floor"])
+    for name, box in (("pickup_platform", cell.pickup_platform),
+                      ("construction_platform", cell.construction_platform)):
+        _register_box(plant, world, box.X_WC.to_rigid_transform(), box.size, name,
+                      _COLORS["platform"])
+    r = cell.robot
+    if r.pedestal_height > 0:
+        p = r.X_WBase.translation() - [0, 0, r.pedestal_height / 2]
+        _register_box(plant, world, RigidTransform(p),
+                      [r.pedestal_size_xy[0], r.pedestal_size_xy[1], r.pedestal_height],
+                      "pedestal", _COLORS["platform"])
+    zone = cell.safety_zone
+    _register_box(plant, world, zone.X_WC.to_rigid_transform(), zone.size, "safety_zone",
+                  _COLORS["zone"])
+
+
+def _add_tool(plant: MultibodyPlant, cell: Workcell, arm, frame_F):
+    """The tool body (frame T) welded to the flange at ``X_FT`` with the boxes of
+    :func:`~drake_masonry.scene.tool.tool_boxes`, and the frames P and S."""
+    tool = cell.tool
+    body = plant.AddRigidBody("tool", arm, SpatialInertia(
+        tool.gripper.mass, np.zeros(3), UnitInertia.SolidBox(*tool.gripper.housing_size)))
+    plant.WeldFrames(frame_F, body.body_frame(), tool.X_FT.to_rigid_transform())
+    color = {"projector": _COLORS["projector"], "laser": _COLORS["laser"]}
+    for b in tool_boxes(tool):
+        _register_box(plant, body, b.X_TC, b.size, b.name, color.get(b.name, _COLORS["tool"]))
+    frame_T = body.body_frame()
+    frame_P = plant.AddFrame(FixedOffsetFrame("projector", frame_T,
+                                              tool.projector.X_TP.to_rigid_transform()))
+    frame_S = plant.AddFrame(FixedOffsetFrame("laser", frame_T,
+                                              tool.laser.X_TS.to_rigid_transform()))
+    return body, frame_P, frame_S
+
+
+@dataclass(frozen=True)
+class _Bodies:
+    """The brick bodies of a scene (see the module docstring)."""
+
+    held: object  # welded to T at X_TO, collision only
+    display: dict  # ("held" | "pickup", nominal size) -> visual-only twin, moved when publishing
+    instance: object  # the "bricks" model instance
+    bricks: dict  # brick id (and PICKUP_BRICK) -> free body
+    nominal: dict  # body index -> size [m] its box was built with
+
+
+def _add_bricks(plant: MultibodyPlant, arm, frame_T, X_OT: RigidTransform,
+                sizes: list[tuple], wall: WallDesign | None) -> _Bodies:
+    """The held brick, the wall's bricks, the pickup brick and visual-only twins of the held
+    and the pickup brick (one per nominal size in ``sizes`` [m]: Meshcat draws the twin of the
+    brick's size). The held and pickup bricks are built at the largest size and reshaped to
+    each brick they stand for; they have no visual geometry (an empty gripper is drawn empty)."""
+    largest = max(sizes, key=lambda s: float(np.prod(s)))
+    held = _brick_body(plant, "held_brick", arm, largest, roles=("collision",),
+                       geometry="held_brick")
+    plant.WeldFrames(frame_T, held.body_frame(), X_OT.inverse())
+    display_instance = plant.AddModelInstance("display")
+    display = {(kind, size): _brick_body(plant, f"display_{kind}_{k}", display_instance, size,
+                                         roles=("visual",), color=_COLORS[color])
+               for kind, color in (("held", "held"), ("pickup", "brick"))
+               for k, size in enumerate(sizes)}
+    instance = plant.AddModelInstance("bricks")
+    bricks = {b.id: _brick_body(plant, f"brick_{b.id}", instance, tuple(b.size))
+              for b in (wall.in_build_order() if wall else [])}
+    bricks[PICKUP_BRICK] = _brick_body(plant, PICKUP_BRICK, instance, largest,
+                                       roles=("collision",))
+    nominal = {held.index(): largest, bricks[PICKUP_BRICK].index(): largest}
+    nominal.update({bricks[b.id].index(): tuple(b.size) for b in (wall.bricks if wall else [])})
+    return _Bodies(held, display, instance, bricks, nominal)
+
+
+@dataclass(frozen=True)
+class _FilterSets:
+    bricks: GeometrySet  # every free brick (wall bricks and the pickup brick)
+    world: GeometrySet  # anchored geometry
+    held: GeometrySet  # the held brick
+    held_neighbours: GeometrySet  # what Drake filters automatically for the held brick
+    all: GeometrySet
+
+
+def _filter_collisions(plant: MultibodyPlant, scene_graph: SceneGraph, bodies: _Bodies,
+                       arm) -> _FilterSets:
+    """Apply the permanent filters (module docstring) and return the sets they use."""
+    sets = _FilterSets(
+        bricks=plant.CollectRegisteredGeometries(list(bodies.bricks.values())),
+        world=plant.CollectRegisteredGeometries([plant.world_body()]),
+        held=plant.CollectRegisteredGeometries([bodies.held]),
+        # the bodies welded to the held brick (tool, last link) and the link before joint 6
+        held_neighbours=plant.CollectRegisteredGeometries(
+            list(plant.GetBodiesWeldedTo(bodies.held))
+            + [plant.GetJointByName("joint_6", arm).parent_body()]),
+        all=GeometrySet(list(scene_graph.model_inspector().GetAllGeometryIds())))
+    scene_graph.collision_filter_manager().Apply(
+        CollisionFilterDeclaration().ExcludeWithin(sets.bricks)
+        .ExcludeBetween(sets.bricks, sets.world))
+    return sets
+
+
+def _park_poses(bodies: _Bodies) -> dict:
+    """Where each free brick waits while it is not placed (3 m apart, far below the floor)."""
+    return {bid: RigidTransform([3.0 * (k % 10), 3.0 * (k // 10), PARK_Z])
+            for k, bid in enumerate(bodies.bricks)}
+
+
+def _display_park(k: int) -> RigidTransform:
+    return RigidTransform([-3.0 * (k + 1), 0.0, PARK_Z])
+
+
 # ------------------------------------------------------------------------------- scene
-class Scene:
-    """A workcell + wall diagram with fast collision and clearance queries.
+class Scene(SceneQueries):
+    """A workcell + wall diagram, its current state and fast collision/clearance queries.
 
     Args:
       cell: the workcell.
       wall: the design whose bricks become (parked) bodies; None for an empty cell.
-      extra_bricks: additional brick ids → size for bodies that are not in the design (e.g.
-        Monte Carlo true bricks); rarely needed.
       meshcat: attach a ``MeshcatVisualizer`` (illustration role) to this Meshcat.
+
+    State: :meth:`set_as_built` (placed bricks and the pickup brick), :meth:`set_holding` (the
+    held brick's size or an empty gripper), :meth:`set_q` (arm joints). Queries: see
+    :class:`~drake_masonry.scene.queries.SceneQueries`.
     """
 
     def __init__(self, cell: Workcell, wall: WallDesign | None = None,
@@ -139,177 +262,119 @@ class Scene:
         self.scene_graph: SceneGraph = scene_graph
         parser = Parser(plant)
         add_package(parser.package_map())
-        directives = LoadModelDirectivesFromString(cell_directives(cell))
-        ProcessModelDirectives(directives, plant, parser)
+        ProcessModelDirectives(LoadModelDirectivesFromString(cell_directives(cell)), plant,
+                               parser)
         self.arm = plant.GetModelInstanceByName(cell.robot.model)
         self.frame_F = plant.GetFrameByName("flange", self.arm)
-        world = plant.world_body()
-
-        # --- static world geometry (anchored: filtered among themselves automatically)
-        self._world_geometry_names = {}
-        _register_box(plant, world, RigidTransform([0, 0, -0.05]), [20, 20, 0.1], "floor",
-                      _COLORS["floor"])
-        for name, box in (("pickup_platform", cell.pickup_platform),
-                          ("construction_platform", cell.construction_platform)):
-            _register_box(plant, world, box.X_WC.to_rigid_transform(), box.size, name,
-                          _COLORS["platform"])
-        r = cell.robot
-        if r.pedestal_height > 0:
-            X_WB = r.X_WBase
-            p = X_WB.translation() - [0, 0, r.pedestal_height / 2]
-            _register_box(plant, world, RigidTransform(p),
-                          [r.pedestal_size_xy[0], r.pedestal_size_xy[1], r.pedestal_height],
-                          "pedestal", _COLORS["platform"])
-        zone: BoxSpec = cell.safety_zone
-        _register_box(plant, world, zone.X_WC.to_rigid_transform(), zone.size, "safety_zone",
-                      _COLORS["zone"])
-
-        # --- tool: one body with frame T welded to the flange at X_FT
-        tool = cell.tool
-        self.tool_body = plant.AddRigidBody(
-            "tool", self.arm, _box_inertia(tool.gripper.mass, tool.gripper.housing_size))
-        X_FT = tool.X_FT.to_rigid_transform()
-        plant.WeldFrames(self.frame_F, self.tool_body.body_frame(), X_FT)
+        _add_static_geometry(plant, cell)
+        self.tool_body, self.frame_P, self.frame_S = _add_tool(plant, cell, self.arm,
+                                                               self.frame_F)
         self.frame_T = self.tool_body.body_frame()
-        g = tool.gripper
-        _register_box(plant, self.tool_body, g.X_TH.to_rigid_transform(), g.housing_size,
-                      "gripper_housing", _COLORS["tool"])
-        for side, p_T in zip(("finger_left", "finger_right"), g.finger_centres_T()):
-            _register_box(plant, self.tool_body, RigidTransform(p_T), g.finger_size, side,
-                          _COLORS["tool"])
-        X_TP = tool.projector.X_TP.to_rigid_transform()
-        X_TS = tool.laser.X_TS.to_rigid_transform()
-        self.frame_P = plant.AddFrame(_fixed_frame("projector", self.frame_T, X_TP))
-        self.frame_S = plant.AddFrame(_fixed_frame("laser", self.frame_T, X_TS))
-        # Housings sit behind the optical/beam origin (along -z of P / S).
-        dz = tool.projector_body_size[2] / 2 + 0.002
-        _register_box(plant, self.tool_body, X_TP @ RigidTransform([0, 0, -dz]),
-                      tool.projector_body_size, "projector", _COLORS["projector"])
-        dz = tool.laser_body_size[2] / 2 + 0.002
-        _register_box(plant, self.tool_body, X_TS @ RigidTransform([0, 0, -dz]),
-                      tool.laser_body_size, "laser", _COLORS["laser"])
-        self.X_OT = tool.X_OT.to_rigid_transform()
-
-        # --- held bricks (one body per distinct nominal size, welded to T at X_TO)
-        sizes = sorted({tuple(b.size) for b in wall.bricks}) if wall else []
-        if not sizes:
-            sizes = [(0.194, 0.092, 0.057)]
-        self.held_bodies = {}
-        for k, size in enumerate(sizes):
-            body = plant.AddRigidBody(f"held_brick_{k}", self.arm,
-                                      _box_inertia(2.0, size))
-            plant.WeldFrames(self.frame_T, body.body_frame(), self.X_OT.inverse())
-            plant.RegisterCollisionGeometry(body, RigidTransform([0, 0, -size[2] / 2]),
-                                            Box(*size), "held_brick", _FRICTION)
-            self.held_bodies[size] = body
-        # Visual-only twins of the held bricks (free bodies moved under the gripper when
-        # publishing), so an empty gripper is drawn empty.
-        display_instance = plant.AddModelInstance("display")
-        self.display_bodies = {}
-        for k, size in enumerate(sizes):
-            body = plant.AddRigidBody(f"display_brick_{k}", display_instance,
-                                      _box_inertia(2.0, size))
-            plant.RegisterVisualGeometry(body, RigidTransform([0, 0, -size[2] / 2]),
-                                         Box(*size), "held_brick", np.asarray(_COLORS["held"]))
-            self.display_bodies[size] = body
-
-        # --- wall bricks and the pickup brick as free bodies (body frame = O)
-        brick_instance = plant.AddModelInstance("bricks")
-        self.brick_instance = brick_instance
-        self.brick_bodies = {}
-        entries = [(b.id, tuple(b.size)) for b in wall.in_build_order()] if wall else []
-        for size in sizes:
-            entries.append((f"pickup_{sizes.index(size)}", size))
-        for bid, size in entries:
-            body = plant.AddRigidBody(f"brick_{bid}", brick_instance, _box_inertia(2.0, size))
-            _register_box(plant, body, RigidTransform([0, 0, -size[2] / 2]), size, "brick",
-                          _COLORS["brick"])
-            self.brick_bodies[bid] = body
-        self._pickup_ids = {size: f"pickup_{i}" for i, size in enumerate(sizes)}
+        self.X_OT = cell.tool.X_OT.to_rigid_transform()
+        self.brick_sizes = sorted({tuple(float(x) for x in b.size) for b in wall.bricks}
+                                  if wall else {US_MODULAR_BRICK})
+        self._bodies = _add_bricks(plant, self.arm, self.frame_T, self.X_OT, self.brick_sizes,
+                                   wall)
+        self.held_body = self._bodies.held
         plant.Finalize()
-        self._park = {bid: RigidTransform([3.0 * (k % 10), 3.0 * (k // 10), PARK_Z])
-                      for k, bid in enumerate(self.brick_bodies)}
-        for bid, body in self.brick_bodies.items():
+        self._park = _park_poses(self._bodies)
+        for bid, body in self._bodies.bricks.items():
             plant.SetDefaultFloatingBaseBodyPose(body, self._park[bid])
-        for k, body in enumerate(self.display_bodies.values()):
-            plant.SetDefaultFloatingBaseBodyPose(body, RigidTransform([-3.0 * (k + 1), 0, PARK_Z]))
-
-        # --- permanent collision filters
-        brick_set = plant.CollectRegisteredGeometries(list(self.brick_bodies.values()))
-        world_set = plant.CollectRegisteredGeometries([world])
-        self._brick_set, self._world_set = brick_set, world_set
-        # What Drake filters automatically for a held brick: the bodies welded to it (tool,
-        # last link) and the link before the last joint.
-        welded = plant.GetBodiesWeldedTo(next(iter(self.held_bodies.values())))
-        parent = plant.GetJointByName("joint_6", self.arm).parent_body()
-        self._held_neighbours = plant.CollectRegisteredGeometries(list(welded) + [parent])
-        mgr = scene_graph.collision_filter_manager()
-        mgr.Apply(CollisionFilterDeclaration().ExcludeWithin(brick_set)
-                  .ExcludeBetween(brick_set, world_set))
-        self._held_sets = {size: plant.CollectRegisteredGeometries([body])
-                           for size, body in self.held_bodies.items()}
-        all_ids = scene_graph.model_inspector().GetAllGeometryIds()
-        self._all_set = GeometrySet(list(all_ids))
-
+        for k, body in enumerate(self._bodies.display.values()):
+            plant.SetDefaultFloatingBaseBodyPose(body, _display_park(k))
+        self._sets = _filter_collisions(plant, scene_graph, self._bodies, self.arm)
         self.meshcat = meshcat
         if meshcat is not None:
             MeshcatVisualizer.AddToBuilder(
                 builder, scene_graph, meshcat,
                 MeshcatVisualizerParams(role=Role.kIllustration, prefix="cell"))
         self.diagram = builder.Build()
-        self.context = self.diagram.CreateDefaultContext()
-        self._contexts: dict[object, object] = {}
-        self._placed: AsBuiltWall = AsBuiltWall()
-        self._pickup_X_WO: RigidTransform | None = None
-        self._versions: dict[object, int] = {}
-        self._version = 0
         self._inspector = scene_graph.model_inspector()
-        self._name_cache: dict = {}
-        self._shapes: dict = {}  # (context id, body index) -> box size in that context
-        self._nominal_shape = {b.index(): size for size, b in self.held_bodies.items()}
-        self._nominal_shape.update({b.index(): s for b, s in zip(self.brick_bodies.values(),
-                                                                [e[1] for e in entries])})
+        self._contexts: dict[bool, object] = {}
+        self._versions: dict[bool, int] = {}
+        self._version = 0
+        self._shapes: dict = {}  # (holding, body index) -> box size in that context
+        self._names: dict = {}
+        self._placed = AsBuiltWall()
+        self._pickup: PlacedBrick | None = None
+        self._held_size: tuple | None = None
         self.q = cell.robot.q_home.copy()
-        self._active_key = None
         self.set_holding(None)
 
     # ------------------------------------------------------------------ state handling
-    def _context_for(self, key):
-        """A diagram context whose transient filters encode which held brick is active."""
-        if key not in self._contexts:
+    @property
+    def brick_bodies(self) -> dict:
+        """Brick id (and ``PICKUP_BRICK``) → free body."""
+        return self._bodies.bricks
+
+    def _context_for(self, holding: bool):
+        """The diagram context of an empty (filters on the held brick) or full gripper."""
+        if holding not in self._contexts:
             ctx = self.diagram.CreateDefaultContext()
-            sg_ctx = self.scene_graph.GetMyContextFromRoot(ctx)
-            mgr = self.scene_graph.collision_filter_manager(sg_ctx)
-            for size, gset in self._held_sets.items():
-                if size != key:
-                    mgr.Apply(CollisionFilterDeclaration().ExcludeBetween(gset, self._all_set))
-            self._contexts[key] = ctx
-            self._versions[key] = -1
-        return self._contexts[key]
+            if not holding:
+                mgr = self.scene_graph.collision_filter_manager(
+                    self.scene_graph.GetMyContextFromRoot(ctx))
+                mgr.Apply(CollisionFilterDeclaration().ExcludeBetween(self._sets.held,
+                                                                      self._sets.all))
+            self._contexts[holding] = ctx
+            self._versions[holding] = -1
+        return self._contexts[holding]
 
-    def set_holding(self, size, actual_size=None) -> None:
-        """Select the held brick by its nominal ``size`` (3,) [m], or None for an empty gripper.
-
-        ``actual_size`` (3,) [m]: the held brick's real (measured/true) size; its collision box
-        is reshaped to it (``SceneGraph.ChangeShape`` on this context), top face at ``X_TO``.
-        """
-        key = None if size is None else tuple(float(s) for s in size)
-        if key is not None and key not in self.held_bodies:
-            raise ValueError(f"no held-brick body of size {key}; known: {list(self.held_bodies)}")
-        self._active_key = key
-        self.context = self._context_for(key)
+    def set_holding(self, size) -> None:
+        """The held brick's size ``(3,)`` [m] (nominal in validation, measured in adaptive
+        execution), or None for an empty gripper. Its box keeps its top face at ``X_TO``."""
+        self._held_size = None if size is None else tuple(float(s) for s in size)
+        holding = self._held_size is not None
+        self.context = self._context_for(holding)
         self.plant_context = self.plant.GetMyContextFromRoot(self.context)
         self.sg_context = self.scene_graph.GetMyContextFromRoot(self.context)
-        if key is not None:
-            body = self.held_bodies[key]
-            want = key if actual_size is None else tuple(float(x) for x in actual_size)
-            self._reshape(body, want)
+        if holding:
+            self._reshape(self.held_body, self._held_size)
         self._sync()
+
+    @property
+    def holding(self) -> tuple | None:
+        """The held brick's size (3,) [m], or None (empty gripper)."""
+        return self._held_size
+
+    def set_as_built(self, as_built: AsBuiltWall, pickup: PlacedBrick | None = None) -> None:
+        """Move the brick bodies: placed bricks to their poses at their own sizes, the rest to
+        the park.
+
+        ``pickup``: the brick waiting on the pickup platform — the brick about to be picked,
+        with its pose and its own size (None = no brick there). It is present only while the
+        gripper is empty (once gripped it is the held brick). Bricks of ``as_built`` must be
+        bricks of the design.
+        """
+        unknown = [b.id for b in as_built.bricks if b.id not in self._bodies.bricks]
+        if unknown:
+            raise ValueError(f"bricks {unknown} are not part of this scene's wall")
+        self._placed = as_built.copy()
+        self._pickup = pickup
+        self._version += 1
+        self._sync()
+
+    def _sync(self) -> None:
+        holding = self._held_size is not None
+        if self._versions.get(holding) != self._version:
+            bricks = self._bodies.bricks
+            shown = list(self._placed.bricks)
+            if self._pickup is not None and not holding:
+                shown.append(PlacedBrick(PICKUP_BRICK, self._pickup.X_WO, self._pickup.size))
+            poses = dict(self._park)
+            for b in shown:
+                poses[b.id] = b.X_WO
+                self._reshape(bricks[b.id], tuple(float(x) for x in b.size))
+            for bid, body in bricks.items():
+                self.plant.SetFreeBodyPose(self.plant_context, body, poses[bid])
+            self._versions[holding] = self._version
+        self.plant.SetPositions(self.plant_context, self.arm, self.q)
 
     def _reshape(self, body, size: tuple) -> None:
         """Make ``body``'s box (top face at its frame origin) ``size`` in the active context."""
-        key = (id(self.context), body.index())
-        if self._shapes.get(key, self._nominal_shape[body.index()]) == size:
+        holding = self._held_size is not None
+        key = (holding, body.index())
+        if self._shapes.get(key, self._bodies.nominal[body.index()]) == size:
             return
         sg_ctx = self.scene_graph.GetMyMutableContextFromRoot(self.context)
         gids = self.plant.GetCollisionGeometriesForBody(body)
@@ -317,58 +382,17 @@ class Scene:
             self.scene_graph.ChangeShape(sg_ctx, self.plant.get_source_id(), gid, Box(*size),
                                          RigidTransform([0.0, 0.0, -size[2] / 2]))
         # ChangeShape drops the changed geometry's collision filters in this context: declare
-        # them again (the same as at construction, see the class docstring).
-        mgr = self.scene_graph.collision_filter_manager(sg_ctx)
+        # them again (the same as at construction, see the module docstring).
         mine = GeometrySet(gids)
         decl = CollisionFilterDeclaration()
-        if body.model_instance() == self.brick_instance:
-            decl.ExcludeBetween(mine, self._brick_set).ExcludeBetween(mine, self._world_set)
-        else:  # a held brick is welded to the tool (Drake's automatic filters)
-            decl.ExcludeBetween(mine, self._held_neighbours)
-        for size_k, gset in self._held_sets.items():  # inactive held bricks: against all
-            if size_k != self._active_key:
-                decl.ExcludeBetween(gset, self._all_set)
-        mgr.Apply(decl)
+        if body.index() == self.held_body.index():
+            decl.ExcludeBetween(mine, self._sets.held_neighbours)
+        else:
+            decl.ExcludeBetween(mine, self._sets.bricks).ExcludeBetween(mine, self._sets.world)
+        if not holding:
+            decl.ExcludeBetween(self._sets.held, self._sets.all)
+        self.scene_graph.collision_filter_manager(sg_ctx).Apply(decl)
         self._shapes[key] = size
-
-    @property
-    def holding(self):
-        return self._active_key
-
-    def set_as_built(self, as_built: AsBuiltWall, pickup_X_WO: RigidTransform | None = None,
-                     ) -> None:
-        """Move the brick bodies: placed bricks to their poses, the rest to the park.
-
-        ``pickup_X_WO``: pose of the brick waiting on the pickup platform (None = no brick there).
-        Bricks of ``as_built`` must be bricks of the design (their body sizes are nominal).
-        """
-        unknown = [b.id for b in as_built.bricks if b.id not in self.brick_bodies]
-        if unknown:
-            raise ValueError(f"bricks {unknown} are not part of this scene's wall")
-        self._placed = as_built.copy()
-        self._pickup_X_WO = pickup_X_WO
-        self._version += 1
-        self._sync()
-
-    def _sync(self) -> None:
-        key = self._active_key
-        if self._versions.get(key) == self._version:
-            self.plant.SetPositions(self.plant_context, self.arm, self.q)
-            return
-        poses = dict(self._park)
-        for b in self._placed.bricks:
-            poses[b.id] = b.X_WO
-        if self._pickup_X_WO is not None and key is None:
-            # only visible while the gripper is empty (once gripped it is the held brick)
-            sizes = list(self._pickup_ids)
-            poses[self._pickup_ids[sizes[0]]] = self._pickup_X_WO
-        sizes = {b.id: tuple(float(x) for x in b.size) for b in self._placed.bricks}
-        for bid, body in self.brick_bodies.items():
-            self.plant.SetFreeBodyPose(self.plant_context, body, poses[bid])
-            if bid in sizes:  # placed bricks get their own (estimated / true) size
-                self._reshape(body, sizes[bid])
-        self.plant.SetPositions(self.plant_context, self.arm, self.q)
-        self._versions[key] = self._version
 
     # -------------------------------------------------------------------- kinematics
     def set_q(self, q: np.ndarray) -> None:
@@ -386,171 +410,49 @@ class Scene:
         return self.X_W(self.frame_T, q)
 
     @property
-    def X_WB(self) -> RigidTransform:
-        return self.cell.robot.X_WBase
-
-    @property
     def X_FT(self) -> RigidTransform:
         return self.cell.tool.X_FT.to_rigid_transform()
 
-    # -------------------------------------------------------------------- collisions
-    def _query(self, q=None):
-        if q is not None:
-            self.set_q(q)
-        return self.scene_graph.get_query_output_port().Eval(self.sg_context)
-
+    # ------------------------------------------------------------- geometry identity
     def geometry_name(self, geometry_id) -> str:
-        """``body`` name (model-qualified for the arm) of a geometry, or the world part name."""
-        name = self._name_cache.get(geometry_id)
+        """The name a query reports for a geometry: the geometry's own name on the world and
+        the tool (``floor``, ``finger_left``, ``held_brick``, ...), else its body's name
+        (``link_3``, ``brick_c0b1``, ``pickup_brick``)."""
+        name = self._names.get(geometry_id)
         if name is None:
-            frame_id = self._inspector.GetFrameId(geometry_id)
-            body = self.plant.GetBodyFromFrameId(frame_id)
-            gname = self._inspector.GetName(geometry_id).split("::")[-1]
-            if body.index() == self.plant.world_body().index():
-                name = gname
-            elif body.name() == "tool" or body.name().startswith("held_brick"):
-                name = gname
-            elif body.model_instance() == self.brick_instance:
-                name = body.name()
+            body = self.plant.GetBodyFromFrameId(self._inspector.GetFrameId(geometry_id))
+            if body.index() in (self.plant.world_body().index(), self.tool_body.index(),
+                                self.held_body.index()):
+                name = self._inspector.GetName(geometry_id).split("::")[-1]
             else:
                 name = body.name()
-            self._name_cache[geometry_id] = name
+            self._names[geometry_id] = name
         return name
 
-    def in_collision(self, q=None) -> bool:
-        """True if any unfiltered pair penetrates at ``q`` (fast broadphase + narrowphase)."""
-        return self._query(q).HasCollisions()
-
-    def collision_pairs(self, q=None) -> list[tuple[str, str, float]]:
-        """(body, body, depth [m]) of every penetrating pair at ``q``."""
-        out = []
-        for c in self._query(q).ComputePointPairPenetration():
-            out.append((self.geometry_name(c.id_A), self.geometry_name(c.id_B), c.depth))
-        return sorted(out, key=lambda t: -t[2])
-
-    def distance_pairs(self, q=None, max_distance: float = 0.05,
-                       ignore: frozenset[frozenset[str]] | set = frozenset()):
-        """``(QueryObject, pairs)``: every unfiltered ``SignedDistancePair`` within
-        ``max_distance`` [m] at ``q``, minus the pairs of names in ``ignore``."""
-        qo = self._query(q)
-        pairs = qo.ComputeSignedDistancePairwiseClosestPoints(max_distance)
-        if ignore:
-            name = self.geometry_name
-            pairs = [r for r in pairs if frozenset((name(r.id_A), name(r.id_B))) not in ignore]
-        return qo, pairs
-
-    def clearance_of(self, qo, r) -> Clearance:
-        """The :class:`Clearance` of one ``SignedDistancePair`` (``NO_CLEARANCE`` for None)."""
-        if r is None:
-            return NO_CLEARANCE
-        return Clearance(float(r.distance), self.geometry_name(r.id_A),
-                         self.geometry_name(r.id_B), qo.GetPoseInWorld(r.id_A) @ r.p_ACa,
-                         qo.GetPoseInWorld(r.id_B) @ r.p_BCb)
-
-    def clearance(self, q=None, max_distance: float = 0.05,
-                  ignore: frozenset[frozenset[str]] | set = frozenset()) -> Clearance:
-        """The closest unfiltered pair within ``max_distance`` [m] (``NO_CLEARANCE`` if none).
-
-        ``ignore``: pairs of names (``frozenset({a, b})``) that this query skips, e.g. the
-        held brick and the pickup platform while lifting.
-        """
-        qo, pairs = self.distance_pairs(q, max_distance, ignore)
-        return self.clearance_of(qo, min(pairs, key=lambda r: r.distance, default=None))
-
-    def is_inactive_held(self, geometry_id) -> bool:
-        """True for a held-brick geometry that is not the one in the gripper now (or any
-        held-brick geometry while the gripper is empty): it takes part in no query."""
+    def is_present(self, geometry_id, query_object=None) -> bool:
+        """False for geometry that takes part in no query now: the held brick while the
+        gripper is empty, and bricks in the park."""
+        qo = self.query_object() if query_object is None else query_object
         body = self.plant.GetBodyFromFrameId(self._inspector.GetFrameId(geometry_id))
-        if not body.name().startswith("held_brick"):
-            return False
-        active = self.held_bodies.get(self._active_key)
-        return active is None or body.index() != active.index()
-
-    # -------------------------------------------------------------------- ray casting
-    def solid_meshes(self, q=None, exclude: tuple[str, ...] = ("floor", "safety_zone"),
-                     ) -> list[tuple[str, object]]:
-        """(name, ``trimesh.Trimesh`` in W) of every collision shape present at ``q``.
-
-        Parked bricks, the inactive held-brick bodies and the names in ``exclude`` are left
-        out (the safety zone is air that the projector's light crosses). Cylinders and
-        capsules are meshed with 32 segments (inscribed polygons: ≤ 0.5 % smaller radius).
-        """
-        import trimesh
-        from pydrake.geometry import Box as _Box
-        from pydrake.geometry import Capsule, Cylinder, Sphere
-
-        qo = self._query(q)
-        inspector = qo.inspector()  # this context's shapes (bricks may be reshaped)
-        out = []
-        for gid in inspector.GetGeometryIds(self._all_set, Role.kProximity):
-            name = self.geometry_name(gid)
-            if name in exclude:
-                continue
-            if self.is_inactive_held(gid):
-                continue
-            X_WG = qo.GetPoseInWorld(gid)
-            if X_WG.translation()[2] < PARK_Z / 2:
-                continue
-            shape = inspector.GetShape(gid)
-            T = X_WG.GetAsMatrix4()
-            if isinstance(shape, _Box):
-                m = trimesh.creation.box(extents=[shape.width(), shape.depth(), shape.height()],
-                                         transform=T)
-            elif isinstance(shape, Cylinder):
-                m = trimesh.creation.cylinder(radius=shape.radius(), height=shape.length(),
-                                              sections=32, transform=T)
-            elif isinstance(shape, Capsule):
-                m = trimesh.creation.capsule(radius=shape.radius(), height=shape.length(),
-                                             count=[32, 16])
-                m.apply_transform(T)
-            elif isinstance(shape, Sphere):
-                m = trimesh.creation.icosphere(radius=shape.radius())
-                m.apply_transform(T)
-            else:
-                raise NotImplementedError(f"ray casting of {type(shape).__name__} ({name})")
-            out.append((name, m))
-        return out
-
-    def ray_blockers(self, p_WA: np.ndarray, p_WB: np.ndarray, q=None, end_gap: float = 1e-3,
-                     ) -> list[tuple[int, str]]:
-        """Which straight segments ``A_i → B_i`` are blocked, and by what.
-
-        Args:
-          p_WA, p_WB: ``(n, 3)`` segment ends [m] (e.g. projector lens → footprint corners).
-          end_gap: the last ``end_gap`` [m] before each ``B_i`` is not tested (the surface the
-            light lands on).
-        Returns: ``(segment index, geometry name)`` of every blocked segment (first hit).
-        """
-        import trimesh
-
-        solids = self.solid_meshes(q)
-        mesh = trimesh.util.concatenate([m for _, m in solids])
-        owner = np.concatenate([np.full(len(m.faces), k) for k, (_, m) in enumerate(solids)])
-        p_WA = np.atleast_2d(np.asarray(p_WA, float))
-        p_WB = np.atleast_2d(np.asarray(p_WB, float))
-        d = p_WB - p_WA
-        length = np.linalg.norm(d, axis=1)
-        dirs = d / length[:, None]
-        locs, i_ray, i_tri = mesh.ray.intersects_location(p_WA, dirs, multiple_hits=True)
-        hits = {}
-        for loc, r, tri in zip(locs, i_ray, i_tri):
-            dist = float(np.linalg.norm(loc - p_WA[r]))
-            if dist < length[r] - end_gap and (r not in hits or dist < hits[r][0]):
-                hits[r] = (dist, solids[owner[tri]][0])
-        return sorted((int(r), h[1]) for r, h in hits.items())
+        if body.index() == self.held_body.index():
+            return self._held_size is not None
+        return qo.GetPoseInWorld(geometry_id).translation()[2] > PARK_Z / 2
 
     # ------------------------------------------------------------------ visualisation
     def publish(self) -> None:
-        """Draw the current state (the held brick, if any, under the gripper)."""
-        X_WT = self.X_WT()
-        for k, (size, body) in enumerate(self.display_bodies.items()):
-            X = (X_WT @ self.X_OT.inverse() if size == self._active_key
-                 else RigidTransform([-3.0 * (k + 1), 0, PARK_Z]))
-            self.plant.SetFreeBodyPose(self.plant_context, body, X)
+        """Draw the current state in Meshcat: the held brick under the gripper, or the pickup
+        brick on its platform, as the display twin of the nearest nominal size."""
+        shown = {}  # kind -> (twin's size, X_WO)
+        if self._held_size is not None:
+            shown["held"] = (self._held_size, self.X_WT() @ self.X_OT.inverse())
+        elif self._pickup is not None:
+            shown["pickup"] = (tuple(self._pickup.size), self._pickup.X_WO)
+        for kind, (size, X_WO) in shown.items():
+            nearest = min(self.brick_sizes, key=lambda s: float(np.linalg.norm(np.subtract(
+                s, size))))
+            shown[kind] = (nearest, X_WO)
+        for k, ((kind, size), body) in enumerate(self._bodies.display.items()):
+            twin = shown.get(kind)
+            X_WO = twin[1] if twin is not None and twin[0] == size else _display_park(k)
+            self.plant.SetFreeBodyPose(self.plant_context, body, X_WO)
         self.diagram.ForcedPublish(self.context)
-
-
-def _fixed_frame(name, parent, X_PF):
-    from pydrake.multibody.tree import FixedOffsetFrame
-
-    return FixedOffsetFrame(name, parent, X_PF)

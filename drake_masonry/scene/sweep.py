@@ -18,8 +18,10 @@ advancement*: at every sample it queries the signed distance ``d`` to the neares
 pair (SceneGraph, up to ``far`` metres) and advances by a displacement bound of
 ``max(step, d − required)``, so the clearance between samples is at least ``required`` when
 ``d`` is large and at least ``d − step`` close to obstacles. Hence the true minimum clearance
-of a motion is ≥ (reported minimum) − ``step`` (2 mm by default), and a motion whose samples
-all keep ``required + step`` is certified free of contact.
+of a motion is ≥ min(``required``, reported minimum − ``step``) (``step`` 2 mm by default) and
+≤ the reported minimum (a sampled value): a motion whose samples all keep ``required`` is
+certified to keep ``required − step``, so checking at ``required + step`` certifies
+``required``.
 
 **Configuration-dependent radii** (:class:`SweepBound`, used by :class:`PathChecker`).
 ``joint_radii`` holds for every configuration and is therefore loose (1.87 m for UR joint 1
@@ -59,91 +61,67 @@ needed (67 536 → ≈ 20 500 signed-distance queries for ``nonstandard_28`` on 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import numpy as np
+from pydrake.geometry import Box, Capsule, Cylinder, GeometrySet, Role, Sphere
 from pydrake.math import RigidTransform
+from pydrake.multibody.tree import RevoluteJoint
 
 from drake_masonry.kinematics.arm import ArmKinematics
 from drake_masonry.plan import CheckResult
-from drake_masonry.scene.diagram import NO_CLEARANCE, Scene
+from drake_masonry.scene.diagram import Scene
+from drake_masonry.scene.queries import NO_CLEARANCE, Clearance
+from drake_masonry.scene.tool import tool_radius
 
 
 # ------------------------------------------------------------------------- sampling bound
-def joint_radii(arm: ArmKinematics, tool_radius: float) -> np.ndarray:
+def joint_radii(arm: ArmKinematics, r_tool: float) -> np.ndarray:
     """Conservative ``r_i`` [m] (6,): max distance of any point moved by joint i to its axis.
 
-    Sum of the link lengths/offsets after joint ``i`` plus ``tool_radius`` (distance from the
-    flange origin to the farthest tool or held-brick point).
+    Sum of the link lengths/offsets after joint ``i`` plus ``r_tool`` [m] (distance from the
+    flange origin to the farthest tool or held-brick point,
+    :func:`~drake_masonry.scene.tool.tool_radius`).
     """
     p = arm.params
     if hasattr(p, "alpha"):  # DH (UR type): every |a_j| and |d_j| after joint i
         lengths = np.abs(np.asarray(p.a)) + np.abs(np.asarray(p.d))
         r = np.array([lengths[i:].sum() - (abs(p.d[0]) if i == 0 else 0.0)
                       for i in range(6)])
-        r[5] = 0.0  # joint 6 only turns the tool about its own axis (tool_radius covers it)
+        r[5] = 0.0  # joint 6 only turns the tool about its own axis (r_tool covers it)
     else:  # OPW
         a1, a2, b, c2, c3, c4 = (abs(p.a1), abs(p.a2), abs(p.b), abs(p.c2), abs(p.c3),
                                  abs(p.c4))
         r = np.array([a1 + b + c2 + a2 + c3 + c4, c2 + a2 + c3 + c4, a2 + c3 + c4,
                       c4, c4, 0.0])
-    return r + tool_radius
-
-
-def tool_radius(scene: Scene) -> float:
-    """Distance [m] from the flange origin to the farthest vertex of any tool/held geometry."""
-    X_FT = scene.X_FT
-    cell = scene.cell
-    tool = cell.tool
-    pts = []
-
-    def box_vertices(X_TC: RigidTransform, size):
-        s = np.asarray(size) / 2
-        corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
-        return (X_FT @ X_TC @ (corners * s).T).T
-
-    g = tool.gripper
-    pts.append(box_vertices(g.X_TH.to_rigid_transform(), g.housing_size))
-    for p_T in g.finger_centres_T():
-        pts.append(box_vertices(RigidTransform(p_T), g.finger_size))
-    X_TP = tool.projector.X_TP.to_rigid_transform()
-    X_TS = tool.laser.X_TS.to_rigid_transform()
-    pts.append(box_vertices(X_TP @ RigidTransform([0, 0, -tool.projector_body_size[2] / 2]),
-                            tool.projector_body_size))
-    pts.append(box_vertices(X_TS @ RigidTransform([0, 0, -tool.laser_body_size[2] / 2]),
-                            tool.laser_body_size))
-    X_TO = scene.X_OT.inverse()
-    for size in scene.held_bodies:
-        pts.append(box_vertices(X_TO @ RigidTransform([0, 0, -size[2] / 2]), size))
-    return float(np.max(np.linalg.norm(np.vstack(pts), axis=1)))
+    return r + r_tool
 
 
 class SweepBound:
     """Configuration-dependent joint radii ``R_i(q)`` of the robot's collision geometry.
 
     Built from a :class:`Scene`: every proximity geometry of the arm model instance (links,
-    tool, held bricks) is covered by points with radii expressed in the frame of its
+    tool, held brick) is covered by points with radii expressed in the frame of its
     *carrier* — the child body of the last revolute joint between it and the world (welded
-    bodies such as the flange, tool and held bricks ride on link 6). Geometry on bodies that
-    no joint moves (the base link) is left out: it never moves. Only the *active* held
-    brick (``scene.holding``) is included; the inactive ones are filtered from every query.
-    See the module docstring for the bound that uses these radii.
+    bodies such as the flange, tool and held brick ride on link 6). Geometry on bodies that
+    no joint moves (the base link) is left out: it never moves. The held brick counts only
+    while the gripper holds one (``scene.holding``), at the size it has in the scene's
+    context. See the module docstring for the bound that uses these radii.
     """
 
     def __init__(self, scene: Scene):
-        from pydrake.geometry import Role
-        from pydrake.multibody.tree import RevoluteJoint
-
         plant = scene.plant
         self.scene = scene
         self.plant = plant
-        inspector = scene.scene_graph.model_inspector()
         joints = [plant.get_joint(j) for j in plant.GetJointIndices(scene.arm)]
         revolute = sorted((j for j in joints if isinstance(j, RevoluteJoint)),
                           key=lambda j: j.position_start())
         if len(revolute) != 6:
             raise ValueError(f"SweepBound: expected 6 revolute arm joints, got {len(revolute)}")
         self.carriers = [j.child_body() for j in revolute]
+        self._carrier_of = {b.index(): i for i, b in enumerate(self.carriers)}
+        self._parent_joint = {j.child_body().index(): j for j in joints}
         ctx = plant.CreateDefaultContext()
         # Joint axis i in its child body's frame C: point p_CJ and unit direction a_C.
         self.p_CJ = np.empty((6, 3))
@@ -153,93 +131,65 @@ class SweepBound:
             self.p_CJ[i] = X_CJ.translation()
             a = X_CJ.rotation().multiply(np.asarray(j.revolute_axis(), float))
             self.a_C[i] = a / np.linalg.norm(a)
-        carrier_of = {b.index(): i for i, b in enumerate(self.carriers)}
-        parent_joint = {j.child_body().index(): j for j in joints}
-        held = {body.index(): key for key, body in scene.held_bodies.items()}
-
-        pts: dict[object, list] = {}  # held key (None = always) -> [(carrier, p_C, radius)]
         self.slot = {}  # GeometryId of every moving robot geometry -> its row index
-        self._held_geoms: dict = {}  # held key -> [(gid, carrier, X_CB, slot)]
-        for gid in inspector.GetGeometryIds(_all_geometries(inspector), Role.kProximity):
+        self.level = {}  # GeometryId -> 1 + index of the last joint that moves it (0: static)
+        self._base_parts = []  # [(carrier, p_C, radius, slot)] of the geometry always present
+        self._held_geoms = []  # [(gid, carrier, X_CB, slot)] of the held brick (reshaped)
+        inspector = scene.scene_graph.model_inspector()
+        all_ids = GeometrySet(list(inspector.GetAllGeometryIds()))
+        for gid in inspector.GetGeometryIds(all_ids, Role.kProximity):
             body = plant.GetBodyFromFrameId(inspector.GetFrameId(gid))
-            if body.model_instance() != scene.arm:
-                continue
-            b = body  # walk towards the world until a revolute joint's child
-            while b.index() not in carrier_of:
-                j = parent_joint.get(b.index())
-                if j is None:
-                    b = None
-                    break
-                b = j.parent_body()
-            if b is None:
-                continue  # welded to the world: static
-            k = carrier_of[b.index()]
-            X_CB = plant.CalcRelativeTransform(ctx, b.body_frame(), body.body_frame())
-            key = held.get(body.index())
-            slot = len(self.slot)  # this geometry's row in radii_by_geometry
-            self.slot[gid] = slot
-            if key is not None:  # held bricks may be reshaped per context (measured size)
-                self._held_geoms.setdefault(key, []).append((gid, k, X_CB, slot))
+            carrier = self._carrier(body) if body.model_instance() == scene.arm else None
+            self.level[gid] = 0 if carrier is None else self._carrier_of[carrier.index()] + 1
+            if carrier is None:
+                continue  # welded to the world, or not part of the robot: static
+            k = self.level[gid] - 1
+            X_CB = plant.CalcRelativeTransform(ctx, carrier.body_frame(), body.body_frame())
+            slot = self.slot[gid] = len(self.slot)  # row in radii_by_geometry
+            if body.index() == scene.held_body.index():
+                self._held_geoms.append((gid, k, X_CB, slot))
                 continue
             p_C, rad = _cover(inspector.GetShape(gid), X_CB @ inspector.GetPoseInFrame(gid),
                               inspector.GetName(gid))
-            pts.setdefault(None, []).append((np.full(len(p_C), k), p_C, rad,
-                                             np.full(len(p_C), slot)))
-        self._base_parts = pts.get(None, [])
-        self._sets = {}  # held key -> (signature of the held shapes, point set)
-        # level of each robot geometry: 1 + index of the last joint that moves it (0: static)
-        self.level = {}
-        for gid in inspector.GetGeometryIds(_all_geometries(inspector), Role.kProximity):
-            body = plant.GetBodyFromFrameId(inspector.GetFrameId(gid))
-            b = body
-            while b.index() not in carrier_of:
-                j = parent_joint.get(b.index()) if body.model_instance() == scene.arm else None
-                if j is None:
-                    b = None
-                    break
-                b = j.parent_body()
-            self.level[gid] = 0 if b is None else carrier_of[b.index()] + 1
-        # Axis point (homogeneous) and direction of joint i in its carrier i.
-        self._axis_h = np.hstack([self.p_CJ, np.ones((6, 1))])
+            self._base_parts.append((np.full(len(p_C), k), p_C, rad, np.full(len(p_C), slot)))
+        self._sets = {}  # holding -> (signature of the held shapes, point set)
 
-    def _carrier_poses(self, context=None) -> np.ndarray:
-        """``X_WC`` of the six carriers as (6, 3, 4)."""
-        ctx = self.scene.plant_context if context is None else context
+    def _carrier(self, body):
+        """The carrier of ``body`` (walking towards the world to the first child of a revolute
+        arm joint), or None for a body welded to the world."""
+        b = body
+        while b.index() not in self._carrier_of:
+            j = self._parent_joint.get(b.index())
+            if j is None:
+                return None
+            b = j.parent_body()
+        return b
+
+    def _carrier_poses(self) -> np.ndarray:
+        """``X_WC`` of the six carriers as (6, 3, 4) at the scene's configuration."""
+        ctx = self.scene.plant_context
         return np.array([self.plant.EvalBodyPoseInWorld(ctx, b).GetAsMatrix34()
                          for b in self.carriers])
 
-    def radii(self, context=None, holding="active") -> np.ndarray:
-        """``R_i`` [m] (6,) at the configuration in ``context`` (default: the scene's).
-
-        ``holding``: the held-brick key whose geometry counts (default: ``scene.holding``).
-        """
-        return self.radii_by_carrier(context, holding)[0]
-
-    def _point_set(self, key):
-        """The point set of every moving geometry with the active held brick ``key``; the
-        held brick's shape is read from the scene's current SceneGraph context (it may be
-        reshaped to a measured size), the set rebuilt when it changed."""
-        parts = list(self._base_parts)
-        sig = ()
-        if key is not None:
-            insp = self.scene.scene_graph.get_query_output_port().Eval(
-                self.scene.sg_context).inspector()
-            for gid, k, X_CB, slot in self._held_geoms.get(key, []):
-                shape = insp.GetShape(gid)
-                X_BG = insp.GetPoseInFrame(gid)
-                sig += (_shape_key(shape), tuple(X_BG.GetAsMatrix34().ravel()))
-                parts.append((k, shape, X_CB @ X_BG, slot, insp.GetName(gid)))
-        cached = self._sets.get(key)
+    def _point_set(self):
+        """The point set of every moving geometry, the held brick included while the gripper
+        holds one; its shape is read from the scene's current SceneGraph context (its own,
+        possibly measured, size) and the set rebuilt when it changed."""
+        holding = self.scene.holding is not None
+        held = []
+        if holding:
+            insp = self.scene.query_object().inspector()
+            held = [(gid, k, X_CB, slot, insp.GetShape(gid), insp.GetPoseInFrame(gid))
+                    for gid, k, X_CB, slot in self._held_geoms]
+        sig = tuple((_shape_key(shape), tuple(X_BG.GetAsMatrix34().ravel()))
+                    for _, _, _, _, shape, X_BG in held)
+        cached = self._sets.get(holding)
         if cached is not None and cached[0] == sig:
             return cached[1]
-        full = []
-        for part in parts:
-            if len(part) == 5:
-                k, shape, X_CG, slot, name = part
-                p_C, rad = _cover(shape, X_CG, name)
-                full.append((np.full(len(p_C), k), p_C, rad, np.full(len(p_C), slot)))
-            else:
-                full.append(part)
+        full = list(self._base_parts)
+        for _, k, X_CB, slot, shape, X_BG in held:
+            p_C, rad = _cover(shape, X_CB @ X_BG, "held_brick")
+            full.append((np.full(len(p_C), k), p_C, rad, np.full(len(p_C), slot)))
         slots = np.concatenate([p[3] for p in full]).astype(int)
         carrier = np.concatenate([p[0] for p in full]).astype(int)
         order = np.lexsort((slots, carrier))  # by carrier, each geometry contiguous
@@ -256,13 +206,13 @@ class SweepBound:
         # flat indices of point m's world coordinates in (X (18, 4) @ H).ravel()
         flat = (3 * carrier[None, :] + np.arange(3)[:, None]) * m + np.arange(m)[None, :]
         point_set = (carrier, H, rad, mask, groups, flat, starts, slots[starts])
-        self._sets[key] = (sig, point_set)
+        self._sets[holding] = (sig, point_set)
         return point_set
 
-    def _rho(self, context, holding):
-        key = self.scene.holding if holding == "active" else holding
-        carrier, H, rad, mask, groups, flat, starts, slots = self._point_set(key)
-        X = self._carrier_poses(context)  # (6, 3, 4)
+    def _rho(self):
+        """``ρ_i`` [m] ``(6, m)`` of every covering point at the scene's configuration."""
+        carrier, H, rad, mask, groups, flat, starts, slots = self._point_set()
+        X = self._carrier_poses()  # (6, 3, 4)
         P = (X.reshape(18, 4) @ H).ravel()[flat]  # (3, m) points in W
         o = X[:, :, 3] + (X[:, :, :3] @ self.p_CJ[:, :, None])[:, :, 0]  # (6, 3) on axis i
         a = (X[:, :, :3] @ self.a_C[:, :, None])[:, :, 0]  # (6, 3) unit direction of axis i
@@ -273,31 +223,29 @@ class SweepBound:
         rho = np.where(mask, np.sqrt(np.maximum(d2 - along * along, 0.0)) + rad + 1e-6, 0.0)
         return rho, groups, starts, slots
 
-    def radii_by_carrier(self, context=None, holding="active"
-                         ) -> tuple[np.ndarray, np.ndarray]:
+    def radii_by_carrier(self) -> tuple[np.ndarray, np.ndarray]:
         """``(R (6,), Rc (6, 6))`` [m]: ``R_i`` over every moving geometry and ``Rc[k, i]``
-        over the geometry of carrier ``k`` (moved by joints ``0..k``) only (0 for ``i > k``)."""
-        rho, groups, _, _ = self._rho(context, holding)
+        over the geometry of carrier ``k`` (moved by joints ``0..k``) only (0 for ``i > k``), at the
+        scene's configuration."""
+        rho, groups, _, _ = self._rho()
         Rc = np.zeros((6, 6))
         for k, sl in enumerate(groups):
             if sl.stop > sl.start:
                 Rc[k] = rho[:, sl].max(axis=1)
         return Rc.max(axis=0), Rc
 
-    def radii_by_geometry(self, context=None, holding="active"
-                          ) -> tuple[np.ndarray, np.ndarray]:
+    def radii_by_geometry(self) -> tuple[np.ndarray, np.ndarray]:
         """``(R (6,), Rg (n, 6))`` [m]: ``R_i`` over every moving geometry and ``Rg[s, i]``
         over the points of geometry ``s`` (row :attr:`slot` of its GeometryId) only (0 for
-        joints that do not move it and for inactive held bricks)."""
-        rho, _, starts, slots = self._rho(context, holding)
+        joints that do not move it and for the held brick of an empty gripper), at the scene's
+        configuration."""
+        rho, _, starts, slots = self._rho()
         Rg = np.zeros((len(self.slot), 6))
         Rg[slots] = np.maximum.reduceat(rho, starts, axis=1).T
         return rho.max(axis=1), Rg
 
 
 def _shape_key(shape) -> tuple:
-    from pydrake.geometry import Box, Capsule, Cylinder, Sphere
-
     if isinstance(shape, Box):
         return ("box", shape.width(), shape.depth(), shape.height())
     if isinstance(shape, (Cylinder, Capsule)):
@@ -312,8 +260,6 @@ def _cover(shape, X_CG: RigidTransform, name: str = "") -> tuple[np.ndarray, np.
     geometry's extreme points for the distance to any line: a box's 8 corners (radius 0; the
     distance to a line is convex, so its maximum over the box is at a corner), a cylinder's
     or capsule's two end-cap centres with its radius, a sphere's centre and radius."""
-    from pydrake.geometry import Box, Capsule, Cylinder, Sphere
-
     if isinstance(shape, Box):
         h = np.array([shape.width(), shape.depth(), shape.height()]) / 2
         local = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1)
@@ -331,12 +277,6 @@ def _cover(shape, X_CG: RigidTransform, name: str = "") -> tuple[np.ndarray, np.
     return (X_CG @ local.T).T, rad
 
 
-def _all_geometries(inspector):
-    from pydrake.geometry import GeometrySet
-
-    return GeometrySet(list(inspector.GetAllGeometryIds()))
-
-
 def sweep_displacement(V: np.ndarray, R: np.ndarray, r_static: np.ndarray | None = None
                        ) -> np.ndarray:
     """Displacement bound [m] for joint total variations ``V`` ``(..., 6)`` [rad] from a
@@ -352,31 +292,157 @@ def sweep_displacement(V: np.ndarray, R: np.ndarray, r_static: np.ndarray | None
     return tight
 
 
+
+@dataclass
+class _Polyline:
+    """A joint-space polyline ``(k, 6)`` and per-segment increments of the cumulative sums
+    that bound its sweep (Python floats: the walks below are scalar).
+
+    A position on it is ``t = (segment, fraction)``; tuples order positions.
+    """
+
+    path_q: np.ndarray
+    r_static: np.ndarray  # static radii (6,) [m]
+    seg: np.ndarray = field(init=False)
+    absseg: np.ndarray = field(init=False)
+    inc_static: list = field(init=False)  # Σ |Δq_i| r_i per segment [m]
+    inc_sig: list = field(init=False)  # σ = Σ_{i≤5} |Δq_i| per segment [rad]
+    inc_all: list = field(init=False)  # Σ_i |Δq_i| per segment [rad]
+
+    def __post_init__(self):
+        path = np.asarray(self.path_q, float)
+        self.path_q = np.vstack([path, path]) if len(path) == 1 else path
+        self.seg = np.diff(self.path_q, axis=0)
+        self.absseg = np.abs(self.seg)
+        self.inc_static = (self.absseg @ self.r_static).tolist()
+        self.inc_sig = self.absseg[:, :5].sum(axis=1).tolist()
+        self.inc_all = self.absseg.sum(axis=1).tolist()
+
+    @property
+    def end(self) -> tuple[int, float]:
+        return len(self.seg) - 1, 1.0
+
+    def at_end(self, t: tuple[int, float]) -> bool:
+        return t[0] == len(self.seg) - 1 and t[1] >= 1.0
+
+    def at(self, t: tuple[int, float]) -> np.ndarray:
+        return self.path_q[t[0]] + t[1] * self.seg[t[0]]
+
+    def normalised(self, t: tuple[int, float]) -> tuple[int, float]:
+        """The end of a segment (but the last) as the start of the next one."""
+        k, fr = t
+        return (k + 1, 0.0) if fr >= 1.0 and k < len(self.seg) - 1 else t
+
+    def walk(self, t, budget: float, inc, inc_b=None, cb: float = 0.0, cc: float = 0.0):
+        """The farthest position from ``t`` with the Σ over the way of the per-segment slope
+        ``inc[j] + cb inc_b[j] + cc inc_sig[j]`` ≤ ``budget``."""
+        k, fr = t
+        while k < len(self.seg):
+            sl = inc[k] if inc_b is None else inc[k] + cb * inc_b[k] + cc * self.inc_sig[k]
+            avail = (1.0 - fr) * sl
+            if budget <= avail:
+                return k, fr + budget / sl
+            budget -= avail
+            k, fr = k + 1, 0.0
+        return self.end
+
+    @staticmethod
+    def span(inc, t0, t1) -> float:
+        """Σ of the increments ``inc`` from position ``t0`` to ``t1``."""
+        (k0, f0), (k1, f1) = t0, t1
+        if k0 == k1:
+            return (f1 - f0) * inc[k0]
+        return (1.0 - f0) * inc[k0] + sum(inc[k0 + 1:k1]) + f1 * inc[k1]
+
+
+class _TightAdvance:
+    """The configuration-dependent advancement of one polyline check
+    (:meth:`PathChecker.check_polyline`): radii evaluated at a reference sample, reused
+    inflated by the travel bound accumulated since, re-evaluated past ``refresh`` [m]."""
+
+    def __init__(self, sweep: SweepBound, line: _Polyline, step: float, refresh: float,
+                 b_far: float):
+        self.sweep, self.line, self.step = sweep, line, step
+        self.refresh, self.b_far = refresh, b_far
+        self.cache: dict | None = None  # pair key -> (Σ V_i R_i, Σ V_i) per segment
+        self.Rg = None
+        self.inflate = 0.0  # [m] bound on the travel since the radii's reference sample
+
+    def _increments(self, key):
+        """Per-segment increments of ``Σ V_i R_i`` and ``Σ V_i`` over the joints of a pair of
+        levels ``key = (lo, hi, slot)`` (None: every joint and geometry)."""
+        if key not in self.cache:
+            lo, hi, s = key
+            a = self.line.absseg[:, lo:hi]
+            self.cache[key] = ((a @ self.Rg[s, lo:hi]).tolist(), a.sum(axis=1).tolist())
+        return self.cache[key]
+
+    def advance(self, t, t_static, combos: dict, d_required: float) -> tuple[int, float]:
+        """The next sample from ``t``: the farther of the static advancement ``t_static`` and
+        the nearest position where a per-pair budget (``combos``: pair key → distance [m];
+        ``d_required``: the required clearance [m]) would be exceeded."""
+        line = self.line
+        if self.cache is None or self.inflate > self.refresh:
+            R, self.Rg = self.sweep.radii_by_geometry()  # at the current sample
+            self.inflate = 0.0
+            self.cache = {None: ((line.absseg @ R).tolist(), line.inc_all)}
+        rows = [(None, self.b_far)]
+        rows += [(key, max(self.step, d - d_required)) for key, d in combos.items()]
+        t_tight = line.end
+        for key, budget in rows:
+            incR, incS = self._increments(key)
+            # Σ_S V_i (R_i + inflation) ≤ budget (1 − σ)
+            t_tight = min(t_tight, line.walk(t, budget, incR, incS, self.inflate, budget))
+        t_new = max(t_static, t_tight)
+        self.inflate += self._travel_bound(t, t_new)
+        return t_new
+
+    def _travel_bound(self, t0, t1) -> float:
+        """Bound [m] on the travel of any robot point from ``t0`` to ``t1`` (the smaller of
+        the static and the configuration-dependent bound)."""
+        line = self.line
+        bound = line.span(line.inc_static, t0, t1)
+        dsig = line.span(line.inc_sig, t0, t1)
+        if dsig < 1.0:
+            num = (line.span(self.cache[None][0], t0, t1)
+                   + self.inflate * line.span(line.inc_all, t0, t1))
+            bound = min(bound, num / (1.0 - dsig))
+        return bound
+
+
 @dataclass
 class PathChecker:
     """Collision/clearance checks of joint-space paths in one :class:`Scene`.
 
-    ``tight``: advance with the configuration-dependent radii (:class:`SweepBound`) as well
-    as the static :func:`joint_radii` (always at least as far, same guarantee); False uses
-    the static radii only.
+    ``tight``: advance with the configuration-dependent radii (:class:`SweepBound`, six
+    revolute joints) as well as the static radii (always at least as far, same guarantee);
+    False uses the static radii only. ``radii``: the static radii ``r_i`` [m] for a held
+    brick of a size (None: empty gripper), valid from any configuration; by default
+    :func:`joint_radii` of ``arm`` with the cell's tool and that brick.
     """
 
     scene: Scene
-    arm: ArmKinematics
+    arm: ArmKinematics | None
     step: float = 0.002  # [m] max displacement between samples near obstacles
     far: float = 0.05  # [m] signed-distance query range
     tight: bool = True
+    radii: Callable[[tuple | None], np.ndarray] | None = None
     REFRESH = 0.1  # [m] re-evaluate the radii once the accumulated inflation exceeds this
 
     def __post_init__(self):
-        self.radii = joint_radii(self.arm, tool_radius(self.scene))
         self.n_queries = 0
         self.sweep = SweepBound(self.scene) if self.tight else None
+        self._static: dict = {}  # held size (None: empty) -> static radii
 
-    def displacement(self, dq: np.ndarray) -> float:
-        """Bound [m] on the travel of any robot point for a joint change ``dq`` (static radii,
-        valid from any configuration)."""
-        return float(np.abs(dq) @ self.radii)
+    def static_radii(self) -> np.ndarray:
+        """The static radii [m] (one per joint) with the scene's current held brick at its own
+        size (valid from any configuration)."""
+        held = self.scene.holding
+        if held not in self._static:
+            self._static[held] = (
+                self.radii(held) if self.radii is not None
+                else joint_radii(self.arm, tool_radius(self.scene.cell.tool, held)))
+        return self._static[held]
 
     def check_config(self, q, required: float, ignore=frozenset()) -> CheckResult:
         c = self.scene.clearance(q, self.far, ignore)
@@ -392,36 +458,32 @@ class PathChecker:
         pair :meth:`Scene.clearance` reports), the QueryObject, and ``combos``:
         ``(lo, hi, slot) -> smallest distance`` over the reported pairs whose geometry levels
         (:attr:`SweepBound.level`) are ``lo < hi``, ``slot`` being the distal (level ``hi``)
-        geometry's row in :meth:`SweepBound.radii_by_geometry`."""
+        geometry's row in :meth:`SweepBound.radii_by_geometry` (empty without ``tight``)."""
         qo, pairs = self.scene.distance_pairs(q, self.far, ignore)
-        level = self.sweep.level.get
-        slot = self.sweep.slot
-        best_r, best_d = None, np.inf
+        best_r = min(pairs, key=lambda r: r.distance, default=None)
         combos: dict = {}
-        for r in pairs:
-            d = r.distance
-            ia, ib = r.id_A, r.id_B
-            if d < best_d:
-                best_r, best_d = r, d
-            la, lb = level(ia, 0), level(ib, 0)
-            if la != lb:
-                key = (la, lb, slot[ib]) if la < lb else (lb, la, slot[ia])
-                if d < combos.get(key, np.inf):
-                    combos[key] = d
-        return best_d, best_r, qo, combos
+        if self.sweep is not None:
+            level, slot = self.sweep.level.get, self.sweep.slot
+            for r in pairs:
+                la, lb = level(r.id_A, 0), level(r.id_B, 0)
+                if la != lb:
+                    key = (la, lb, slot[r.id_B]) if la < lb else (lb, la, slot[r.id_A])
+                    combos[key] = min(r.distance, combos.get(key, np.inf))
+        return (np.inf if best_r is None else best_r.distance), best_r, qo, combos
 
-    def _query(self, q, ignore):
+    def _query(self, q, ignore) -> tuple[Clearance, dict]:
         """``(closest Clearance, combos)`` at ``q`` (see :meth:`_query_raw`)."""
         d, r, qo, combos = self._query_raw(q, ignore)
         return self.scene.clearance_of(qo, r), combos
 
     def check_polyline(self, path_q: np.ndarray, required: float, ignore=frozenset(),
                        stop_at_violation: bool = True) -> CheckResult:
-        """Check a joint-space polyline ``(k, 6)`` (linear between its vertices).
+        """Check a joint-space polyline ``(k, 6)`` [rad] (linear between its vertices) at the
+        clearance ``required`` [m], ignoring the name pairs in ``ignore``.
 
         Conservative advancement along the polyline (see module docstring). The position on
-        the polyline is ``t = k + f`` (segment ``k``, fraction ``f``); along it every bound is
-        a cumulative sum that is linear within a segment, so the farthest admissible next
+        the polyline is ``t = (k, f)`` (segment ``k``, fraction ``f``); along it every bound
+        is a cumulative sum that is linear within a segment, so the farthest admissible next
         sample is found by a search on those sums.
 
         With ``tight`` the next sample is the farther of (a) the static advancement
@@ -437,103 +499,26 @@ class PathChecker:
         accumulated since (``R_i(q) ≤ R_i(q_ref) + δ*(q_ref → q)``, step (2) of the
         derivation), re-evaluated once that inflation exceeds ``REFRESH`` [m].
         """
-        path_q = np.asarray(path_q, float)
-        if len(path_q) == 1:
-            path_q = np.vstack([path_q, path_q])
-        seg = np.diff(path_q, axis=0)
-        nseg = len(seg)
-        absseg = np.abs(seg)
-        # per-segment increments of the cumulative sums, as Python floats (scalar walks)
-        inc_static = (absseg @ self.radii).tolist()  # static displacement bound
-        inc_sig = absseg[:, :5].sum(axis=1).tolist()  # σ (joints 1–5)
-        inc_all = absseg.sum(axis=1).tolist()
-        best = NO_CLEARANCE
-        n = 0
-        ok = True
-        k, fr = 0, 0.0  # current sample: segment k, fraction fr
-        cache = None
-        inflate = 0.0  # [m] bound on the travel since the radii's reference sample
-        b_far = self.far - required
-        tight = self.sweep is not None
-        step = self.step
-
-        def walk(k, fr, budget, inc, inc_b=None, cb=0.0, cc=0.0):
-            """The farthest ``(k, fr)`` with the Σ over the way of the per-segment slope
-            ``inc[j] + cb inc_b[j] + cc inc_sig[j]`` ≤ ``budget``."""
-            while k < nseg:
-                sl = inc[k] if inc_b is None else inc[k] + cb * inc_b[k] + cc * inc_sig[k]
-                avail = (1.0 - fr) * sl
-                if budget <= avail:
-                    return k, fr + budget / sl
-                budget -= avail
-                k, fr = k + 1, 0.0
-            return nseg - 1, 1.0
-
-        def span(inc, k0, f0, k1, f1):
-            """Σ of the increments ``inc`` from ``(k0, f0)`` to ``(k1, f1)``."""
-            if k0 == k1:
-                return (f1 - f0) * inc[k0]
-            return (1.0 - f0) * inc[k0] + sum(inc[k0 + 1:k1]) + f1 * inc[k1]
-
-        def later(a, b):
-            return a if (a[0], a[1]) >= (b[0], b[1]) else b
-
-        def earlier(a, b):
-            return a if (a[0], a[1]) <= (b[0], b[1]) else b
-
+        line = _Polyline(path_q, self.static_radii())
+        tight = None if self.sweep is None else _TightAdvance(
+            self.sweep, line, self.step, self.REFRESH, self.far - required)
+        best, n, ok, t = NO_CLEARANCE, 0, True, (0, 0.0)
         while True:
-            q = path_q[k] + fr * seg[k]
-            if tight:
-                d_raw, r, qo, combos = self._query_raw(q, ignore)
-                if d_raw < best.distance:
-                    best = self.scene.clearance_of(qo, r)
-                d = d_raw if np.isfinite(d_raw) else self.far
-            else:
-                c = self.scene.clearance(q, self.far, ignore)
-                if c.distance < best.distance:
-                    best = c
-                d = c.distance if np.isfinite(c.distance) else self.far
+            d, r, qo, combos = self._query_raw(line.at(t), ignore)
+            if d < best.distance:
+                best = self.scene.clearance_of(qo, r)
+            d = d if np.isfinite(d) else self.far
             n += 1
             if d < required:
                 ok = False
                 if stop_at_violation:
                     break
-            if k == nseg - 1 and fr >= 1.0:
+            if line.at_end(t):
                 break
-            adv = max(step, d - required)
-            nxt = walk(k, fr, adv, inc_static)
-            if tight:
-                if cache is None or inflate > self.REFRESH:
-                    R, Rg = self.sweep.radii_by_geometry()
-                    inflate = 0.0
-                    # per pair of levels (None: every geometry): increments of Σ V_i R_i and
-                    # of Σ V_i over its joints
-                    cache = {None: ((absseg @ R).tolist(), inc_all)}
-                rows = [(None, b_far)]
-                for key, d_p in combos.items():
-                    if key not in cache:
-                        lo, hi, s = key
-                        cache[key] = ((absseg[:, lo:hi] @ Rg[s, lo:hi]).tolist(),
-                                      absseg[:, lo:hi].sum(axis=1).tolist())
-                    rows.append((key, max(step, d_p - required)))
-                t_tight = (nseg - 1, 1.0)
-                for key, budget in rows:
-                    incR, incS = cache[key]
-                    # Σ_S V_i (R_i + inflation) ≤ budget (1 − σ)
-                    t_tight = earlier(t_tight, walk(k, fr, budget, incR, incS, inflate, budget))
-                t_new = later(nxt, t_tight)
-                # travel bound of this step (static or tight, whichever is smaller)
-                step_bound = span(inc_static, k, fr, *t_new)
-                dsig = span(inc_sig, k, fr, *t_new)
-                if dsig < 1.0:
-                    incR = cache[None][0]
-                    num = span(incR, k, fr, *t_new) + inflate * span(inc_all, k, fr, *t_new)
-                    step_bound = min(step_bound, num / (1.0 - dsig))
-                inflate += step_bound
-                nxt = t_new
-            k, fr = nxt
-            if fr >= 1.0 and k < nseg - 1:
-                k, fr = k + 1, 0.0
+            t_next = line.walk(t, max(self.step, d - required), line.inc_static)
+            if tight is not None:
+                t_next = tight.advance(t, t_next, combos, required)
+            t = line.normalised(t_next)
         self.n_queries += n
         return CheckResult(
             min_clearance=best.distance, pair=(best.body_a, best.body_b), n_samples=n,

@@ -13,6 +13,7 @@ import fcl
 import numpy as np
 from pydrake.math import RigidTransform
 
+from drake_masonry.scene.tool import finger_boxes
 from drake_masonry.spec.cell import Workcell
 from drake_masonry.spec.wall import BrickSpec
 from drake_masonry.state import AsBuiltWall
@@ -71,16 +72,13 @@ def descent_boxes(X_WOrelease: RigidTransform, size, X_OT: RigidTransform, cell:
     c = X_WOrelease @ np.array([0.0, 0.0, -s[2] / 2])
     c = c + [0.0, 0.0, (rise + bottom_trim) / 2]
     out.append(BoxGeom("held_brick", RigidTransform(X_WOrelease.rotation(), c), hb))
-    g = cell.tool.gripper
-    fs = np.asarray(g.finger_size, float)
-    for side, p_TF in zip(("finger_left", "finger_right"), g.finger_centres_T()):
-        X_WF = X_WT @ RigidTransform(p_TF)
+    for finger in finger_boxes(cell.tool.gripper):
+        X_WF = X_WT @ finger.X_TC
         # vertical fingers: the T-z extent is the world z extent; sweep upwards.
-        R = X_WF.rotation()
-        ext = fs.copy()
-        ext[2] = fs[2] + rise
+        ext = finger.size.copy()
+        ext[2] += rise
         c = X_WF.translation() + [0.0, 0.0, rise / 2]
-        out.append(BoxGeom(side, RigidTransform(R, c), ext))
+        out.append(BoxGeom(finger.name, RigidTransform(X_WF.rotation(), c), ext))
     return out
 
 
@@ -160,8 +158,8 @@ def full_recheck(planner, brick: BrickSpec, as_built: AsBuiltWall, q_start: np.n
     """The validator's full cycle check of a corrected brick (``Planner.plan_brick``).
 
     Returns the :class:`~drake_masonry.plan.BrickTask` (``task.ok`` False → reject). Slow
-    (≈ 0.7 s per brick). The footprint and pre-place height use ``size_measured``; the
-    scene's brick bodies keep the design's nominal sizes (collision envelopes).
+    (≈ 0.7 s per brick). The pickup and held brick, the footprint and the pre-place height
+    use ``size_measured``; the estimated bricks of ``as_built`` keep their own sizes.
     """
     return planner.plan_brick(brick, as_built, q_start, X_WOpickup, X_WOtarget, course_scan,
                               prefer, size_measured=size_measured)

@@ -61,7 +61,7 @@ def test_known_free_grasp_pose_and_clearances(ur_scene):
     cell, wall, dut = ur_scene
     dut.set_holding(None)
     X_WO = cell.pickup_pose(0.057)
-    dut.set_as_built(AsBuiltWall(), X_WO)
+    dut.set_as_built(AsBuiltWall(), PlacedBrick("c0b0", X_WO, np.array([0.194, 0.092, 0.057])))
     X_WT = X_WO @ dut.X_OT
     q = _q_at(dut, cell, X_WT, cell.robot.q_home)
     assert not dut.in_collision(q)
@@ -142,7 +142,7 @@ def test_bricks_take_their_own_sizes_and_keep_their_filters():
     X_WO = cell.pickup_pose(0.057)
     q = _q_at(dut, cell, X_WO @ dut.X_OT, cell.robot.q_home)
     # Held brick 2 mm lower than nominal: its bottom clears the pickup platform by 2 mm.
-    dut.set_holding((0.194, 0.092, 0.057), actual_size=(0.194, 0.092, 0.055))
+    dut.set_holding((0.194, 0.092, 0.055))
     dut.set_as_built(AsBuiltWall(), None)
     c = dut.clearance(q, max_distance=0.01)
     assert {c.body_a, c.body_b} == {"held_brick", "pickup_platform"}

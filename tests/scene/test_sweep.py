@@ -32,11 +32,11 @@ def robot_points_by_level(chk: PathChecker, q, by_geometry=False
     collision geometry that is active in queries, grouped by geometry level (1..6) or, with
     ``by_geometry``, by the geometry's row in ``radii_by_geometry``."""
     scene = chk.scene
-    qo = scene._query(q)
+    qo = scene.query_object(q)
     inspector = qo.inspector()  # the context's shapes (a held brick may be reshaped)
     out: dict[int, list] = {}
     for gid, level in chk.sweep.level.items():
-        if level == 0 or scene.is_inactive_held(gid):
+        if level == 0 or not scene.is_present(gid, qo):
             continue
         shape = inspector.GetShape(gid)
         if isinstance(shape, Box):
@@ -80,7 +80,7 @@ def test_sweep_bound_covers_every_geometry_point(cell, holding, rng):
     every box corner / cylinder rim point on random steps, and tighter than the static one."""
     chk = checker(cell)
     scene = chk.scene
-    scene.set_holding(next(iter(scene.held_bodies)) if holding else None)
+    scene.set_holding(scene.brick_sizes[0] if holding else None)
     ratios = []
     try:
         for trial in range(12):
@@ -91,7 +91,7 @@ def test_sweep_bound_covers_every_geometry_point(cell, holding, rng):
             R, Rc = chk.sweep.radii_by_carrier()
             V = np.abs(dq)
             bound = float(sweep_displacement(V, R))
-            static = float(V @ chk.radii)
+            static = float(V @ chk.static_radii())
             travel = true_travel(chk, q_a, dq)
             worst = max(travel.values())
             assert worst <= static + 1e-12
@@ -104,7 +104,7 @@ def test_sweep_bound_covers_every_geometry_point(cell, holding, rng):
                 k = level - 1
                 per = float(V[:level] @ Rc[k, :level]) / (1 - sigma) if sigma < 1 else np.inf
                 assert t <= per + 1e-12, (trial, level, t, per)
-            assert np.all(R <= chk.radii + 1e-9)  # never looser than the static radii
+            assert np.all(R <= chk.static_radii() + 1e-9)  # never looser than the static radii
     finally:
         scene.set_holding(None)
     assert np.median(ratios) < 0.8  # the point of the exercise
@@ -251,8 +251,7 @@ def test_per_geometry_bound_covers_its_points(cell, grow, rng):
     reshaped to a (larger) measured size in the context."""
     chk = checker(cell)
     scene = chk.scene
-    size = next(iter(scene.held_bodies))
-    scene.set_holding(size, np.asarray(size) * grow)
+    scene.set_holding(np.asarray(scene.brick_sizes[0]) * grow)
     try:
         for trial in range(8):
             q_a = random_q(chk, rng)

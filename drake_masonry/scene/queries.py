@@ -1,0 +1,159 @@
+"""Collision, clearance and ray queries of a :class:`~drake_masonry.scene.diagram.Scene`.
+
+Frames: W world. Units: metres.
+
+:class:`SceneQueries` holds the queries that read the scene's current SceneGraph context
+(arm configuration, placed/pickup/held bricks at their own sizes); the scene class in
+:mod:`drake_masonry.scene.diagram` builds the diagram and keeps that context up to date.
+Point-pair penetration and ``HasCollisions`` come from SceneGraph, signed distances from
+``ComputeSignedDistancePairwiseClosestPoints``, ray casting from trimesh on meshes of the
+collision shapes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.geometry import Box, Capsule, Cylinder, GeometrySet, Role, Sphere
+
+
+@dataclass(frozen=True)
+class Clearance:
+    """The closest pair of a query: signed distance [m] (negative = penetration), the two
+    names and the closest points ``p_WA``, ``p_WB`` (3,) [m]."""
+
+    distance: float
+    body_a: str
+    body_b: str
+    p_WA: np.ndarray
+    p_WB: np.ndarray
+
+    def pair(self) -> str:
+        return f"{self.body_a} <-> {self.body_b}"
+
+
+NO_CLEARANCE = Clearance(float("inf"), "", "", np.full(3, np.nan), np.full(3, np.nan))
+
+
+def shape_mesh(shape, X_WG: np.ndarray, name: str = ""):
+    """``trimesh.Trimesh`` in W of a Drake shape with pose ``X_WG`` (4, 4). Cylinders and
+    capsules get 32 segments (inscribed polygons: ≤ 0.5 % smaller radius)."""
+    import trimesh
+
+    if isinstance(shape, Box):
+        return trimesh.creation.box(extents=[shape.width(), shape.depth(), shape.height()],
+                                    transform=X_WG)
+    if isinstance(shape, Cylinder):
+        return trimesh.creation.cylinder(radius=shape.radius(), height=shape.length(),
+                                         sections=32, transform=X_WG)
+    if isinstance(shape, Capsule):
+        m = trimesh.creation.capsule(radius=shape.radius(), height=shape.length(),
+                                     count=[32, 16])
+    elif isinstance(shape, Sphere):
+        m = trimesh.creation.icosphere(radius=shape.radius())
+    else:
+        raise NotImplementedError(f"ray casting of {type(shape).__name__} ({name})")
+    m.apply_transform(X_WG)
+    return m
+
+
+class SceneQueries:
+    """The query half of a scene (mixed into :class:`~drake_masonry.scene.diagram.Scene`).
+
+    Needs from the scene: ``plant``, ``scene_graph``, ``sg_context``, ``set_q``,
+    ``geometry_name`` and ``is_present`` (whether a geometry takes part in queries now).
+    """
+
+    def query_object(self, q=None):
+        """SceneGraph's ``QueryObject`` at ``q`` [rad] (the current configuration if None)."""
+        if q is not None:
+            self.set_q(q)
+        return self.scene_graph.get_query_output_port().Eval(self.sg_context)
+
+    def in_collision(self, q=None) -> bool:
+        """True if any unfiltered pair penetrates at ``q`` (fast broadphase + narrowphase)."""
+        return self.query_object(q).HasCollisions()
+
+    def collision_pairs(self, q=None) -> list[tuple[str, str, float]]:
+        """(name, name, depth [m]) of every penetrating pair at ``q``, deepest first."""
+        out = [(self.geometry_name(c.id_A), self.geometry_name(c.id_B), c.depth)
+               for c in self.query_object(q).ComputePointPairPenetration()]
+        return sorted(out, key=lambda t: -t[2])
+
+    def distance_pairs(self, q=None, max_distance: float = 0.05,
+                       ignore: frozenset[frozenset[str]] | set = frozenset()):
+        """``(QueryObject, pairs)``: every unfiltered ``SignedDistancePair`` within
+        ``max_distance`` [m] at ``q``, minus the pairs of names in ``ignore``."""
+        qo = self.query_object(q)
+        pairs = qo.ComputeSignedDistancePairwiseClosestPoints(max_distance)
+        if ignore:
+            name = self.geometry_name
+            pairs = [r for r in pairs if frozenset((name(r.id_A), name(r.id_B))) not in ignore]
+        return qo, pairs
+
+    def clearance_of(self, qo, r) -> Clearance:
+        """The :class:`Clearance` of one ``SignedDistancePair`` (``NO_CLEARANCE`` for None)."""
+        if r is None:
+            return NO_CLEARANCE
+        return Clearance(float(r.distance), self.geometry_name(r.id_A),
+                         self.geometry_name(r.id_B), qo.GetPoseInWorld(r.id_A) @ r.p_ACa,
+                         qo.GetPoseInWorld(r.id_B) @ r.p_BCb)
+
+    def clearance(self, q=None, max_distance: float = 0.05,
+                  ignore: frozenset[frozenset[str]] | set = frozenset()) -> Clearance:
+        """The closest unfiltered pair within ``max_distance`` [m] (``NO_CLEARANCE`` if none).
+
+        ``ignore``: pairs of names (``frozenset({a, b})``) that this query skips, e.g. the
+        held brick and the pickup platform while lifting.
+        """
+        qo, pairs = self.distance_pairs(q, max_distance, ignore)
+        return self.clearance_of(qo, min(pairs, key=lambda r: r.distance, default=None))
+
+    def solid_meshes(self, q=None, exclude: tuple[str, ...] = ("floor", "safety_zone"),
+                     ) -> list[tuple[str, object]]:
+        """(name, ``trimesh.Trimesh`` in W) of every collision shape present at ``q``.
+
+        Parked bricks, the held-brick body of an empty gripper and the names in ``exclude``
+        are left out (the safety zone is air that the projector's light crosses).
+        """
+        qo = self.query_object(q)
+        inspector = qo.inspector()  # this context's shapes (bricks may be reshaped)
+        all_ids = inspector.GetAllGeometryIds()
+        out = []
+        for gid in inspector.GetGeometryIds(GeometrySet(list(all_ids)), Role.kProximity):
+            name = self.geometry_name(gid)
+            if name in exclude or not self.is_present(gid, qo):
+                continue
+            out.append((name, shape_mesh(inspector.GetShape(gid),
+                                         qo.GetPoseInWorld(gid).GetAsMatrix4(), name)))
+        return out
+
+    def ray_blockers(self, p_WA: np.ndarray, p_WB: np.ndarray, q=None, end_gap: float = 1e-3,
+                     ) -> list[tuple[int, str]]:
+        """Which straight segments ``A_i → B_i`` are blocked, and by what.
+
+        Args:
+          p_WA, p_WB: ``(n, 3)`` segment ends [m] (e.g. projector lens → footprint corners).
+          end_gap: the last ``end_gap`` [m] before each ``B_i`` is not tested (the surface the
+            light lands on).
+        Returns: ``(segment index, geometry name)`` of every blocked segment (first hit).
+        """
+        import trimesh
+
+        solids = self.solid_meshes(q)
+        mesh = trimesh.util.concatenate([m for _, m in solids])
+        owner = np.concatenate([np.full(len(m.faces), k) for k, (_, m) in enumerate(solids)])
+        p_WA = np.atleast_2d(np.asarray(p_WA, float))
+        p_WB = np.atleast_2d(np.asarray(p_WB, float))
+        d = p_WB - p_WA
+        length = np.linalg.norm(d, axis=1)
+        locs, i_ray, i_tri = mesh.ray.intersects_location(p_WA, d / length[:, None],
+                                                          multiple_hits=True)
+        hits = {}
+        for loc, r, tri in zip(locs, i_ray, i_tri, strict=True):
+            dist = float(np.linalg.norm(loc - p_WA[r]))
+            if dist < length[r] - end_gap and (r not in hits or dist < hits[r][0]):
+                hits[r] = (dist, solids[owner[tri]][0])
+        return sorted((int(r), h[1]) for r, h in hits.items())
+
