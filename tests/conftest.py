@@ -7,7 +7,7 @@ import pytest
 from drake_masonry import PLANNING_DIR
 from drake_masonry.cli.inputs import load_inputs
 
-WALLS = ("running_bond_21", "nonstandard_28")
+WALLS = ("running_bond_21", "nonstandard_28", "running_bond_halves")
 CELLS = ("ur10e_cell", "irb4600_cell")
 
 

@@ -304,6 +304,53 @@ def running_bond(
     ).validate("running_bond")
 
 
+def running_bond_halves(
+    n_courses: int = 7,
+    bricks_per_course: int = 3,
+    brick_size=US_MODULAR_BRICK,
+    gap: float = DEFAULT_GAP,
+    adhesive: float = DEFAULT_ADHESIVE,
+    origin=(0.0, 0.0, 0.4),
+    name: str | None = None,
+) -> WallDesign:
+    """A straight running-bond wall with flush ends: half bats close every odd course.
+
+    Even courses hold ``bricks_per_course`` whole bricks; odd courses a half bat of length
+    ``(L − gap) / 2``, ``bricks_per_course − 1`` whole bricks and a closing half bat, so every
+    course is ``n L + (n − 1) gap`` long, both ends are plumb and every head joint sits over
+    the middle of a brick below. A wall of two brick sizes; ``origin`` [m] as in
+    :func:`running_bond`; every neighbour pair in a course is exactly ``gap`` apart.
+    """
+    if n_courses < 1 or bricks_per_course < 1:
+        raise InputError("running_bond_halves: n_courses and bricks_per_course must be >= 1")
+    L, w, h = (float(x) for x in brick_size)
+    x0, y0, z0 = (float(x) for x in origin)
+    half = (L - gap) / 2
+    bricks = []
+    for c in range(n_courses):
+        lengths = [L] * bricks_per_course if c % 2 == 0 else \
+            [half] + [L] * (bricks_per_course - 1) + [half]
+        z_top = z0 + (c + 1) * (h + adhesive)
+        x = x0
+        for i, length in enumerate(lengths):
+            bricks.append(BrickSpec(
+                id=f"c{c}b{i}", course=c, order=len(bricks),
+                X_WO=PoseSpec(xyz=[x + length / 2, y0 + w / 2, z_top], rpy_deg=[0.0, 0.0, 0.0]),
+                size=[length, w, h]))
+            x += length + gap
+    return WallDesign(
+        name=name or "running_bond_halves",
+        description=(f"Running bond with half bats closing the odd courses, {n_courses} "
+                     f"courses of {bricks_per_course} bricks (odd: {bricks_per_course - 1} + 2 "
+                     f"halves), brick {L * 1e3:.0f} x {w * 1e3:.0f} x {h * 1e3:.0f} mm, half "
+                     f"bat {half * 1e3:.1f} mm long, gap {gap * 1e3:.1f} mm, adhesive "
+                     f"{adhesive * 1e3:.1f} mm."),
+        platform_z=z0, gap=gap, adhesive=adhesive,
+        alignment=_alignment(x0, x0 + bricks_per_course * (L + gap) - gap, y0, z0),
+        bricks=bricks,
+    ).validate("running_bond_halves")
+
+
 def _next_centre(prev: Polygon, yaw: float, L: float, w: float, x_lo: float, y: float,
                  gap: float) -> float:
     """Smallest centre x > x_lo so that the rotated brick is exactly ``gap`` from ``prev``."""
@@ -414,6 +461,7 @@ def shipped_walls() -> dict[str, WallDesign]:
     return {
         "running_bond_21": running_bond(7, 3),
         "nonstandard_28": rotated_bond(7, 4),
+        "running_bond_halves": running_bond_halves(7, 3),
     }
 
 

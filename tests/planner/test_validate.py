@@ -23,7 +23,8 @@ from drake_masonry.spec.poses import PoseSpec
 def test_shipped_walls_validate_on_shipped_cells(wall, cell):
     planner, plan = shipped_plan(wall, cell)
     assert plan.ok, [(t.brick_id, t.failure) for t in plan.failed()]
-    assert len(plan.tasks) == {"running_bond_21": 21, "nonstandard_28": 28}[wall]
+    assert len(plan.tasks) == {"running_bond_21": 21, "nonstandard_28": 28,
+                               "running_bond_halves": 24}[wall]
     # Every brick has the typed steps of one cycle, in order.
     for task in plan.tasks:
         kinds = [s.kind for s in task.steps]

@@ -35,6 +35,10 @@ def test_generators_any_size(n_courses, per_course):
         dut = gen(n_courses, per_course)
         assert len(dut.bricks) == n_courses * per_course
         assert sorted(b.order for b in dut.bricks) == list(range(n_courses * per_course))
+    dut = mut.running_bond_halves(n_courses, per_course)
+    n = n_courses * per_course + n_courses // 2
+    assert len(dut.bricks) == n
+    assert sorted(b.order for b in dut.bricks) == list(range(n))
 
 
 def test_rotated_bond_gaps_and_yaw():
@@ -47,6 +51,25 @@ def test_rotated_bond_gaps_and_yaw():
     assert np.max(np.abs(yaws)) > 10.0  # really rotated
 
 
+def test_running_bond_halves_closes_odd_courses_with_half_bats():
+    dut = mut.running_bond_halves(7, 3)
+    assert len(dut.bricks) == 4 * 3 + 3 * 4
+    half = (0.194 - 0.003) / 2
+    for c in range(7):
+        lengths = [b.size[0] for b in sorted(dut.course(c), key=lambda b: b.X_WO.xyz[0])]
+        assert lengths == ([0.194] * 3 if c % 2 == 0 else [half, 0.194, 0.194, half]), c
+        lo = min(b.footprint()[:, 0].min() for b in dut.course(c))
+        hi = max(b.footprint()[:, 0].max() for b in dut.course(c))
+        assert (lo, hi) == (pytest.approx(0.0, abs=1e-12), pytest.approx(0.588, abs=1e-12))
+    for a, b, d in mut.neighbour_gaps(dut):
+        assert d == pytest.approx(0.003, abs=1e-12), (a, b)
+    # every head joint of course 1 sits over the middle of a course-0 brick
+    joints = [b.footprint()[:, 0].max() + 0.0015 for b in dut.course(1)[:-1]]
+    middles = [b.X_WO.xyz[0] for b in dut.course(0)]
+    np.testing.assert_allclose(joints, middles, atol=1e-12)
+    assert dut.alignment.end.point[0] == pytest.approx(0.588, abs=1e-12)
+
+
 def test_default_brick_is_us_modular():
     dut = mut.running_bond(1, 1)
     assert dut.bricks[0].size == [0.194, 0.092, 0.057]
@@ -54,7 +77,7 @@ def test_default_brick_is_us_modular():
 
 def test_shipped_walls_are_regenerable(tmp_path):
     mut.regenerate(tmp_path)
-    for name in ("running_bond_21", "nonstandard_28"):
+    for name in ("running_bond_21", "nonstandard_28", "running_bond_halves"):
         shipped = (PLANNING_DIR / "walls" / f"{name}.yaml").read_text()
         assert (tmp_path / f"{name}.yaml").read_text() == shipped, name
 
