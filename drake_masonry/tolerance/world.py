@@ -48,6 +48,25 @@ def _pose_err(rng, n: int, e: PoseError) -> np.ndarray:
                             rng.normal(0, 1, n) * math.radians(e.sigma_yaw_deg)])
 
 
+def _measured_sizes(bricks, nom: np.ndarray, table: np.ndarray, rng: np.random.Generator,
+                    ) -> np.ndarray:
+    """Per brick one row of the measured sizes ``table`` ``(m, 3)`` [m], drawn with
+    replacement among the rows within 10 % of that brick's own nominal size ``nom[i]`` (a wall
+    of several sizes draws each size from its own rows). Every row must belong to a size."""
+    near = np.all(np.abs(table[None, :, :] - nom[:, None, :]) <= 0.1 * nom[:, None, :],
+                  axis=2)  # (n bricks, m rows)
+    stray = np.flatnonzero(~near.any(axis=0))
+    if len(stray):
+        raise InputError(f"brick_dimensions.measured_mm: row {int(stray[0])} is more than 10 % "
+                         "off every nominal size of the wall (sizes are absolute, in mm)")
+    missing = [b.id for b, ok in zip(bricks, near.any(axis=1), strict=True) if not ok]
+    if missing:
+        raise InputError(f"brick_dimensions.measured_mm: no measured size within 10 % of the "
+                         f"nominal size of brick '{missing[0]}'")
+    pick = rng.integers(0, near.sum(axis=1))  # index among each brick's own rows
+    return table[[np.flatnonzero(row)[k] for row, k in zip(near, pick, strict=True)]]
+
+
 def sample_world(wall: WallDesign, cfg: ToleranceConfig, rng: np.random.Generator) -> TrueWorld:
     """Draw a true world for ``wall`` (always the same number of draws per field)."""
     bricks = wall.in_build_order()
@@ -64,12 +83,7 @@ def sample_world(wall: WallDesign, cfg: ToleranceConfig, rng: np.random.Generato
     elif bd.source == "normal":
         size = nom + np.asarray(bd.mean_mm) * 1e-3 + z * np.asarray(bd.sigma_mm) * 1e-3
     else:
-        table = np.asarray(bd.measured_mm, float) * 1e-3
-        size = table[rng.integers(0, len(table), n)]
-        dev = np.abs(size - nom) / nom
-        if np.any(dev > 0.1):
-            raise InputError("brick_dimensions.measured_mm: a measured size is more than 10 % "
-                             "off the wall's nominal size (sizes are absolute, in mm)")
+        size = _measured_sizes(bricks, nom, np.asarray(bd.measured_mm, float) * 1e-3, rng)
     size = np.maximum(size, 1e-3)
     ps = cfg.pickup_scatter
     pickup = np.column_stack([rng.normal(0, 1, (n, 2)) * ps.sigma_xy,

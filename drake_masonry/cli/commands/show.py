@@ -6,6 +6,8 @@ Meshcat HTML of the cell with the finished wall.
 
 from __future__ import annotations
 
+from collections import Counter
+
 import numpy as np
 
 from drake_masonry.cli.inputs import add_wall_cell_arguments, load_inputs
@@ -33,11 +35,12 @@ def summary(wall, cell) -> str:
         X_BF = X_BW @ b.X_WOdesign @ X_OT @ X_FT.inverse()
         d.append(np.linalg.norm(X_BF.translation() - arm.p_B_shoulder))
     lo, hi = wall.bounds()
-    L, w, h = wall.bricks[0].size
+    sizes = Counter(tuple(b.size) for b in wall.in_build_order())
+    bricks = ", ".join(f"{n} of {L * 1e3:g} x {w * 1e3:g} x {h * 1e3:g} mm"
+                       for (L, w, h), n in sizes.items())
     lines = [
-        f"wall   {wall.name}: {len(wall.bricks)} bricks in {wall.n_courses} courses, "
-        f"brick {L * 1e3:.0f} x {w * 1e3:.0f} x {h * 1e3:.0f} mm, gap {wall.gap * 1e3:.1f} mm, "
-        f"adhesive {wall.adhesive * 1e3:.1f} mm",
+        f"wall   {wall.name}: {len(wall.bricks)} bricks in {wall.n_courses} courses "
+        f"({bricks}), gap {wall.gap * 1e3:.1f} mm, adhesive {wall.adhesive * 1e3:.1f} mm",
         f"       extent x {lo[0]:.3f}..{hi[0]:.3f} m, y {lo[1]:.3f}..{hi[1]:.3f} m, "
         f"z {lo[2]:.3f}..{hi[2]:.3f} m",
         f"cell   {cell.name}: robot {cell.robot.model} at "
