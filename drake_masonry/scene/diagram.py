@@ -105,10 +105,10 @@ directives:
 
 # ------------------------------------------------------------------------------- build
 def _register_box(plant: MultibodyPlant, body, X_BG: RigidTransform, size, name: str,
-                  color, collision: bool = True) -> None:
+                  color) -> None:
+    """A collision and a visual box of full extents ``size`` [m] at ``X_BG`` on ``body``."""
     shape = Box(*[float(s) for s in size])
-    if collision:
-        plant.RegisterCollisionGeometry(body, X_BG, shape, name, _FRICTION)
+    plant.RegisterCollisionGeometry(body, X_BG, shape, name, _FRICTION)
     plant.RegisterVisualGeometry(body, X_BG, shape, name, np.asarray(color))
 
 
@@ -171,7 +171,6 @@ class _Bodies:
 
     held: object  # welded to T at X_TO, collision only
     display: dict  # ("held" | "pickup", nominal size) -> visual-only twin, moved when publishing
-    instance: object  # the "bricks" model instance
     bricks: dict  # brick id (and PICKUP_BRICK) -> free body
     nominal: dict  # body index -> size [m] its box was built with
 
@@ -198,7 +197,7 @@ def _add_bricks(plant: MultibodyPlant, arm, frame_T, X_OT: RigidTransform,
                                        roles=("collision",))
     nominal = {held.index(): largest, bricks[PICKUP_BRICK].index(): largest}
     nominal.update({bricks[b.id].index(): tuple(b.size) for b in (wall.bricks if wall else [])})
-    return _Bodies(held, display, instance, bricks, nominal)
+    return _Bodies(held, display, bricks, nominal)
 
 
 @dataclass(frozen=True)

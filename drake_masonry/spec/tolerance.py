@@ -50,7 +50,9 @@ class BrickDimensions(Schema):
       R2 0.3; ``none`` = no spread).
     * ``normal``: per brick ``nominal + mean_mm + σ_mm · N(0, 1)`` per dimension.
     * ``measured``: per brick one row drawn with replacement from ``measured_mm`` (or the CSV
-      ``measured_file`` with columns ``length,width,height`` in mm); absolute sizes.
+      ``measured_file`` with columns ``length,width,height`` in mm); absolute sizes, each brick
+      drawing among the rows within 10 % of its own nominal size (one table for a wall of
+      several sizes).
     """
 
     source: Literal["en771", "normal", "measured"] = "en771"

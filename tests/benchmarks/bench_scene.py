@@ -12,7 +12,7 @@ import pytest
 from drake_masonry import PLANNING_DIR
 from drake_masonry.cli.inputs import load_inputs
 from drake_masonry.scene.diagram import Scene
-from drake_masonry.state import AsBuiltWall
+from drake_masonry.state import AsBuiltWall, PlacedBrick
 
 
 @pytest.mark.benchmark
@@ -50,3 +50,25 @@ def test_bench_scene_build_and_queries():
           f"  ({n_coll} of {len(qs)} random configurations in collision)")
     print(f"  signed-distance clearance (0.05 m)/s:      median "
           f"{statistics.median(sd_rates):,.0f}")
+    _bench_mixed_sizes()
+
+
+def _bench_mixed_sizes():
+    """Alternating whole bricks and half bats: the pickup and held bricks are reshaped to each
+    brick (SceneGraph.ChangeShape + filters declared again), CPU time per brick."""
+    wall, cell = load_inputs(PLANNING_DIR / "walls" / "running_bond_halves.yaml")
+    scene = Scene(cell, wall)
+    X_WO = cell.pickup_pose(0.057)
+    bricks = wall.in_build_order()
+    t0 = time.process_time()
+    n = 0
+    for _ in range(20):
+        for b in bricks:
+            as_built = AsBuiltWall.from_design(wall, before_order=b.order)
+            scene.set_holding(None)
+            scene.set_as_built(as_built, PlacedBrick(b.id, X_WO, b.size))
+            scene.set_holding(b.size)
+            n += 1
+    dt = time.process_time() - t0
+    print(f"  running_bond_halves: pickup + held brick at each brick's size: "
+          f"{dt / n * 1e6:.0f} us CPU per brick ({n} bricks)")

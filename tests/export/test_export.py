@@ -786,3 +786,31 @@ def test_csv_of_real_plan_matches_the_timings(real_plans, tmp_path):
     assert data[-1, 0] == pytest.approx(sum(t.cycle_time for t in plan.tasks), abs=0.02)
     np.testing.assert_allclose(data[0, 1:7], plan.tasks[0].motions()[0].q_start, atol=1e-9)
     np.testing.assert_allclose(data[-1, 1:7], plan.tasks[-1].motions()[-1].q_end, atol=1e-9)
+
+
+@pytest.mark.parametrize("model, fmt", [("irb4600", "rapid"), ("ur10e", "urscript")])
+def test_mixed_wall_exports_every_brick_with_its_own_payload(model, fmt, tmp_path):
+    """Whole bricks and half bats (running_bond_halves): each brick's program is its validated
+    task, and the payload switched on at its grip is that brick's own mass."""
+    from drake_masonry.planner.planner import BRICK_DENSITY, plan_build
+    from drake_masonry.spec.wall import running_bond_halves
+
+    wall = running_bond_halves(2, 2)
+    cell = fx.load_cell(model)
+    plan = plan_build(wall, cell)
+    assert plan.ok
+    paths = mut.export_plan(plan, cell, fmt, tmp_path / "out")
+    if fmt == "rapid":
+        prog = RapidModule(next(p for p in paths if p.suffix == ".mod").read_text())
+        procs, check = [p for p in prog.procs if p.startswith("brick_")], check_rapid_brick
+    else:
+        prog = URProgram(next(p for p in paths if p.suffix == ".script").read_text())
+        procs, check = [f for f in prog.funcs if f.startswith("brick_")], check_ur_brick
+    assert len(procs) == len(plan.tasks) == 5
+    for proc, task in zip(procs, plan.tasks, strict=True):
+        check(prog, proc, task, cell)
+        grip = next(s for s in task.steps if isinstance(s, Grip))
+        size = wall.brick(task.brick_id).size
+        assert grip.mass == pytest.approx(BRICK_DENSITY * float(np.prod(size)), rel=1e-12)
+    masses = {round(next(s for s in t.steps if isinstance(s, Grip)).mass, 6) for t in plan.tasks}
+    assert len(masses) == 2  # two sizes, two payloads
