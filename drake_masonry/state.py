@@ -17,7 +17,8 @@ from drake_masonry.spec.wall import WallDesign
 # ------------------------------------------------------------------------------ state
 @dataclass
 class PlacedBrick:
-    """A brick as it stands (or is believed to stand): pose of its top-face centre, size [m]."""
+    """A brick where it stands (or is believed to stand) — in the wall, or waiting on the
+    pickup platform: pose of its top-face centre and its own size [m]."""
 
     id: str
     X_WO: RigidTransform

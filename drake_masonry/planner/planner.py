@@ -451,7 +451,8 @@ class Planner:
         """Plan one brick cycle; try every (branch, grasp flip) until one checks out.
 
         ``size_measured`` (3,) [m]: the brick's measured size (adaptive execution) for the
-        projected footprint and the pre-place height; the design's nominal size otherwise.
+        pickup and held brick of every check, the projected footprint and the pre-place
+        height; the design's nominal size otherwise.
         """
         X_WTgrasp0 = self.X_WTgrasp(X_WOpickup, False)
         branches = []
