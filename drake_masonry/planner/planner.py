@@ -52,6 +52,7 @@ from drake_masonry.planner.timing.limits import JointLimits
 from drake_masonry.planner.timing.path_move import time_path
 from drake_masonry.scene.diagram import Scene
 from drake_masonry.scene.sweep import PathChecker
+from drake_masonry.scene.tool import held_brick_box, tool_boxes
 from drake_masonry.sensing.projector import Projector, image_margin, project
 from drake_masonry.sensing.raster import course_top_raster, scan_raster
 from drake_masonry.spec.cell import Workcell
@@ -150,13 +151,9 @@ class Planner:
     # ----------------------------------------------------------------------- geometry
     def _tool_extent_below_T(self) -> float:
         """How far [m] the tool or a held brick reaches beyond T along +z_T (downwards)."""
-        g = self.cell.tool.gripper
-        ext = g.finger_tip_z
-        X_TO = self.X_OT.inverse()
-        for size in self.scene.brick_sizes:
-            for p_O in brick_corners(RigidTransform(), size, "both"):
-                ext = max(ext, float((X_TO @ p_O)[2]))
-        return ext
+        tool = self.cell.tool
+        boxes = tool_boxes(tool) + [held_brick_box(tool, s) for s in self.scene.brick_sizes]
+        return max(float(b.corners_T()[:, 2].max()) for b in boxes)
 
     def safe_z(self, as_built: AsBuiltWall) -> float:
         """TCP height [m] of the safe transit plane for the current as-built wall."""
