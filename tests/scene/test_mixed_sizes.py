@@ -28,7 +28,7 @@ def _q_at(scene, cell, X_WT):
     return arm.ik_all(X_BF, q_ref=cell.robot.q_home)[0].q
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def mixed():
     wall, cell = shipped(WALL, "ur10e_cell")
     return wall, cell, Scene(cell, wall)

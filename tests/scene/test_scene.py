@@ -11,7 +11,7 @@ from drake_masonry.spec.wall import running_bond
 from drake_masonry.state import AsBuiltWall, PlacedBrick
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def ur_scene():
     cell = shipped_ur10e_cell()
     wall = running_bond(2, 3)

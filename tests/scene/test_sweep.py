@@ -3,7 +3,6 @@ and the straight-line IK. Frames: W world, B base. Units: metres, radians."""
 
 from __future__ import annotations
 
-import functools
 import math
 
 import numpy as np
@@ -19,8 +18,8 @@ from drake_masonry.scene.diagram import Scene
 from drake_masonry.scene.sweep import PathChecker, sweep_displacement
 
 
-@functools.lru_cache(maxsize=None)
 def checker(cell: str) -> PathChecker:
+    """A fresh checker on its own scene (scenes hold state: never shared between tests)."""
     wall, c = shipped("nonstandard_28", cell)
     scene = Scene(c, wall)
     return PathChecker(scene, arm_kinematics(c.robot.model), step=0.002, far=0.05)
