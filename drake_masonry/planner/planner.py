@@ -56,12 +56,13 @@ from drake_masonry.planner.timing.options import TimingOptions
 from drake_masonry.planner.timing.path_move import time_path
 from drake_masonry.scene.diagram import Scene
 from drake_masonry.scene.sweep import PathChecker
+from drake_masonry.scene.tool import held_brick_box, tool_boxes
 from drake_masonry.sensing.projector import Projector, project
 from drake_masonry.sensing.raster import brick_scan_raster, course_top_raster
 from drake_masonry.spec.cell import Workcell
 from drake_masonry.spec.errors import PlanningError
 from drake_masonry.spec.poses import yaw_of
-from drake_masonry.spec.wall import BrickSpec, WallDesign, brick_corners
+from drake_masonry.spec.wall import BrickSpec, WallDesign
 from drake_masonry.state import AsBuiltWall, PlacedBrick
 
 LOCAL_TRANSIT = 0.35  # [m] TCP distance under which a direct joint move is tried first
@@ -157,17 +158,13 @@ class Planner:
     # ----------------------------------------------------------------------- geometry
     def _tool_extent_below_T(self) -> float:
         """How far [m] the tool or a held brick reaches beyond T along +z_T (downwards)."""
-        g = self.cell.tool.gripper
-        ext = g.finger_tip_z
-        X_TO = self.X_OT.inverse()
-        for size in self.scene.held_bodies:
-            for p_O in brick_corners(RigidTransform(), size, "both"):
-                ext = max(ext, float((X_TO @ p_O)[2]))
-        return ext
+        tool = self.cell.tool
+        boxes = tool_boxes(tool) + [held_brick_box(tool, s) for s in self.scene.brick_sizes]
+        return max(float(b.corners_T()[:, 2].max()) for b in boxes)
 
     def safe_z(self, as_built: AsBuiltWall) -> float:
         """TCP height [m] of the safe transit plane for the current as-built wall."""
-        tops = [self.cell.pickup_platform.top_z + max(s[2] for s in self.scene.held_bodies),
+        tops = [self.cell.pickup_platform.top_z + max(s[2] for s in self.scene.brick_sizes),
                 self.cell.construction_platform.top_z]
         tops += [b.X_WO.translation()[2] for b in as_built.bricks]
         return max(tops) + self.cell.motion.transit_clearance + self.below_T
@@ -384,10 +381,11 @@ class Planner:
                course_scan: list | None, size_measured=None) -> None:
         m = self.cell.motion
         scene = self.scene
-        size = tuple(brick.size)  # the held-brick body (collision envelope) is nominal
+        size = tuple(brick.size)
+        # the brick's own size: nominal in validation, measured in an adaptive re-check
         size_now = np.asarray(brick.size if size_measured is None else size_measured, float)
         scene.set_holding(None)
-        scene.set_as_built(as_built, X_WOpickup)
+        scene.set_as_built(as_built, PlacedBrick(brick.id, X_WOpickup, size_now))
         frames = cycle_frames(X_WOpickup, X_WOtarget, self.X_OT, att.flip, size_now,
                               m.approach_distance, self.wall.adhesive)
         # 1. scan the brick on the pickup platform, sensor oriented like the grasp
@@ -400,7 +398,7 @@ class Planner:
         self.linear(att, "grasp", frames.X_WTgrasp, m.clearance_margin)
         att.steps.append(Grip(label="grip", time=self.cell.process.grip_time,
                               mass=BRICK_DENSITY * float(np.prod(brick.size))))
-        scene.set_holding(size, size_now)
+        scene.set_holding(size_now)
         att.holding = size
         lift_ignore = frozenset({frozenset({"held_brick", "pickup_platform"})})
         self.linear(att, "lift", frames.X_WTpregrasp, m.clearance_margin, lift_ignore)
@@ -443,7 +441,8 @@ class Planner:
         """Plan one brick cycle; try every (branch, grasp flip) until one checks out.
 
         ``size_measured`` (3,) [m]: the brick's measured size (adaptive execution) for the
-        projected footprint and the pre-place height; the design's nominal size otherwise.
+        pickup and held brick of every check, the projected footprint and the pre-place
+        height; the design's nominal size otherwise.
         """
         X_WTgrasp0 = self.X_WTgrasp(X_WOpickup, False)
         branches = []
