@@ -271,6 +271,9 @@ class BrickTask:
     X_WOtarget: RigidTransform | None = None
     X_WOpickup: RigidTransform | None = None
     branch: str = ""
+    #: (IK branch, grasp flipped) the cycle was planned with (None if it failed): the
+    #: ``prefer`` of the next brick's ``Planner.plan_brick``.
+    combo: tuple[str, bool] | None = None
     manipulability_min: float = float("nan")
     joint_limit_margin_min: float = float("nan")  # [rad]
 

@@ -479,7 +479,7 @@ class Planner:
             task.branch = f"{branch}{'/flipped-grasp' if flip else ''}"
             task.manipulability_min = float(min(att.manip)) if att.manip else float("nan")
             task.joint_limit_margin_min = float(min(att.margins)) if att.margins else float("nan")
-            self._last_combo = (branch, flip)
+            task.combo = (branch, flip)
             return task
         if best_fail is None:
             best_fail = _StepFailed("scan_brick", "unreachable: no IK solution for the pickup "
@@ -494,7 +494,6 @@ class Planner:
         as_built = AsBuiltWall()
         q = cell.robot.q_home.copy()
         prefer = None
-        self._last_combo = None
         bricks = wall.in_build_order()
         it = bricks
         if progress:
@@ -508,7 +507,7 @@ class Planner:
                                    course_scan, prefer)
             if task.ok:
                 q = task.motions()[-1].q_end
-                prefer = self._last_combo
+                prefer = task.combo
             else:
                 # The failed brick is assumed laid by other means; the robot restarts at home.
                 q = cell.robot.q_home.copy()

@@ -304,26 +304,44 @@ def running_bond(
     ).validate("running_bond")
 
 
-def _next_centre(prev: Polygon, yaw: float, L: float, w: float, x_lo: float, y: float,
-                 gap: float) -> float:
-    """Smallest centre x > x_lo so that the rotated brick is exactly ``gap`` from ``prev``."""
-    def dist(x: float) -> float:
-        return footprint_polygon(yaw_transform(yaw, (x, y, 0.0)), (L, w, 1.0)).distance(prev)
+def slide_to_gap(P: np.ndarray, Q: np.ndarray, u: np.ndarray, gap: float) -> float:
+    """How far [m] to move convex polygon ``P`` along ``u`` to leave it ``gap`` from ``Q``.
 
-    lo, hi = x_lo, x_lo + 2.0 * (L + w)
-    while dist(hi) < gap:
-        hi += L
-    # The footprint may intersect prev for x near lo; bisection on dist(x) - gap is monotone
-    # once the polygons are disjoint and moving apart along +x.
-    for _ in range(200):
-        mid = 0.5 * (lo + hi)
-        if dist(mid) < gap:
-            lo = mid
-        else:
-            hi = mid
-        if hi - lo < 1e-13:
-            break
-    return hi
+    The distance of ``P + t·u`` from ``Q`` is convex in ``t``; this returns the largest ``t``
+    at which it equals ``gap`` (closest points), i.e. where ``P`` moving along ``+u`` leaves
+    the ``gap`` band around ``Q``. Exact (closed form, no iteration): ``P + t·u`` is within
+    ``gap`` of ``Q`` iff ``t·u`` lies in the Minkowski difference ``D = Q ⊖ P`` grown by a disk
+    of radius ``gap``; the exit point of that line is where it crosses a circle of radius
+    ``gap`` around a vertex difference ``q_i − p_j`` or an edge difference (an edge of one
+    polygon minus a vertex of the other) shifted by ``gap`` along its normal. Every such
+    candidate lies inside the grown ``D`` and its boundary consists of them, so the largest
+    candidate is the exit.
+
+    Args:
+      P: (n, 2) float, vertices of the moving polygon [m] (convex, in order).
+      Q: (m, 2) float, vertices of the fixed polygon [m] (convex, in order).
+      u: (2,) float, unit direction of motion.
+      gap: required closest-point distance [m] (> 0).
+
+    Raises:
+      ValueError: the line of motion never comes within ``gap`` of ``Q``.
+    """
+    u = np.asarray(u, float)
+    B = np.array([[u[0], -u[1]], [u[1], u[0]]])          # x @ B = (x·u, x·u⊥): the line is b = 0
+    p, q = np.asarray(P, float) @ B, np.asarray(Q, float) @ B
+    V = (q[:, None, :] - p[None, :, :]).reshape(-1, 2)    # vertex differences (a, b)
+    E = np.concatenate([np.repeat(np.roll(q, -1, 0) - q, len(p), 0),   # edge of Q − vertex of P
+                        np.tile(p - np.roll(p, -1, 0), (len(q), 1))])   # vertex of Q − edge of P
+    with np.errstate(divide="ignore", invalid="ignore"):  # edges along u cross nowhere
+        N = np.column_stack([-E[:, 1], E[:, 0]]) / np.hypot(E[:, 0], E[:, 1])[:, None]
+        start = np.concatenate([V, V])[None] + np.array([gap, -gap])[:, None, None] * N[None]
+        s = -start[..., 1] / E[:, 1]                      # where each shifted edge crosses b = 0
+        t_edge = start[..., 0] + s * E[:, 0]
+    b2 = gap * gap - V[:, 1] ** 2                         # circles of radius gap round V
+    t = np.concatenate([(V[:, 0] + np.sqrt(np.abs(b2)))[b2 >= 0], t_edge[(s >= 0) & (s <= 1)]])
+    if t.size == 0:
+        raise ValueError("slide_to_gap: the polygon never comes within gap of the other")
+    return float(t.max())
 
 
 def rotated_bond(
@@ -341,7 +359,7 @@ def rotated_bond(
     Brick ``i`` of course ``c`` has yaw ``max_yaw · sin(2π (i / n + c / n_courses))`` (a wave
     that travels up the wall). Bricks are centred on the wall's centre line
     ``y = origin_y + w / 2`` and placed left to right so that each is exactly ``gap`` from its
-    predecessor (closest points, found by bisection to 1e-12 m). Odd courses start half a
+    predecessor (closest points, :func:`slide_to_gap`). Odd courses start half a
     pitch further along, like a running bond, and each course is centred on the same mid-line
     as course 0 so the bond overlaps.
     """
@@ -364,9 +382,10 @@ def rotated_bond(
                 poly = footprint_polygon(yaw_transform(yaw, (0.0, y_mid, 0.0)), (L, w, 1.0))
                 x = x0 - poly.bounds[0]
             else:
-                x = _next_centre(prev, yaw, L, w, xs[-1], y_mid, gap)
+                P = brick_corners(yaw_transform(yaw, (xs[-1], y_mid, 0.0)), (L, w, 1.0))
+                x = xs[-1] + slide_to_gap(P[:, :2], prev, np.array([1.0, 0.0]), gap)
             xs.append(x)
-            prev = footprint_polygon(yaw_transform(yaw, (x, y_mid, 0.0)), (L, w, 1.0))
+            prev = brick_corners(yaw_transform(yaw, (x, y_mid, 0.0)), (L, w, 1.0))[:, :2]
         course_x.append(xs)
         yaws_all.append(yaws)
     mid0 = 0.5 * (course_x[0][0] + course_x[0][-1])

@@ -1,7 +1,11 @@
-"""Physics of execution: the swept boxes of a descent and the exact box tests that decide
-whether a brick hits its neighbours or the wall (FCL).
+"""Physics of execution: the swept boxes of a place descent, the re-check of a corrected
+descent and where a released brick comes to rest (descent contact, then the adhesive bed).
 
-Frames: W world, O brick, T TCP. Units: m.
+Frames: W world (+z up), O brick (top-face centre), T TCP. Units: metres [m].
+
+Every solid is a vertical box (:mod:`drake_masonry.tolerance.geometry`): flat bricks and
+the tool's vertical fingers, each swept straight down. A vertical sweep of a vertical box is
+the box extended upwards by the descent length, so the swept-volume tests below are exact.
 """
 
 from __future__ import annotations
@@ -9,45 +13,52 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import fcl
 import numpy as np
 from pydrake.math import RigidTransform
 
 from drake_masonry.spec.cell import Workcell
+from drake_masonry.spec.tolerance import AdhesiveModel
 from drake_masonry.spec.wall import BrickSpec
-from drake_masonry.state import AsBuiltWall
+from drake_masonry.state import AsBuiltWall, PlacedBrick
+from drake_masonry.tolerance.geometry import (
+    BoxSet,
+    Rect,
+    VerticalBox,
+    brick_box,
+    rect_penetration,
+    union_bounds,
+)
+
+#: A bed deeper than this [m] below the squeezed minimum counts as driven in (round-off guard).
+DRIVEN_IN_TOL = 1e-12
 
 
-# ------------------------------------------------------------------------------ re-check
-@dataclass(frozen=True)
-class BoxGeom:
-    """A box: pose of its centre ``X_WC`` and full extents ``size`` (3,) [m]; ``name``."""
+@dataclass
+class Collision:
+    """A collision: brick, course, type, depth [m], and what it touched."""
 
-    name: str
-    X_WC: RigidTransform
-    size: np.ndarray
+    brick: str
+    course: int
+    type: str
+    depth: float
+    other: str = ""
 
-    def aabb(self) -> tuple[np.ndarray, np.ndarray]:
-        R = np.abs(self.X_WC.rotation().matrix())
-        half = R @ (np.asarray(self.size) / 2)
-        c = self.X_WC.translation()
-        return c - half, c + half
-
-    def fcl_object(self) -> fcl.CollisionObject:
-        return fcl.CollisionObject(
-            fcl.Box(*[float(x) for x in self.size]),
-            fcl.Transform(self.X_WC.rotation().matrix(), self.X_WC.translation()))
+    def as_dict(self) -> dict:
+        return {"brick": self.brick, "course": self.course, "type": self.type,
+                "depth_m": self.depth, "other": self.other}
 
 
-def brick_box(name: str, X_WO: RigidTransform, size) -> BoxGeom:
-    """The box of a brick whose top-face centre is at ``X_WO``."""
-    s = np.asarray(size, float)
-    return BoxGeom(name, X_WO @ RigidTransform([0.0, 0.0, -s[2] / 2]), s)
+def placed_boxes(bricks: list[PlacedBrick], courses: dict[str, int] | None = None) -> BoxSet:
+    """A :class:`BoxSet` of placed bricks (``courses``: brick id → course, default 0)."""
+    out = BoxSet(len(bricks))
+    for b in bricks:
+        out.add(brick_box(b.id, b.X_WO, b.size), (courses or {}).get(b.id, 0))
+    return out
 
 
 def descent_boxes(X_WOrelease: RigidTransform, size, X_OT: RigidTransform, cell: Workcell,
                   rise: float, X_WTrelease: RigidTransform | None = None,
-                  bottom_trim: float = 0.0) -> list[BoxGeom]:
+                  bottom_trim: float = 0.0) -> list[VerticalBox]:
     """Swept volumes of a vertical place descent: held brick and the two open fingers.
 
     The boxes are extended upwards by ``rise`` [m] (the descent length: from the pre-place
@@ -55,32 +66,33 @@ def descent_boxes(X_WOrelease: RigidTransform, size, X_OT: RigidTransform, cell:
     with vertical sides (flat bricks, the tool's vertical fingers).
 
     Args:
-      X_WOrelease: pose of the held brick's top-face centre at the release.
+      X_WOrelease: pose of the held brick's top-face centre at the release (flat).
       size: (3,) float, held brick [m].
       X_OT: TCP in the brick frame at grasp (the finger boxes are placed at
         ``X_WTrelease = X_WOrelease · X_OT`` unless ``X_WTrelease`` is given).
       rise: descent length [m].
       bottom_trim: raise the held brick's swept bottom by this much [m] (its contact with the
         bed it lands on is the vertical model's business, not the sweep's).
+
+    Raises:
+      ValueError: the TCP's z axis is not vertical (the fingers would not be vertical boxes).
     """
     s = np.asarray(size, float)
     X_WT = X_WOrelease @ X_OT if X_WTrelease is None else X_WTrelease
-    out = []
-    hb = s.copy()
-    hb[2] = s[2] + rise - bottom_trim
-    c = X_WOrelease @ np.array([0.0, 0.0, -s[2] / 2])
-    c = c + [0.0, 0.0, (rise + bottom_trim) / 2]
-    out.append(BoxGeom("held_brick", RigidTransform(X_WOrelease.rotation(), c), hb))
+    held = brick_box("held_brick", X_WOrelease, s)
+    out = [VerticalBox(held.name, held.rect, held.z_lo + bottom_trim, held.z_hi + rise)]
+    R = X_WT.rotation().matrix()
+    if abs(abs(R[2, 2]) - 1.0) > 1e-9:
+        raise ValueError("descent_boxes: the TCP z axis must be vertical at the release "
+                         "(tool.X_OT tilts the fingers)")
     g = cell.tool.gripper
-    fs = np.asarray(g.finger_size, float)
-    for side, p_TF in zip(("finger_left", "finger_right"), g.finger_centres_T()):
-        X_WF = X_WT @ RigidTransform(p_TF)
-        # vertical fingers: the T-z extent is the world z extent; sweep upwards.
-        R = X_WF.rotation()
-        ext = fs.copy()
-        ext[2] = fs[2] + rise
-        c = X_WF.translation() + [0.0, 0.0, rise / 2]
-        out.append(BoxGeom(side, RigidTransform(R, c), ext))
+    fx, fy, fz = (float(x) for x in g.finger_size)
+    ux, uy = float(R[0, 0]), float(R[1, 0])  # the finger's length axis (T x) in plan
+    for side, p_WF in zip(("finger_left", "finger_right"),
+                          (X_WT @ np.column_stack(g.finger_centres_T())).T):
+        z_c = float(p_WF[2])
+        out.append(VerticalBox(side, Rect(float(p_WF[0]), float(p_WF[1]), ux, uy, fx / 2,
+                                          fy / 2), z_c - fz / 2, z_c + fz / 2 + rise))
     return out
 
 
@@ -100,58 +112,55 @@ class SweepResult:
         return self.min_distance >= clearance
 
 
-def sweep_test(moving: list[BoxGeom], fixed: list[BoxGeom], clearance: float,
-               want_distance: bool = True) -> SweepResult:
-    """Closest approach between moving (swept) boxes and fixed boxes (python-fcl).
+def sweep_test(moving: list[VerticalBox], fixed: BoxSet, clearance: float) -> SweepResult:
+    """Closest approach between moving (swept) boxes and the fixed bricks (exact).
 
-    Pairs whose axis-aligned bounds are more than ``clearance`` (+ 1 µm) apart are skipped
-    (they cannot be closer than ``clearance``; the result is then ``inf``). A
-    penetrating pair reports ``−penetration depth``; otherwise the FCL distance (only if
-    ``want_distance``; else pairs that do not touch report ``inf``).
+    Pairs whose bounds are more than ``clearance`` (+ 1 µm) apart are skipped (they cannot be
+    closer than ``clearance``; the result is then ``inf``). A penetrating pair reports
+    ``−penetration depth``, any other the distance.
     """
     best = SweepResult(math.inf, ("", ""))
-    if not fixed:
-        return best
-    lo_f = np.array([f.aabb()[0] for f in fixed])
-    hi_f = np.array([f.aabb()[1] for f in fixed])
-    req = fcl.CollisionRequest(num_max_contacts=1, enable_contact=True)
     margin = clearance + 1e-6  # pairs at the boundary are measured, not skipped
+    rows = fixed.near(union_bounds(moving), margin)
     for m in moving:
-        lo, hi = m.aabb()
-        near = np.all((lo_f <= hi + margin) & (hi_f >= lo - margin), axis=1)
-        if not np.any(near):
-            continue
-        om = m.fcl_object()
-        for k in np.flatnonzero(near):
-            of = fixed[k].fcl_object()
-            res = fcl.CollisionResult()
-            if fcl.collide(om, of, req, res):
-                d = -float(max(c.penetration_depth for c in res.contacts)) if res.contacts \
-                    else 0.0
-            elif want_distance:
-                d = float(fcl.distance(om, of, fcl.DistanceRequest(), fcl.DistanceResult()))
-            else:
-                continue
-            if d < best.min_distance:
-                best = SweepResult(d, (m.name, fixed[k].name))
+        for i in rows:
+            f = fixed.boxes[i]
+            if m.within(f, margin):
+                d = m.distance(f)
+                if d < best.min_distance:
+                    best = SweepResult(d, (m.name, f.name))
     return best
 
 
-def recheck_descent(X_WOtarget: RigidTransform, size, estimated: AsBuiltWall | list,
-                    cell: Workcell, approach: float | None = None) -> SweepResult:
+def deepest_contact(moving: list[VerticalBox], fixed: BoxSet, rows: list[int]) -> SweepResult:
+    """The most penetrating pair of moving boxes and the fixed bricks ``rows``.
+
+    ``min_distance`` is ``−depth`` [m] of that pair; ``inf`` (pair ``("", "")``) if none
+    penetrates.
+    """
+    best = SweepResult(math.inf, ("", ""))
+    for m in moving:
+        for i in rows:
+            f = fixed.boxes[i]
+            d = -m.penetration(f)
+            if d < 0 and d < best.min_distance:
+                best = SweepResult(d, (m.name, f.name))
+    return best
+
+
+def recheck_descent(X_WOtarget: RigidTransform, size, estimated: BoxSet, cell: Workcell,
+                    approach: float | None = None) -> SweepResult:
     """Re-check a corrected place descent against the *estimated* as-built wall.
 
     The descent is the validator's ``place`` LinearMove: from ``size[2] + approach_distance``
-    above the release straight down (:meth:`Planner._cycle`). The result's ``ok`` must be
-    called with ``cell.motion.place_clearance``.
+    above the release straight down. The result's ``ok`` must be called with
+    ``cell.motion.place_clearance``.
     """
     m = cell.motion
     rise = float(size[2]) + (m.approach_distance if approach is None else approach)
     X_OT = cell.tool.X_OT.to_rigid_transform()
-    moving = descent_boxes(X_WOtarget, size, X_OT, cell, rise)
-    bricks = estimated.bricks if isinstance(estimated, AsBuiltWall) else estimated
-    fixed = [brick_box(b.id, b.X_WO, b.size) for b in bricks]
-    return sweep_test(moving, fixed, m.place_clearance)
+    return sweep_test(descent_boxes(X_WOtarget, size, X_OT, cell, rise), estimated,
+                      m.place_clearance)
 
 
 def full_recheck(planner, brick: BrickSpec, as_built: AsBuiltWall, q_start: np.ndarray,
@@ -159,9 +168,106 @@ def full_recheck(planner, brick: BrickSpec, as_built: AsBuiltWall, q_start: np.n
                  course_scan: list | None = None, prefer=None, size_measured=None):
     """The validator's full cycle check of a corrected brick (``Planner.plan_brick``).
 
-    Returns the :class:`~drake_masonry.plan.BrickTask` (``task.ok`` False → reject). Slow
-    (≈ 0.7 s per brick). The footprint and pre-place height use ``size_measured``; the
-    scene's brick bodies keep the design's nominal sizes (collision envelopes).
+    Returns the :class:`~drake_masonry.plan.BrickTask` (``task.ok`` False → reject; its
+    ``combo`` is the (branch, grasp flip) to prefer next). Slow (≈ 0.7 s per brick). The
+    footprint and pre-place height use ``size_measured``.
     """
     return planner.plan_brick(brick, as_built, q_start, X_WOpickup, X_WOtarget, course_scan,
                               prefer, size_measured=size_measured)
+
+
+# ------------------------------------------------------------------------------- landing
+@dataclass(frozen=True)
+class Landing:
+    """Where a released brick comes to rest.
+
+    Attributes:
+      collision: the first collision of the release, or None.
+      z_bottom: the brick's resting bottom [m] (jammed on the squeezed bed after a collision
+        that drove it in).
+      drop: height [m] it fell onto the bed when released above it by more than the drop
+        tolerance, else 0.
+    """
+
+    collision: Collision | None
+    z_bottom: float
+    drop: float = 0.0
+
+
+class Execution:
+    """Releasing a brick on the true wall: the descent sweep, then the adhesive bed.
+
+    Args:
+      cell: the work cell (tool geometry, approach distance).
+      platform_z: top of the construction platform [m].
+      adhesive: the true adhesive model (minimum squeezed thickness, drop tolerance).
+    """
+
+    def __init__(self, cell: Workcell, platform_z: float, adhesive: AdhesiveModel):
+        self.cell = cell
+        self.X_OT = cell.tool.X_OT.to_rigid_transform()
+        self.platform_z = float(platform_z)
+        self.adhesive = adhesive
+
+    def land(self, brick: BrickSpec, X_WOrel: RigidTransform, s_true: np.ndarray,
+             X_WTact: RigidTransform, t_adhesive: float, true: BoxSet) -> Landing:
+        """The outcome of releasing ``brick`` (true size ``s_true`` [m]) at ``X_WOrel``.
+
+        Args:
+          X_WTact: the TCP at the release (fingers).
+          t_adhesive: true adhesive bed under it [m].
+          true: the true bricks placed so far.
+        """
+        box = brick_box(brick.id, X_WOrel, s_true)
+        collision = self._descent(brick, box, X_WOrel, s_true, X_WTact, true)
+        z_s, support = self._support(box, brick.course, true)
+        t_min = min(self.adhesive.min_thickness, t_adhesive)
+        z_cmd = box.z_lo
+        if collision is None and z_cmd < z_s + t_min - DRIVEN_IN_TOL:
+            collision = Collision(brick.id, brick.course, "driven into the wall",
+                                  z_s + t_min - z_cmd, support)
+        if z_cmd < z_s + t_min:
+            return Landing(collision, z_s + t_min)  # jammed on the squeezed bed
+        if z_cmd > z_s + t_adhesive:
+            drop = z_cmd - (z_s + t_adhesive)
+            return Landing(collision, z_s + t_adhesive,
+                           drop if drop > self.adhesive.drop_tolerance else 0.0)
+        return Landing(collision, z_cmd)
+
+    def _support(self, box: VerticalBox, course: int, true: BoxSet) -> tuple[float, str]:
+        """Highest true top [m] under the footprint (or the platform) and whose it is."""
+        x0, y0, _, x1, y1, _ = box.bounds
+        best = None
+        for i in true.near((x0, y0, -math.inf, x1, y1, math.inf), max_course=course - 1):
+            b = true.boxes[i]
+            if rect_penetration(box.rect, b.rect) > 0 and (best is None or b.z_hi > best.z_hi):
+                best = b
+        if best is None:
+            return self.platform_z, "platform"
+        return max(self.platform_z, best.z_hi), best.name
+
+    def _descent(self, brick: BrickSpec, box: VerticalBox, X_WOrel: RigidTransform,
+                 s_true: np.ndarray, X_WTact: RigidTransform, true: BoxSet,
+                 ) -> Collision | None:
+        """Collision of the held brick / fingers with the true bricks of its course and above.
+
+        One candidate filter for the whole descent (the swept boxes enclose the released
+        brick); then the released footprint against each candidate (``lateral overlap``),
+        then the swept boxes (``descent contact``).
+        """
+        c = brick.course
+        rise = float(brick.size[2]) + self.cell.motion.approach_distance
+        moving = descent_boxes(X_WOrel, s_true, self.X_OT, self.cell, rise,
+                               X_WTrelease=X_WTact)
+        rows = true.near(union_bounds(moving), min_course=c)
+        for i in rows:
+            b = true.boxes[i]
+            plan = rect_penetration(box.rect, b.rect)
+            if plan > 0 and min(box.z_hi, b.z_hi) - max(box.z_lo, b.z_lo) > 0:
+                return Collision(brick.id, c, "lateral overlap", plan, b.name)
+        r = deepest_contact(moving, true, rows)
+        if r.min_distance < 0:
+            what = "finger" if r.pair[0].startswith("finger") else "held brick"
+            return Collision(brick.id, c, f"descent contact ({what})", -r.min_distance,
+                             r.pair[1])
+        return None

@@ -1,51 +1,45 @@
-"""Tolerance simulator: true worlds, open-loop vs adaptive execution, physics, Monte Carlo.
+"""Tolerance simulator: open-loop vs adaptive execution of a wall, trial by trial, on all cores.
 
 Frames: W world (+z up), T TCP, O brick (top-face centre, +x along the length), S laser.
 ``X_WOdesign`` nominal, ``X_WOtrue`` ground truth, ``X_WOmeasured`` scanned, ``X_WOtarget``
 commanded. Units: metres [m], radians [rad] in the code; the YAML config
-(:class:`ToleranceConfig`, ``planning/tolerance/default.yaml``) states the unit of every field
-(brick tolerances in mm as EN 771-1 writes them, everything else SI, angles in degrees).
+(:class:`~drake_masonry.spec.tolerance.ToleranceConfig`, ``planning/tolerance/default.yaml``)
+states the unit of every field (brick tolerances in mm as EN 771-1 writes them, everything
+else SI, angles in degrees).
 
 One trial (:meth:`Simulator.run_trial`):
 
-1. A **true world** is sampled with ``np.random.default_rng([seed, trial])`` (the same world for
-   every mode, so modes are compared on identical bricks): per brick its true size, its scatter
-   on the pickup platform (x, y, yaw), the true adhesive thickness under it, the grasp slip
-   (x, y, z, yaw of the brick in the gripper) and the placement execution error of the robot.
+1. A **true world** is sampled from the trial's seed (:class:`~drake_masonry.tolerance.world.
+   TrialSeeds`; the same world for every mode, so modes are compared on identical bricks):
+   per brick its true size, its scatter on the pickup platform (x, y, yaw), the true adhesive
+   thickness under it, the grasp slip (x, y, z, yaw of the brick in the gripper) and the
+   placement execution error of the robot.
 2. Each brick is picked and placed by the **execution mode**: ``open-loop`` grasps at the
    nominal pickup pose and releases at ``X_WOdesign``; ``adaptive`` scans the brick, grasps at
    ``X_WOmeasured · X_OT``, releases at the corrected ``X_WOtarget``
-   (:class:`~drake_masonry.adaptation.Corrector`) after a re-check, and scans each finished
-   course top. Sensing is ``model`` (estimate = truth + Gaussian error of the calibrated
-   accuracy; fast) or ``raycast`` (:func:`~drake_masonry.perception.simulate_scan` on the true
-   meshes + the estimators; slow).
+   (:class:`~drake_masonry.tolerance.correction.Corrector`) after a re-check, and scans each
+   finished course top (:class:`~drake_masonry.tolerance.sensors.TrialSensor`).
 3. The **physical outcome** on the true geometry: the held brick's true pose at the release is
-   ``X_WTactual · X_TOtrue`` (``X_TOtrue`` from the true pickup pose, the grasp and the slip).
-   In order: the descent (held brick and open fingers swept vertically from the pre-place
-   height, python-fcl boxes against the true bricks of its course) — a touch is a collision
-   ``lateral overlap`` if the released footprint overlaps a neighbour's, else
-   ``descent contact`` (finger or held brick); then the bed: with the surface ``z_s`` (highest
-   true top under the true footprint, or the platform), the true adhesive ``t_a`` and its
-   minimum squeezed thickness ``t_min``, a commanded bottom below ``z_s + t_min`` is a collision
-   ``driven into the wall`` (depth = ``z_s + t_min − z_bottom``); between ``z_s + t_min`` and
-   ``z_s + t_a`` the adhesive is squeezed and the brick stays where released; above it the brick
-   is released in the air and drops onto the bed (``dropped`` event with the drop height when it
-   exceeds ``drop_tolerance``; bricks stay flat).
+   ``X_WTactual · X_TOtrue`` (``X_TOtrue`` from the true pickup pose, the grasp and the slip);
+   :meth:`~drake_masonry.tolerance.physics.Execution.land` decides the descent contact
+   (exact vertical-box sweep) and the bed (squeezed, dropped onto, or driven into).
 4. A trial stops at the first collision (``stop_at_first_collision``; as a real build would) or
    at a brick rejected by the re-check (a safe stop, not a collision). With
-   ``stop_at_first_collision: false`` a colliding brick is left where it jams (on the squeezed
-   bed, or overlapping) and the build goes on — used to study height errors past the first
-   collision.
+   ``stop_at_first_collision: false`` a colliding brick is left where it jams and the build
+   goes on — used to study height errors past the first collision.
 
 Heights are compared with each mode's *target* (open-loop: ``X_WOdesign``; adaptive: the
-corrected ``X_WOtarget``) and with the design.
+corrected ``X_WOtarget``) and with the design. :meth:`Simulator.run` runs the trials in
+worker processes (one per core by default); every trial draws only from its own seeds, so
+the results do not depend on the number of workers.
 """
 
 from __future__ import annotations
 
-import math
+import multiprocessing
+import os
 import time
-import tracemalloc
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -55,35 +49,22 @@ from drake_masonry.spec.cell import Workcell
 from drake_masonry.spec.errors import InputError
 from drake_masonry.spec.poses import yaw_transform
 from drake_masonry.spec.tolerance import MODES, ToleranceConfig
-from drake_masonry.spec.wall import WallDesign
+from drake_masonry.spec.wall import BrickSpec, WallDesign
 from drake_masonry.state import AsBuiltWall, PlacedBrick
-from drake_masonry.tolerance.correction import Corrector, rect_penetration, rect_xy
+from drake_masonry.tolerance.correction import Corrector
+from drake_masonry.tolerance.geometry import BoxSet, brick_box, protrusion, rect_of
 from drake_masonry.tolerance.physics import (
-    brick_box,
-    descent_boxes,
+    Collision,
+    Execution,
+    Landing,
     full_recheck,
     recheck_descent,
-    sweep_test,
 )
-from drake_masonry.tolerance.world import TrueWorld, flat_pose, sample_world
+from drake_masonry.tolerance.sensors import TrialSensor
+from drake_masonry.tolerance.world import TrialSeeds, TrueWorld, flat_pose, sample_world
 
 
 # --------------------------------------------------------------------------------- results
-@dataclass
-class Collision:
-    """A collision: brick, course, type, depth [m], and what it touched."""
-
-    brick: str
-    course: int
-    type: str
-    depth: float
-    other: str = ""
-
-    def as_dict(self) -> dict:
-        return {"brick": self.brick, "course": self.course, "type": self.type,
-                "depth_m": self.depth, "other": self.other}
-
-
 @dataclass
 class TrialResult:
     """One trial of one mode.
@@ -98,6 +79,8 @@ class TrialResult:
       end_deviation: course → protrusion of the course's last brick beyond the design
         position towards the end plane [m].
       collisions, drops (brick id, drop height [m]), rejected (brick id, reason).
+      timing: wall-clock seconds spent per stage (``sense``, ``correct``, ``recheck``,
+        ``physics``).
     """
 
     mode: str
@@ -117,6 +100,11 @@ class TrialResult:
     def first_failure(self) -> Collision | None:
         return self.collisions[0] if self.collisions else None
 
+    @property
+    def n_attempted(self) -> int:
+        """Bricks whose cycle ran: the placed ones and the one the trial stopped at."""
+        return len(self.placed) + (self.status != "completed")
+
     def message(self) -> str:
         if self.status == "collision":
             c = self.collisions[0]
@@ -127,12 +115,61 @@ class TrialResult:
         return f"completed ({len(self.placed)} bricks)"
 
 
+@dataclass(frozen=True)
+class RecheckResult:
+    """Verdict of the re-check of one corrected cycle.
+
+    Attributes:
+      ok: the cycle may run.
+      reason: why it may not (empty when ``ok``).
+      q_end: ``recheck: full`` only: joint positions [rad] at the end of the checked cycle.
+      prefer: ``recheck: full`` only: the (IK branch, grasp flipped) it was planned with.
+    """
+
+    ok: bool
+    reason: str = ""
+    q_end: np.ndarray | None = None
+    prefer: tuple[str, bool] | None = None
+
+
+@dataclass
+class _Command:
+    """What the robot is told for one brick: release pose, grasp TCP, measured size [m]."""
+
+    X_WOcmd: RigidTransform
+    X_WTgrasp: RigidTransform
+    s_meas: np.ndarray | None = None
+
+
+@dataclass
+class _Build:
+    """One trial's build in progress: true and estimated walls, robot, clocks."""
+
+    res: TrialResult
+    rng: np.random.Generator
+    true: BoxSet
+    est: BoxSet
+    q: np.ndarray
+    prefer: tuple[str, bool] | None = None
+    true_bricks: dict[str, PlacedBrick] = field(default_factory=dict)
+    est_bricks: dict[str, PlacedBrick] = field(default_factory=dict)
+    course_ids: dict[int, list[str]] = field(default_factory=dict)
+    course_mean: dict[int, float] = field(default_factory=dict)
+    timing: dict[str, float] = field(default_factory=lambda: dict.fromkeys(
+        ("sense", "correct", "recheck", "physics"), 0.0))
+
+    @property
+    def adaptive(self) -> bool:
+        return self.res.mode == "adaptive"
+
+
 # ------------------------------------------------------------------------------- simulator
 class Simulator:
     """Monte Carlo of a wall in a cell under a :class:`ToleranceConfig`.
 
     Args:
-      planner: a :class:`~drake_masonry.planner.Planner` for ``recheck: full`` (built on demand).
+      planner: a :class:`~drake_masonry.planner.planner.Planner` for ``recheck: full`` (built
+        on demand; worker processes build their own).
     """
 
     def __init__(self, wall: WallDesign, cell: Workcell, cfg: ToleranceConfig, planner=None):
@@ -140,89 +177,24 @@ class Simulator:
         self.cell = cell
         self.cfg = cfg
         self.bricks = wall.in_build_order()
-        self.index = {b.id: k for k, b in enumerate(self.bricks)}
         self.corrector = Corrector(wall, vertical=cfg.vertical)
+        self.sensor = TrialSensor(cell, cfg)
+        self.execution = Execution(cell, wall.platform_z, cfg.adhesive)
         self.X_OT = cell.tool.X_OT.to_rigid_transform()
-        self.pickup_top = cell.pickup_platform.top_z
-        self.rise = {b.id: b.size[2] + cell.motion.approach_distance for b in self.bricks}
         self._planner = planner
         al = wall.alignment
-        self.n_face = np.asarray(al.face.normal[:2])
-        self.p_face = np.asarray(al.face.point[:2])
-        self.n_end = np.asarray(al.end.normal[:2])
-        self.p_end = np.asarray(al.end.point[:2])
-        self.face0 = {b.id: float(np.max((rect_xy(b.X_WOdesign, b.size) - self.p_face)
-                                         @ self.n_face)) for b in self.bricks}
-        self.end0 = {b.id: float(np.max((rect_xy(b.X_WOdesign, b.size) - self.p_end)
-                                        @ self.n_end)) for b in self.bricks}
+        self.face, self.end = al.face, al.end
+        self.face0 = {b.id: protrusion(rect_of(b.X_WOdesign, b.size), al.face)
+                      for b in self.bricks}
+        self.end0 = {b.id: protrusion(rect_of(b.X_WOdesign, b.size), al.end)
+                     for b in self.bricks}
         self.last_in_course = {b.id: wall.last_in_course(b) for b in self.bricks}
-        self._laser = cell.tool.laser
-        if cfg.laser_noise_sigma is not None:
-            self._laser = self._laser.model_copy(update={"noise_sigma": cfg.laser_noise_sigma})
-        self._pickup_mesh = None
 
-    # ---------------------------------------------------------------- sensing
-    def _measure_brick(self, brick, X_WOtrue, s_true, rng):
-        """(X_WOmeasured, size_measured) of the brick on the pickup platform."""
-        if self.cfg.sensor == "model":
-            m = self.cfg.measurement
-            e = rng.normal(0.0, 1.0, 6)
-            p = X_WOtrue.translation() + [e[0] * m.position_sigma, e[1] * m.position_sigma,
-                                          e[5] * m.top_sigma]
-            R = RotationMatrix.MakeZRotation(e[2] * math.radians(m.yaw_sigma_deg)) \
-                @ X_WOtrue.rotation()
-            size = np.array([s_true[0] + e[3] * m.size_sigma, s_true[1] + e[4] * m.size_sigma,
-                             p[2] - self.pickup_top])
-            return RigidTransform(R, p), size
-        import trimesh
+    def __getstate__(self) -> dict:
+        return {**self.__dict__, "_planner": None}  # a Drake planner stays in its process
 
-        from drake_masonry.sensing.brick_estimate import estimate_brick
-        from drake_masonry.sensing.raster import brick_scan_raster
-        from drake_masonry.sensing.scan_sim import brick_mesh
-
-        if self._pickup_mesh is None:
-            pp = self.cell.pickup_platform
-            self._pickup_mesh = trimesh.creation.box(
-                extents=pp.size, transform=pp.X_WC.to_rigid_transform().GetAsMatrix4())
-        X_nom = self.cell.pickup_pose(brick.size[2])
-        mesh = trimesh.util.concatenate([self._pickup_mesh, brick_mesh(X_WOtrue, s_true)])
-        passes = brick_scan_raster(X_nom, brick.size, self._laser)
-        from drake_masonry.sensing.scan_sim import simulate_scan
-
-        scan = simulate_scan(passes, mesh, self._laser, rng)
-        est = estimate_brick(scan, self.pickup_top, X_nom, brick.size, label=brick.id)
-        return est.X_WO, np.asarray(est.size, float)
-
-    def _measure_course(self, course_ids, true_bricks, est_bricks, rng):
-        """Measured per-brick tops ``(k,)`` [m] and their mean of a finished course."""
-        if self.cfg.sensor == "model":
-            s = self.cfg.measurement.course_top_sigma
-            tops = np.array([true_bricks[i].X_WO.translation()[2] for i in course_ids])
-            tops = tops + rng.normal(0.0, 1.0, len(tops)) * s
-            return tops, float(np.mean(tops))
-        import trimesh
-
-        from drake_masonry.sensing.course_top import estimate_course_top
-        from drake_masonry.sensing.raster import course_top_raster
-        from drake_masonry.sensing.scan_sim import brick_mesh, simulate_scan
-
-        cp = self.cell.construction_platform
-        meshes = [trimesh.creation.box(extents=cp.size,
-                                       transform=cp.X_WC.to_rigid_transform().GetAsMatrix4())]
-        meshes += [brick_mesh(b.X_WO, b.size) for b in true_bricks.values()]
-        fps = [(est_bricks[i].X_WO, est_bricks[i].size) for i in course_ids]
-        passes = course_top_raster(fps, self._laser.working_distance, n_passes=2, margin=0.01)
-        scan = simulate_scan(passes, trimesh.util.concatenate(meshes), self._laser, rng)
-        label = f"course {self.bricks[self.index[course_ids[0]]].course}"
-        # One estimate per footprint: estimate_course_top rejects outliers around the course
-        # median, which discards a whole brick whose top differs from its neighbours' by more
-        # than 4 robust sigmas (≈ 0.2 mm at σ 0.05 mm) — normal for bricks of varying height.
-        per = np.array([estimate_course_top(scan, [fp], label=f"{label} brick {i}").z_top_mean
-                        for i, fp in zip(course_ids, fps)])
-        return per, float(np.mean(per))
-
-    # ---------------------------------------------------------------- the planner
     def planner(self):
+        """The validator used by ``recheck: full`` (built on first use)."""
         if self._planner is None:
             from drake_masonry.planner.planner import Planner
 
@@ -231,207 +203,203 @@ class Simulator:
 
     # ---------------------------------------------------------------- one trial
     def run_trial(self, mode: str, trial: int, world: TrueWorld | None = None) -> TrialResult:
-        """Simulate one build of the wall in ``mode`` for trial number ``trial``."""
+        """Simulate one build of the wall in ``mode`` for trial number ``trial``.
+
+        ``world`` defaults to the one sampled from the trial's seeds (as :meth:`run` does).
+        """
         if mode not in MODES:
             raise InputError(f"unknown mode {mode!r}; choose from {', '.join(MODES)}")
-        cfg = self.cfg
+        seeds = TrialSeeds.of(self.cfg.seed, trial)
         if world is None:
-            world = sample_world(self.wall, cfg, np.random.default_rng([cfg.seed, trial]))
-        rng = np.random.default_rng([cfg.seed, trial, 1 + MODES.index(mode)])
-        res = TrialResult(mode=mode, trial=trial)
-        adaptive = mode == "adaptive"
-        true_bricks: dict[str, PlacedBrick] = {}
-        est_bricks: dict[str, PlacedBrick] = {}
-        course_ids: dict[int, list[str]] = {}
-        course_mean: dict[int, float] = {}
-        q = self.cell.robot.q_home.copy()
-        prefer = None
-        t = {"sense": 0.0, "correct": 0.0, "recheck": 0.0, "physics": 0.0}
-        a_cfg = cfg.adhesive
+            world = sample_world(self.wall, self.cfg, np.random.default_rng(seeds.world))
+        n = len(self.bricks)
+        b = _Build(TrialResult(mode=mode, trial=trial), np.random.default_rng(seeds.modes[mode]),
+                   BoxSet(n), BoxSet(n), self.cell.robot.q_home.copy())
         for k, brick in enumerate(self.bricks):
-            c = brick.course
-            s_true = world.size[k]
-            s_nom = np.asarray(brick.size, float)
-            X_pick_nom = self.cell.pickup_pose(s_nom[2])
-            dx, dy, dpsi = world.pickup[k]
-            X_pick_true = self.cell.pickup_pose(s_true[2]) @ yaw_transform(dpsi, [dx, dy, 0.0])
-            t0 = time.perf_counter()
-            if adaptive:
-                X_WOmeas, s_meas = self._measure_brick(brick, X_pick_true, s_true, rng)
-                t1 = time.perf_counter()
-                corr = self.corrector.correct(brick, s_meas, est_bricks,
-                                              course_mean.get(c - 1))
-                X_WOcmd = corr.X_WOtarget
-                X_WTgrasp = X_WOmeas @ self.X_OT
-                t2 = time.perf_counter()
-                t["sense"] += t1 - t0
-                t["correct"] += t2 - t1
-                reason = self._recheck(brick, X_WOcmd, s_meas, X_WOmeas, est_bricks, q, prefer)
-                t["recheck"] += time.perf_counter() - t2
-                if isinstance(reason, tuple):  # (q_end, prefer) of a full re-check
-                    q, prefer = reason
-                    reason = None
-                if reason is not None:
-                    res.status = "rejected"
-                    res.rejected = (brick.id, reason)
-                    break
-            else:
-                X_WOcmd = brick.X_WOdesign
-                X_WTgrasp = X_pick_nom @ self.X_OT
-            t3 = time.perf_counter()
-            # --- the true brick in the gripper and at the release
-            sx, sy, sz, spsi = world.slip[k]
-            X_TOtrue = X_WTgrasp.inverse() @ X_pick_true @ yaw_transform(spsi, [sx, sy, sz])
-            X_WTcmd = X_WOcmd @ self.X_OT
-            ex, ey, ez, epsi = world.execution[k]
-            X_WTact = RigidTransform(RotationMatrix.MakeZRotation(epsi) @ X_WTcmd.rotation(),
-                                     X_WTcmd.translation() + [ex, ey, ez])
-            X_WOrel = flat_pose(X_WTact @ X_TOtrue)
-            fp = rect_xy(X_WOrel, s_true)
-            collision = self._descent(brick, X_WOrel, s_true, X_WTact, fp, true_bricks)
-            # --- the bed
-            z_bot_cmd = float(X_WOrel.translation()[2]) - s_true[2]
-            below = [b for b in true_bricks.values()
-                     if self.bricks[self.index[b.id]].course < c
-                     and rect_penetration(fp, rect_xy(b.X_WO, b.size)) > 0]
-            z_s = max([self.wall.platform_z] + [float(b.X_WO.translation()[2]) for b in below])
-            t_a = float(world.adhesive[k])
-            t_min = min(a_cfg.min_thickness, t_a)
-            z_bot = z_bot_cmd
-            if collision is None and z_bot_cmd < z_s + t_min - 1e-12:
-                sup = max(below, key=lambda b: b.X_WO.translation()[2]).id if below \
-                    else "platform"
-                collision = Collision(brick.id, c, "driven into the wall",
-                                      z_s + t_min - z_bot_cmd, sup)
-            if z_bot_cmd < z_s + t_min:
-                z_bot = z_s + t_min  # jammed on the squeezed bed (only kept if continuing)
-            elif z_bot_cmd > z_s + t_a:
-                z_bot = z_s + t_a
-                drop = z_bot_cmd - z_bot
-                if drop > a_cfg.drop_tolerance:
-                    res.drops.append((brick.id, drop))
-            t["physics"] += time.perf_counter() - t3
-            if collision is not None:
-                res.collisions.append(collision)
-                if res.status == "completed":
-                    res.status = "collision"
-                if cfg.stop_at_first_collision:
-                    break
-            p = X_WOrel.translation().copy()
-            p[2] = z_bot + s_true[2]
-            X_WOtrue = RigidTransform(X_WOrel.rotation(), p)
-            true_bricks[brick.id] = PlacedBrick(brick.id, X_WOtrue, s_true.copy())
-            res.placed.append(true_bricks[brick.id])
-            res.height_error[brick.id] = float(p[2] - X_WOcmd.translation()[2])
-            res.design_error[brick.id] = float(p[2] - brick.X_WO.xyz[2])
-            P = rect_xy(X_WOtrue, s_true)
-            res.face_deviation[brick.id] = float(np.max((P - self.p_face) @ self.n_face)
-                                                 - self.face0[brick.id])
-            course_ids.setdefault(c, []).append(brick.id)
-            if adaptive:
-                est_bricks[brick.id] = PlacedBrick(brick.id, X_WOcmd, s_meas.copy())
-            if self.last_in_course[brick.id]:
-                res.end_deviation[c] = float(np.max((P - self.p_end) @ self.n_end)
-                                             - self.end0[brick.id])
-                if adaptive:
-                    t4 = time.perf_counter()
-                    tops, mean = self._measure_course(course_ids[c], true_bricks, est_bricks,
-                                                      rng)
-                    for i, z in zip(course_ids[c], tops):
-                        e = est_bricks[i]
-                        pe = e.X_WO.translation().copy()
-                        pe[2] = z
-                        est_bricks[i] = PlacedBrick(i, RigidTransform(e.X_WO.rotation(), pe),
-                                                    e.size)
-                    course_mean[c] = mean
-                    t["sense"] += time.perf_counter() - t4
-        res.timing = t
-        return res
+            if not self._lay(b, k, brick, world):
+                break
+        b.res.timing = b.timing
+        return b.res
 
-    def _descent(self, brick, X_WOrel, s_true, X_WTact, fp, true_bricks) -> Collision | None:
-        """Collision of the held brick / fingers with the true bricks of its course."""
-        c = brick.course
-        same = [b for b in true_bricks.values() if self.bricks[self.index[b.id]].course >= c]
-        if not same:
+    def _lay(self, b: _Build, k: int, brick: BrickSpec, world: TrueWorld) -> bool:
+        """Pick and place brick ``k`` (build order); False once the trial stops."""
+        s_true = world.size[k]
+        dx, dy, dpsi = world.pickup[k]
+        X_pick_true = self.cell.pickup_pose(s_true[2]) @ yaw_transform(dpsi, [dx, dy, 0.0])
+        if b.adaptive:
+            cmd = self._adaptive_command(b, brick, X_pick_true, s_true)
+            if cmd is None:
+                return False
+        else:
+            cmd = _Command(brick.X_WOdesign,
+                           self.cell.pickup_pose(brick.size[2]) @ self.X_OT)
+        t0 = time.perf_counter()
+        X_WTact, X_WOrel = self._release(k, world, X_pick_true, cmd)
+        landing = self.execution.land(brick, X_WOrel, s_true, X_WTact,
+                                      float(world.adhesive[k]), b.true)
+        b.timing["physics"] += time.perf_counter() - t0
+        if landing.drop:
+            b.res.drops.append((brick.id, landing.drop))
+        if landing.collision is not None:
+            b.res.collisions.append(landing.collision)
+            if b.res.status == "completed":
+                b.res.status = "collision"
+            if self.cfg.stop_at_first_collision:
+                return False
+        self._record(b, brick, X_WOrel, s_true, landing, cmd)
+        if self.last_in_course[brick.id]:
+            self._finish_course(b, brick)
+        return True
+
+    def _adaptive_command(self, b: _Build, brick: BrickSpec, X_pick_true: RigidTransform,
+                          s_true: np.ndarray) -> _Command | None:
+        """Scan, correct and re-check one brick; None if the re-check rejects it."""
+        t0 = time.perf_counter()
+        X_WOmeas, s_meas = self.sensor.measure_brick(brick, X_pick_true, s_true, b.rng)
+        t1 = time.perf_counter()
+        corr = self.corrector.correct(brick, s_meas, b.est, b.course_mean.get(brick.course - 1))
+        t2 = time.perf_counter()
+        check = self._recheck(b, brick, corr.X_WOtarget, s_meas, X_WOmeas)
+        b.timing["sense"] += t1 - t0
+        b.timing["correct"] += t2 - t1
+        b.timing["recheck"] += time.perf_counter() - t2
+        if not check.ok:
+            b.res.status = "rejected"
+            b.res.rejected = (brick.id, check.reason)
             return None
-        for b in same:  # released footprint overlapping a neighbour: lateral overlap
-            d = rect_penetration(fp, rect_xy(b.X_WO, b.size))
-            z_lo = float(X_WOrel.translation()[2]) - s_true[2]
-            z_hi = float(X_WOrel.translation()[2])
-            zb = float(b.X_WO.translation()[2])
-            if d > 0 and min(z_hi, zb) - max(z_lo, zb - b.size[2]) > 0:
-                return Collision(brick.id, c, "lateral overlap", d, b.id)
-        moving = descent_boxes(X_WOrel, s_true, self.X_OT, self.cell, self.rise[brick.id],
-                               X_WTrelease=X_WTact)
-        fixed = [brick_box(b.id, b.X_WO, b.size) for b in same]
-        r = sweep_test(moving, fixed, 0.0, want_distance=False)
-        if r.min_distance < 0:
-            what = "finger" if r.pair[0].startswith("finger") else "held brick"
-            return Collision(brick.id, c, f"descent contact ({what})", -r.min_distance,
-                             r.pair[1])
-        return None
+        if check.q_end is not None:
+            b.q, b.prefer = check.q_end, check.prefer
+        return _Command(corr.X_WOtarget, X_WOmeas @ self.X_OT, s_meas)
 
-    def _recheck(self, brick, X_WOcmd, s_meas, X_WOmeas, est_bricks, q, prefer):
+    def _release(self, k: int, world: TrueWorld, X_pick_true: RigidTransform, cmd: _Command,
+                 ) -> tuple[RigidTransform, RigidTransform]:
+        """(X_WTactual, X_WOrelease): the TCP with its execution error and the true brick."""
+        sx, sy, sz, spsi = world.slip[k]
+        X_TOtrue = cmd.X_WTgrasp.inverse() @ X_pick_true @ yaw_transform(spsi, [sx, sy, sz])
+        X_WTcmd = cmd.X_WOcmd @ self.X_OT
+        ex, ey, ez, epsi = world.execution[k]
+        X_WTact = RigidTransform(RotationMatrix.MakeZRotation(epsi) @ X_WTcmd.rotation(),
+                                 X_WTcmd.translation() + [ex, ey, ez])
+        return X_WTact, flat_pose(X_WTact @ X_TOtrue)
+
+    def _record(self, b: _Build, brick: BrickSpec, X_WOrel: RigidTransform,
+                s_true: np.ndarray, landing: Landing, cmd: _Command) -> None:
+        """Add the brick where it came to rest, its errors, and (adaptive) its estimate."""
+        p = X_WOrel.translation().copy()
+        p[2] = landing.z_bottom + s_true[2]
+        placed = PlacedBrick(brick.id, RigidTransform(X_WOrel.rotation(), p), s_true.copy())
+        box = brick_box(brick.id, placed.X_WO, s_true)
+        b.true.add(box, brick.course)
+        b.true_bricks[brick.id] = placed
+        r = b.res
+        r.placed.append(placed)
+        r.height_error[brick.id] = float(p[2] - cmd.X_WOcmd.translation()[2])
+        r.design_error[brick.id] = float(p[2] - brick.X_WO.xyz[2])
+        r.face_deviation[brick.id] = protrusion(box.rect, self.face) - self.face0[brick.id]
+        b.course_ids.setdefault(brick.course, []).append(brick.id)
+        if self.last_in_course[brick.id]:
+            r.end_deviation[brick.course] = protrusion(box.rect, self.end) - self.end0[brick.id]
+        if b.adaptive:
+            b.est_bricks[brick.id] = PlacedBrick(brick.id, cmd.X_WOcmd, cmd.s_meas.copy())
+            b.est.add(brick_box(brick.id, cmd.X_WOcmd, cmd.s_meas), brick.course)
+
+    def _finish_course(self, b: _Build, brick: BrickSpec) -> None:
+        """Adaptive: scan the finished course top; its tops replace the estimated heights."""
+        if not b.adaptive:
+            return
+        t0 = time.perf_counter()
+        c = brick.course
+        ids = b.course_ids[c]
+        tops = self.sensor.measure_course(c, ids, b.true_bricks, b.est_bricks, b.rng)
+        for i, z in zip(ids, tops):
+            e = b.est_bricks[i]
+            p = e.X_WO.translation().copy()
+            p[2] = z
+            b.est_bricks[i] = PlacedBrick(i, RigidTransform(e.X_WO.rotation(), p), e.size)
+            b.est.set_top(b.est.index[i], float(z))
+        b.course_mean[c] = float(np.mean(tops))
+        b.timing["sense"] += time.perf_counter() - t0
+
+    def _recheck(self, b: _Build, brick: BrickSpec, X_WOcmd: RigidTransform,
+                 s_meas: np.ndarray, X_WOmeas: RigidTransform) -> RecheckResult:
+        """The configured re-check of the corrected cycle (``cfg.recheck``)."""
         mode = self.cfg.recheck
         if mode == "none":
-            return None
+            return RecheckResult(True)
         if mode == "descent":
-            r = recheck_descent(X_WOcmd, s_meas, list(est_bricks.values()), self.cell)
-            if not r.ok(self.cell.motion.place_clearance):
-                return (f"place descent clearance {r.min_distance * 1e3:.2f} mm < "
-                        f"{self.cell.motion.place_clearance * 1e3:.2f} mm between "
-                        f"{r.pair[0]} and {r.pair[1]}")
-            return None
-        planner = self.planner()
-        as_built = AsBuiltWall([est_bricks[b.id] for b in self.bricks if b.id in est_bricks])
+            r = recheck_descent(X_WOcmd, s_meas, b.est, self.cell)
+            c = self.cell.motion.place_clearance
+            if r.ok(c):
+                return RecheckResult(True)
+            return RecheckResult(False, f"place descent clearance {r.min_distance * 1e3:.2f} mm "
+                                        f"< {c * 1e3:.2f} mm between {r.pair[0]} and {r.pair[1]}")
+        as_built = AsBuiltWall([b.est_bricks[x.id] for x in self.bricks if x.id in b.est_bricks])
         course_scan = self.wall.course(brick.course) if self.last_in_course[brick.id] else None
-        task = full_recheck(planner, brick, as_built, q, X_WOmeas, X_WOcmd, course_scan, prefer,
-                            size_measured=s_meas)
+        task = full_recheck(self.planner(), brick, as_built, b.q, X_WOmeas, X_WOcmd,
+                            course_scan, b.prefer, size_measured=s_meas)
         if not task.ok:
-            f = task.failure
-            return f"validator: {f.step}: {f.reason}"
-        return (task.motions()[-1].q_end, planner._last_combo)
+            return RecheckResult(False, f"validator: {task.failure.step}: {task.failure.reason}")
+        return RecheckResult(True, q_end=task.motions()[-1].q_end, prefer=task.combo)
 
     # ---------------------------------------------------------------- Monte Carlo
+    def run_modes(self, trial: int, modes: list[str]) -> list[TrialResult]:
+        """Trial ``trial`` in each of ``modes``, on the same true world."""
+        world = sample_world(self.wall, self.cfg, np.random.default_rng(
+            TrialSeeds.of(self.cfg.seed, trial).world))
+        return [self.run_trial(m, trial, world) for m in modes]
+
     def run(self, modes=None, trials: int | None = None, progress: bool = False,
-            ) -> dict[str, list[TrialResult]]:
-        """All trials of every mode (same true world per trial number across modes)."""
+            workers: int | None = None) -> dict[str, list[TrialResult]]:
+        """All trials of every mode (same true world per trial number across modes).
+
+        Args:
+          trials: number of trials (default the config's).
+          progress: show a progress bar.
+          workers: processes (default :func:`default_workers`, one per core; 1 runs here).
+        """
         modes = list(modes or self.cfg.modes)
         n = trials or self.cfg.trials
-        out: dict[str, list[TrialResult]] = {m: [] for m in modes}
-        it = range(n)
-        if progress:
-            from tqdm import tqdm
+        workers = min(default_workers() if workers is None else int(workers), n)
+        if workers <= 1:
+            per_trial = map(self.run_modes, range(n), [modes] * n)
+            return _collect(per_trial, modes, n, progress, self.wall.name)
+        ctx = multiprocessing.get_context(
+            "fork" if "fork" in multiprocessing.get_all_start_methods() else None)
+        with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
+                                 initargs=(self,)) as pool:
+            per_trial = pool.map(_worker_run, range(n), [modes] * n,
+                                 chunksize=max(1, n // (8 * workers)))
+            return _collect(per_trial, modes, n, progress, self.wall.name)
 
-            it = tqdm(it, desc=f"tolerance {self.wall.name}", unit="trial")
-        for i in it:
-            world = sample_world(self.wall, self.cfg, np.random.default_rng([self.cfg.seed, i]))
-            for m in modes:
-                out[m].append(self.run_trial(m, i, world))
-        return out
+
+def default_workers() -> int:
+    """The cores this process may run on (Linux affinity, else the CPU count)."""
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1
 
 
-def benchmark(wall: WallDesign, cell: Workcell, cfg: ToleranceConfig, mode: str,
-              trials: int, memory_trials: int = 3) -> dict:
-    """Trials per second of ``trials`` trials of ``mode`` and the peak traced memory [bytes].
+def _collect(per_trial, modes: list[str], n: int, progress: bool, name: str,
+             ) -> dict[str, list[TrialResult]]:
+    """Results by mode, in trial order, from an iterable of per-trial lists."""
+    if progress:
+        from tqdm import tqdm
 
-    The timing runs untraced (``tracemalloc`` slows allocation-heavy Python ≈ 10×); the
-    peak memory is then traced over ``memory_trials`` further trials (one trial's working set;
-    results are not kept across trials here).
-    """
-    sim = Simulator(wall, cell, cfg)
-    sim.run_trial(mode, 10_000)  # warm-up (imports, caches)
-    t0 = time.perf_counter()
-    parts = {"sense": 0.0, "correct": 0.0, "recheck": 0.0, "physics": 0.0}
-    for i in range(trials):
-        r = sim.run_trial(mode, i)
-        for k in parts:
-            parts[k] += r.timing.get(k, 0.0)
-    dt = time.perf_counter() - t0
-    tracemalloc.start()
-    for i in range(memory_trials):
-        sim.run_trial(mode, trials + i)
-    _, peak = tracemalloc.get_traced_memory()
-    tracemalloc.stop()
-    return {"trials_per_s": trials / dt, "seconds": dt, "peak_bytes": peak,
-            "parts_s": {k: v / trials for k, v in parts.items()}}
+        per_trial = tqdm(per_trial, total=n, desc=f"tolerance {name}", unit="trial")
+    out: dict[str, list[TrialResult]] = {m: [] for m in modes}
+    for results in per_trial:
+        for m, r in zip(modes, results):
+            out[m].append(r)
+    return out
+
+
+_WORKER: Simulator | None = None
+
+
+def _init_worker(sim: Simulator) -> None:
+    global _WORKER
+    _WORKER = sim
+
+
+def _worker_run(trial: int, modes: list[str]) -> list[TrialResult]:
+    return _WORKER.run_modes(trial, modes)

@@ -15,12 +15,41 @@ from drake_masonry.spec.errors import InputError
 from drake_masonry.spec.poses import yaw_transform
 from drake_masonry.spec.tolerance import (
     EN771_R,
+    MODES,
     RANGE_10_SIGMAS,
     PoseError,
     ToleranceConfig,
     en771_tolerance,
 )
 from drake_masonry.spec.wall import WallDesign
+
+
+# ---------------------------------------------------------------------------------- seeds
+@dataclass(frozen=True)
+class TrialSeeds:
+    """The random streams of one trial: its true world and each mode's sensing.
+
+    Attributes:
+      world: seeds :func:`sample_world`.
+      modes: mode → seeds that mode's measurements.
+    """
+
+    world: np.random.SeedSequence
+    modes: dict[str, np.random.SeedSequence]
+
+    @classmethod
+    def of(cls, seed: int, trial: int) -> TrialSeeds:
+        """The streams of trial number ``trial`` of a study seeded with ``seed``.
+
+        The trial's sequence is child ``trial`` of ``np.random.SeedSequence(seed).spawn(n)``
+        (for any ``n > trial``; built directly from its spawn key, so no trial needs the
+        others); its own ``spawn`` gives the world and one stream per mode of
+        :data:`~drake_masonry.spec.tolerance.MODES`. A trial's draws therefore depend on
+        nothing but ``(seed, trial)``: not on the modes run, the number of trials or workers.
+        """
+        child = np.random.SeedSequence(seed, spawn_key=(trial,))
+        world, *modes = child.spawn(1 + len(MODES))
+        return cls(world, dict(zip(MODES, modes)))
 
 
 # ----------------------------------------------------------------------------- true world

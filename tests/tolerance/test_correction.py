@@ -1,4 +1,5 @@
-"""Tests of drake_masonry.adaptation: corrections from measurements and the descent re-check.
+"""Tests of drake_masonry.tolerance.correction and .physics: corrections from measurements,
+the descent re-check and the exact vertical-box tests.
 
 Frames: W world, T TCP, O brick (top-face centre). Units: metres, radians.
 """
@@ -15,31 +16,34 @@ from drake_masonry.spec.cell import shipped_ur10e_cell
 from drake_masonry.spec.poses import yaw_transform
 from drake_masonry.spec.wall import running_bond, shipped_walls
 from drake_masonry.state import PlacedBrick
-from drake_masonry.tolerance.correction import (
-    Corrector,
-    course_links,
-    rect_distance,
-    rect_penetration,
-    rect_xy,
-)
-from drake_masonry.tolerance.physics import descent_boxes, recheck_descent
+from drake_masonry.tolerance.correction import Corrector, course_links
+from drake_masonry.tolerance.geometry import rect_distance, rect_of, rect_penetration
+from drake_masonry.tolerance.physics import descent_boxes, placed_boxes, recheck_descent
 
 
 def _design_estimates(wall, upto=None):
-    return {b.id: PlacedBrick(b.id, b.X_WOdesign, np.asarray(b.size, float))
-            for b in wall.in_build_order() if upto is None or b.order < upto}
+    return placed_boxes([PlacedBrick(b.id, b.X_WOdesign, np.asarray(b.size, float))
+                         for b in wall.in_build_order() if upto is None or b.order < upto],
+                        {b.id: b.course for b in wall.bricks})
+
+
+def _estimates(bricks: dict, wall):
+    return placed_boxes(list(bricks.values()), {b.id: b.course for b in wall.bricks})
 
 
 def test_rect_distance_and_penetration():
-    A = rect_xy(RigidTransform(), [2.0, 1.0, 1.0])
-    B = rect_xy(RigidTransform([2.5, 0.0, 0.0]), [2.0, 1.0, 1.0])
+    A = rect_of(RigidTransform(), [2.0, 1.0, 1.0])
+    B = rect_of(RigidTransform([2.5, 0.0, 0.0]), [2.0, 1.0, 1.0])
     assert rect_distance(A, B) == pytest.approx(0.5)
-    C = rect_xy(RigidTransform([1.9, 0.0, 0.0]), [2.0, 1.0, 1.0])
+    C = rect_of(RigidTransform([1.9, 0.0, 0.0]), [2.0, 1.0, 1.0])
     assert rect_penetration(A, C) == pytest.approx(0.1)
     assert rect_distance(A, C) == pytest.approx(-0.1)
     # corner to corner at 45°: distance is the diagonal gap
-    D = rect_xy(yaw_transform(0.0, [3.0, 2.0, 0.0]), [2.0, 1.0, 1.0])
+    D = rect_of(yaw_transform(0.0, [3.0, 2.0, 0.0]), [2.0, 1.0, 1.0])
     assert rect_distance(A, D) == pytest.approx(math.hypot(1.0, 1.0))
+    # rotated 45° and just touching the corner: no penetration
+    E = rect_of(yaw_transform(math.pi / 4, [1.0 + math.sqrt(0.5), 0.0, 0.0]), [1.0, 1.0, 1.0])
+    assert rect_penetration(A, E) == pytest.approx(0.0, abs=1e-12)
 
 
 @pytest.mark.parametrize("name", ["running_bond_21", "nonstandard_28"])
@@ -69,18 +73,17 @@ def test_lateral_correction_of_oversize_bricks():
     shifts = []
     for b in wall.course(0):
         s = np.array([L + 0.004, w + 0.002, h])  # 4 mm longer, 2 mm wider
-        corr = dut.correct(b, s, est)
+        corr = dut.correct(b, s, _estimates(est, wall))
         est[b.id] = PlacedBrick(b.id, corr.X_WOtarget, s)
         shifts.append(corr.dxy)
         # the long face stays on the face plane (y = 0), the start face after the gap
-        P = rect_xy(corr.X_WOtarget, s)
+        P = rect_of(corr.X_WOtarget, s).corners()
         assert P[:, 1].min() == pytest.approx(0.0, abs=1e-12)
     np.testing.assert_allclose([d[0] for d in shifts], [0.002, 0.006, 0.010], atol=1e-9)
     np.testing.assert_allclose([d[1] for d in shifts], [0.001] * 3, atol=1e-12)
     ids = [b.id for b in wall.course(0)]
     for a, b in zip(ids, ids[1:]):
-        d = rect_distance(rect_xy(est[a].X_WO, est[a].size),
-                              rect_xy(est[b].X_WO, est[b].size))
+        d = rect_distance(rect_of(est[a].X_WO, est[a].size), rect_of(est[b].X_WO, est[b].size))
         assert d == pytest.approx(wall.gap, abs=1e-9)
 
 
@@ -91,12 +94,12 @@ def test_rotated_bricks_keep_the_gap_to_the_estimated_previous_brick():
     est = {}
     for b in wall.in_build_order():
         s = np.asarray(b.size) + rng.uniform(-0.003, 0.003, 3)
-        corr = dut.correct(b, s, est)
+        corr = dut.correct(b, s, _estimates(est, wall))
         est[b.id] = PlacedBrick(b.id, corr.X_WOtarget, s)
         prev = dut.links.previous[b.id]
         if prev is not None:
-            d = rect_distance(rect_xy(est[prev].X_WO, est[prev].size),
-                                  rect_xy(corr.X_WOtarget, s))
+            d = rect_distance(rect_of(est[prev].X_WO, est[prev].size),
+                              rect_of(corr.X_WOtarget, s))
             assert d == pytest.approx(wall.gap, abs=1e-9), b.id
         # yaw is the design's; the height is the highest support + h + adhesive
         assert abs(corr.X_WOtarget.rotation().ToAngleAxis().angle()
@@ -108,15 +111,14 @@ def test_rotated_bricks_keep_the_gap_to_the_estimated_previous_brick():
 def test_vertical_support_vs_course_mean():
     wall = running_bond(2, 3)
     est = _design_estimates(wall, 3)
-    tall = est["c0b1"]
-    p = tall.X_WO.translation().copy()
-    p[2] += 0.002  # the middle brick of course 0 is 2 mm taller
-    est["c0b1"] = PlacedBrick("c0b1", RigidTransform(tall.X_WO.rotation(), p), tall.size)
+    i = est.index["c0b1"]
+    z = est.boxes[i].z_hi + 0.002  # the middle brick of course 0 is 2 mm taller
+    est.set_top(i, z)
     b = wall.brick("c1b0")  # rests on c0b0 and c0b1
-    mean = float(np.mean([e.X_WO.translation()[2] for e in est.values()]))
+    mean = float(np.mean([e.z_hi for e in est.boxes]))
     sup = Corrector(wall, "support").correct(b, b.size, est, mean)
     crs = Corrector(wall, "course").correct(b, b.size, est, mean)
-    assert sup.z_support == pytest.approx(p[2], abs=1e-12)
+    assert sup.z_support == pytest.approx(z, abs=1e-12)
     assert crs.z_support == pytest.approx(mean, abs=1e-12)
     with pytest.raises(ValueError, match="vertical"):
         Corrector(wall, "median")
@@ -151,8 +153,8 @@ def test_recheck_at_the_clearance_boundary(factor):
     # neighbour `factor × clearance` away from the held brick's end face
     shift = wall.gap - factor * c
     X_t = RigidTransform(b.X_WOdesign.translation() - [shift, 0.0, 0.0])
-    r = recheck_descent(X_t, b.size, [PlacedBrick(a.id, a.X_WOdesign,
-                                                      np.asarray(a.size))], cell)
+    r = recheck_descent(X_t, b.size, placed_boxes([PlacedBrick(a.id, a.X_WOdesign,
+                                                                np.asarray(a.size))]), cell)
     if factor <= 1.0:
         assert r.min_distance == pytest.approx(factor * c, abs=1e-7)
         assert r.pair == ("held_brick", a.id)
@@ -166,7 +168,7 @@ def test_recheck_reports_penetration_depth():
     wall = running_bond(1, 2)
     a, b = wall.in_build_order()
     X_t = RigidTransform(b.X_WOdesign.translation() - [wall.gap + 0.002, 0.0, 0.0])
-    r = recheck_descent(X_t, b.size, [PlacedBrick(a.id, a.X_WOdesign,
-                                                      np.asarray(a.size))], cell)
+    r = recheck_descent(X_t, b.size, placed_boxes([PlacedBrick(a.id, a.X_WOdesign,
+                                                                np.asarray(a.size))]), cell)
     assert r.min_distance == pytest.approx(-0.002, abs=1e-6)
     assert not r.ok(0.0)

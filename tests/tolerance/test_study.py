@@ -1,4 +1,4 @@
-"""Tests of drake_masonry.simulation: true worlds, physical outcomes, Monte Carlo, CLI.
+"""Tests of drake_masonry.tolerance.study: true worlds, physical outcomes, Monte Carlo, CLI.
 
 Frames: W world, O brick (top-face centre). Units: metres, radians (mm only in thresholds'
 comments).
@@ -18,7 +18,7 @@ from drake_masonry.spec.tolerance import ToleranceConfig, en771_tolerance, load_
 from drake_masonry.spec.wall import running_bond, shipped_walls
 from drake_masonry.tolerance.study import Simulator
 from drake_masonry.tolerance.summary import summarize
-from drake_masonry.tolerance.world import sample_world
+from drake_masonry.tolerance.world import TrialSeeds, sample_world
 
 CELL = shipped_ur10e_cell()
 WALLS = shipped_walls()
@@ -77,7 +77,7 @@ def test_zero_noise_adaptive_heights_equal_targets(name):
         assert len(r.height_error) == len(wall.bricks)
         assert max(abs(e) for e in r.height_error.values()) < 1e-9
     # the brick sizes did vary, so this is not the trivial nominal case
-    w = sample_world(wall, cfg, np.random.default_rng([11, 0]))
+    w = sample_world(wall, cfg, np.random.default_rng(TrialSeeds.of(11, 0).world))
     assert np.ptp(w.size[:, 2]) > 1e-4
 
 
@@ -170,6 +170,41 @@ def test_same_seed_same_results_and_other_seed_differs():
     c = summarize(wall, Simulator(wall, CELL, _cfg(seed=6)).run(trials=4))
     assert json.dumps(a) == json.dumps(b)
     assert json.dumps(a) != json.dumps(c)
+
+
+def test_trial_seeds_are_spawned_children():
+    """Trial i draws from child i of SeedSequence(seed).spawn(n), whatever n."""
+    for n in (3, 8):
+        children = np.random.SeedSequence(42).spawn(n)
+        for i in (0, 2):
+            world, *modes = children[i].spawn(3)
+            dut = TrialSeeds.of(42, i)
+            assert (np.random.default_rng(dut.world).random(4)
+                    == np.random.default_rng(world).random(4)).all()
+            assert (np.random.default_rng(dut.modes["adaptive"]).random(4)
+                    == np.random.default_rng(modes[1]).random(4)).all()
+    assert TrialSeeds.of(42, 0).world.entropy == 42
+
+
+def _detail(results) -> list:
+    """Everything a trial produced, timing aside."""
+    return [(m, t.trial, t.status, t.message(), [(p.id, p.X_WO.GetAsMatrix4().tolist(),
+                                                 p.size.tolist()) for p in t.placed],
+             t.height_error, t.design_error, t.face_deviation, t.end_deviation,
+             [c.as_dict() for c in t.collisions], t.drops, t.rejected)
+            for m, trials in results.items() for t in trials]
+
+
+def test_results_do_not_depend_on_the_number_of_workers():
+    wall = WALLS["nonstandard_28"]
+    sim = Simulator(wall, CELL, _cfg(seed=9, stop_at_first_collision=False))
+    one = sim.run(trials=6, workers=1)
+    two = sim.run(trials=6, workers=2)
+    assert _detail(one) == _detail(two)
+    assert [t.trial for t in two["adaptive"]] == list(range(6))
+    # trial 4 alone is trial 4 of the study
+    assert _detail({"adaptive": [sim.run_trial("adaptive", 4)]}) == \
+        _detail({"adaptive": [one["adaptive"][4]]})
 
 
 def test_course_mean_vertical_is_caught_by_the_recheck():

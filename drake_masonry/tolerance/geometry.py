@@ -1,0 +1,212 @@
+"""Plan rectangles and vertical boxes: the exact geometry of flat bricks and vertical fingers.
+
+Frames: W world (+z up); plan coordinates are W's (x, y). Units: metres [m].
+
+Every solid of the tolerance study is a *vertical box*: a rectangle in plan times a z interval
+(flat bricks; the tool's vertical fingers; a vertical straight-line sweep of either). For two
+such boxes everything is exact and cheap: they overlap iff their rectangles and their z
+intervals do; the penetration depth (smallest separating translation) is
+``min(plan depth, z overlap)``; the distance of disjoint boxes is
+``hypot(plan distance, z gap)`` (the Minkowski difference of two prisms is a prism).
+
+Plan distances use shapely. Shapely has no penetration depth, so :func:`rect_penetration`
+is the separating-axis theorem over the rectangles' four edge normals, in plain float
+arithmetic: after the candidate filter (:meth:`BoxSet.near`, one vectorised bounds test over
+every placed brick) a placement tests one to four rectangles, where a numpy call per term
+costs more than the arithmetic.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import shapely
+from pydrake.math import RigidTransform
+
+#: Corner signs (along the length, along the width), counter-clockwise seen from above as
+#: :func:`drake_masonry.spec.wall.brick_corners` orders them.
+_CORNER_SIGNS = ((-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0))
+
+
+class Rect:
+    """A rectangle in plan: centre ``(cx, cy)`` [m], unit length axis ``(ux, uy)``, half
+    length ``h1`` and half width ``h2`` [m]."""
+
+    __slots__ = ("cx", "cy", "ux", "uy", "h1", "h2")
+
+    def __init__(self, cx: float, cy: float, ux: float, uy: float, h1: float, h2: float):
+        self.cx, self.cy, self.ux, self.uy, self.h1, self.h2 = cx, cy, ux, uy, h1, h2
+
+    @classmethod
+    def at(cls, x: float, y: float, yaw: float, length: float, width: float) -> Rect:
+        """The rectangle centred at ``(x, y)`` [m] with its length along ``yaw`` [rad]."""
+        return cls(float(x), float(y), math.cos(yaw), math.sin(yaw), 0.5 * float(length),
+                   0.5 * float(width))
+
+    def corners(self) -> np.ndarray:
+        """Corners ``(4, 2)`` [m], counter-clockwise from above."""
+        ax, ay = self.h1 * self.ux, self.h1 * self.uy        # half length along u
+        bx, by = -self.h2 * self.uy, self.h2 * self.ux       # half width along v = u⊥
+        return np.array([[self.cx + s * ax + t * bx, self.cy + s * ay + t * by]
+                         for s, t in _CORNER_SIGNS])
+
+    def support(self, nx: float, ny: float) -> float:
+        """``max p·n`` [m] over the rectangle's points ``p`` for the direction ``n``."""
+        return (self.cx * nx + self.cy * ny + self.h1 * abs(self.ux * nx + self.uy * ny)
+                + self.h2 * abs(self.ux * ny - self.uy * nx))
+
+    def bounds(self) -> tuple[float, float, float, float]:
+        """Axis-aligned bounds ``(x_lo, y_lo, x_hi, y_hi)`` [m]."""
+        ex = self.h1 * abs(self.ux) + self.h2 * abs(self.uy)
+        ey = self.h1 * abs(self.uy) + self.h2 * abs(self.ux)
+        return self.cx - ex, self.cy - ey, self.cx + ex, self.cy + ey
+
+
+def rect_of(X_WO: RigidTransform, size) -> Rect:
+    """The footprint of a flat brick (or a vertical box) with centre frame ``X_WO``.
+
+    Args:
+      X_WO: a pose whose z axis is vertical (its x axis gives the length direction).
+      size: (≥ 2,) float, [length, width, ...] [m].
+    """
+    R = X_WO.rotation().matrix()
+    p = X_WO.translation()
+    return Rect(float(p[0]), float(p[1]), float(R[0, 0]), float(R[1, 0]), 0.5 * float(size[0]),
+                0.5 * float(size[1]))
+
+
+def protrusion(rect: Rect, plane) -> float:
+    """How far [m] ``rect`` reaches beyond a vertical plane (``point``, outward ``normal``;
+    e.g. :class:`~drake_masonry.spec.wall.PlaneSpec`); negative when wholly behind it."""
+    nx, ny = float(plane.normal[0]), float(plane.normal[1])
+    return rect.support(nx, ny) - (float(plane.point[0]) * nx + float(plane.point[1]) * ny)
+
+
+def rect_penetration(a: Rect, b: Rect) -> float:
+    """Penetration depth [m] of two rectangles: the smallest translation that separates them
+    (separating-axis theorem); 0 if they do not overlap (touching included)."""
+    dx, dy = b.cx - a.cx, b.cy - a.cy
+    c = abs(b.ux * a.ux + b.uy * a.uy)      # |u_b · u_a| = |v_b · v_a|
+    s = abs(b.uy * a.ux - b.ux * a.uy)      # |u_b · v_a| = |v_b · u_a|
+    depth = min(a.h1 + b.h1 * c + b.h2 * s - abs(dx * a.ux + dy * a.uy),
+                a.h2 + b.h1 * s + b.h2 * c - abs(dy * a.ux - dx * a.uy),
+                b.h1 + a.h1 * c + a.h2 * s - abs(dx * b.ux + dy * b.uy),
+                b.h2 + a.h1 * s + a.h2 * c - abs(dy * b.ux - dx * b.uy))
+    return depth if depth > 0.0 else 0.0
+
+
+def rect_distance(a: Rect, b: Rect) -> float:
+    """Plan distance [m] between two rectangles (shapely); negative = −penetration depth."""
+    pen = rect_penetration(a, b)
+    if pen > 0:
+        return -pen
+    return float(shapely.distance(shapely.polygons(a.corners()),
+                                  shapely.polygons(b.corners())))
+
+
+# ---------------------------------------------------------------------------- vertical boxes
+class VerticalBox:
+    """A box with vertical sides: plan rectangle ``rect`` × ``[z_lo, z_hi]`` [m]; ``name``.
+
+    ``bounds`` is its axis-aligned box ``(x_lo, y_lo, z_lo, x_hi, y_hi, z_hi)`` [m] in W.
+    """
+
+    __slots__ = ("name", "rect", "z_lo", "z_hi", "bounds")
+
+    def __init__(self, name: str, rect: Rect, z_lo: float, z_hi: float):
+        self.name, self.rect, self.z_lo, self.z_hi = name, rect, float(z_lo), float(z_hi)
+        x0, y0, x1, y1 = rect.bounds()
+        self.bounds = (x0, y0, self.z_lo, x1, y1, self.z_hi)
+
+    def aabb(self) -> tuple[np.ndarray, np.ndarray]:
+        """Axis-aligned bounds ``(3,)``, ``(3,)`` [m] in W."""
+        return np.array(self.bounds[:3]), np.array(self.bounds[3:])
+
+    def within(self, other: VerticalBox, margin: float) -> bool:
+        """Whether the two boxes' bounds come within ``margin`` [m] of each other."""
+        a, b = self.bounds, other.bounds
+        return all(a[k] <= b[k + 3] + margin and b[k] <= a[k + 3] + margin for k in range(3))
+
+    def penetration(self, other: VerticalBox) -> float:
+        """Penetration depth [m] of two vertical boxes (0 if apart or touching)."""
+        z = min(self.z_hi, other.z_hi) - max(self.z_lo, other.z_lo)
+        if z <= 0.0:
+            return 0.0
+        return min(rect_penetration(self.rect, other.rect), z)
+
+    def distance(self, other: VerticalBox) -> float:
+        """Distance [m] of two vertical boxes; −penetration depth if they overlap."""
+        depth = self.penetration(other)
+        if depth > 0.0:
+            return -depth
+        z_gap = max(self.z_lo - other.z_hi, other.z_lo - self.z_hi, 0.0)
+        plan = max(rect_distance(self.rect, other.rect), 0.0)
+        return math.hypot(plan, z_gap)
+
+
+def brick_box(name: str, X_WO: RigidTransform, size) -> VerticalBox:
+    """The box of a flat brick whose top-face centre is at ``X_WO`` (size (3,) [m])."""
+    z_top = float(X_WO.translation()[2])
+    return VerticalBox(name, rect_of(X_WO, size), z_top - float(size[2]), z_top)
+
+
+class BoxSet:
+    """Bricks as vertical boxes in the order they were added (the placed bricks of a trial).
+
+    :meth:`near` is the candidate filter: one vectorised test of every brick's bounds and
+    course against a query, leaving the few bricks a new box can touch.
+
+    Args:
+      capacity: most bricks the set will hold.
+    """
+
+    def __init__(self, capacity: int):
+        self.n = 0
+        self.ids: list[str] = []
+        self.boxes: list[VerticalBox] = []
+        self.index: dict[str, int] = {}
+        # per row: [x_lo, y_lo, z_lo, -course, -x_hi, -y_hi, -z_hi, course]; a row is near a
+        # query q iff row <= q elementwise (see `near`).
+        self._keys = np.empty((capacity, 8))
+
+    def add(self, box: VerticalBox, course: int) -> int:
+        """Append ``box`` of course ``course``; returns its row."""
+        i = self.n
+        self.ids.append(box.name)
+        self.boxes.append(box)
+        self.index[box.name] = i
+        x0, y0, z0, x1, y1, z1 = box.bounds
+        self._keys[i] = (x0, y0, z0, -course, -x1, -y1, -z1, course)
+        self.n += 1
+        return i
+
+    def set_top(self, i: int, z_top: float) -> None:
+        """Move brick ``i`` vertically so its top is at ``z_top`` [m] (height kept)."""
+        b = self.boxes[i]
+        h = b.z_hi - b.z_lo
+        self.boxes[i] = VerticalBox(b.name, b.rect, z_top - h, z_top)
+        self._keys[i, 2], self._keys[i, 6] = z_top - h, -z_top
+
+    def near(self, bounds, margin: float = 0.0, min_course: int | None = None,
+             max_course: int | None = None) -> list[int]:
+        """Rows (ascending) whose bounds come within ``margin`` [m] of ``bounds``.
+
+        Args:
+          bounds: ``(x_lo, y_lo, z_lo, x_hi, y_hi, z_hi)`` [m] in W (z may be ±inf for a
+            plan-only test), e.g. :attr:`VerticalBox.bounds` or :func:`union_bounds`.
+          min_course, max_course: keep only bricks of those courses (inclusive).
+        """
+        x0, y0, z0, x1, y1, z1 = bounds
+        q = np.array([x1 + margin, y1 + margin, z1 + margin,
+                      math.inf if min_course is None else -min_course,
+                      margin - x0, margin - y0, margin - z0,
+                      math.inf if max_course is None else max_course])
+        return np.flatnonzero((self._keys[:self.n] <= q).all(axis=1)).tolist()
+
+
+def union_bounds(boxes: list[VerticalBox]) -> tuple[float, ...]:
+    """The bounds ``(x_lo, y_lo, z_lo, x_hi, y_hi, z_hi)`` [m] enclosing every box."""
+    bs = [b.bounds for b in boxes]
+    return tuple(min(b[k] for b in bs) for k in range(3)) + \
+        tuple(max(b[k] for b in bs) for k in range(3, 6))

@@ -1,0 +1,154 @@
+"""Tests of drake_masonry.tolerance.geometry and spec.wall.slide_to_gap: the exact vertical-box
+tests against independent references (shapely Minkowski differences, python-fcl, bisection).
+
+Frames: W world (+z up). Units: metres, radians.
+"""
+
+from __future__ import annotations
+
+import math
+
+import fcl
+import numpy as np
+import pytest
+import shapely
+from pydrake.math import RigidTransform, RotationMatrix
+from shapely.geometry import MultiPoint, Point
+
+import drake_masonry.tolerance.geometry as mut
+from drake_masonry.spec.poses import yaw_transform
+from drake_masonry.spec.wall import brick_corners, slide_to_gap
+
+
+def _random_rect(rng, spread=0.1):
+    return mut.Rect.at(rng.uniform(-spread, spread), rng.uniform(-spread, spread),
+                       rng.uniform(-math.pi, math.pi), rng.uniform(0.02, 0.2),
+                       rng.uniform(0.02, 0.2))
+
+
+def _minkowski_depth(a: mut.Rect, b: mut.Rect) -> float:
+    """Penetration depth from the Minkowski difference: origin to its boundary (shapely)."""
+    D = MultiPoint((a.corners()[:, None, :] - b.corners()[None, :, :]).reshape(-1, 2)
+                   ).convex_hull
+    return D.exterior.distance(Point(0, 0)) if D.contains(Point(0, 0)) else 0.0
+
+
+def test_rect_corners_follow_brick_corners():
+    X = yaw_transform(0.3, [0.2, -0.1, 0.5])
+    size = [0.194, 0.092, 0.057]
+    np.testing.assert_allclose(mut.rect_of(X, size).corners(),
+                               brick_corners(X, size, "top")[:, :2], atol=1e-15)
+
+
+def test_rect_penetration_equals_minkowski_difference_depth():
+    rng = np.random.default_rng(0)
+    n_overlap = 0
+    for _ in range(300):
+        a, b = _random_rect(rng), _random_rect(rng)
+        ref = _minkowski_depth(a, b)
+        assert mut.rect_penetration(a, b) == pytest.approx(ref, abs=1e-12)
+        n_overlap += ref > 0
+    assert 50 < n_overlap < 250  # both cases were exercised
+
+
+def _fcl_box(box: mut.VerticalBox) -> fcl.CollisionObject:
+    r = box.rect
+    R = RotationMatrix.MakeZRotation(math.atan2(r.uy, r.ux)).matrix()
+    size = [2 * r.h1, 2 * r.h2, box.z_hi - box.z_lo]
+    p = [r.cx, r.cy, 0.5 * (box.z_lo + box.z_hi)]
+    return fcl.CollisionObject(fcl.Box(*size), fcl.Transform(R, np.asarray(p)))
+
+
+def test_vertical_boxes_agree_with_fcl():
+    """Contact yes/no and distances of separated boxes as python-fcl finds them.
+
+    (FCL's box-box contact depth is the deepest contact point's, which exceeds the
+    smallest separating translation when boxes are deeply nested; the depth is checked
+    against the Minkowski difference above.)
+    """
+    rng = np.random.default_rng(1)
+    n_hit = 0
+    for _ in range(300):
+        z = np.sort(rng.uniform(-0.1, 0.1, 4).reshape(2, 2), axis=1)
+        a = mut.VerticalBox("a", _random_rect(rng), *z[0])
+        b = mut.VerticalBox("b", _random_rect(rng), *z[1])
+        d = a.distance(b)
+        if abs(d) < 1e-9:
+            continue  # touching: either verdict is right
+        hit = fcl.collide(_fcl_box(a), _fcl_box(b), fcl.CollisionRequest(), fcl.CollisionResult())
+        assert bool(hit) == (d < 0)
+        n_hit += bool(hit)
+        if d > 0:
+            ref = fcl.distance(_fcl_box(a), _fcl_box(b), fcl.DistanceRequest(),
+                               fcl.DistanceResult())
+            assert d == pytest.approx(ref, abs=1e-6)
+            assert a.penetration(b) == 0.0
+        else:
+            assert -d == pytest.approx(min(mut.rect_penetration(a.rect, b.rect),
+                                           min(a.z_hi, b.z_hi) - max(a.z_lo, b.z_lo)), abs=1e-15)
+    assert 30 < n_hit < 270
+
+
+def test_box_set_near_equals_brute_force():
+    rng = np.random.default_rng(2)
+    dut = mut.BoxSet(40)
+    boxes = []
+    for i in range(40):
+        z0 = rng.uniform(0, 0.3)
+        boxes.append(mut.VerticalBox(f"b{i}", _random_rect(rng, 0.5), z0, z0 + 0.057))
+        dut.add(boxes[-1], course=i % 5)
+    q = mut.VerticalBox("q", _random_rect(rng, 0.3), 0.1, 0.2)
+    for margin, lo_c, hi_c in ((0.0, None, None), (0.05, 2, None), (0.01, None, 3)):
+        expect = [i for i, b in enumerate(boxes) if q.within(b, margin)
+                  and (lo_c is None or i % 5 >= lo_c) and (hi_c is None or i % 5 <= hi_c)]
+        assert dut.near(q.bounds, margin, lo_c, hi_c) == expect
+        assert expect  # not the trivial empty answer
+    dut.set_top(3, 1.0)
+    assert dut.boxes[3].z_hi == 1.0
+    assert dut.boxes[3].z_hi - dut.boxes[3].z_lo == pytest.approx(0.057, abs=1e-12)
+    assert 3 not in dut.near(q.bounds, 0.5)
+
+
+def _slide_by_bisection(P, Q, u, gap):
+    """Reference: smallest t ≥ 0 at which P + t·u is ≥ gap from Q (from an overlap)."""
+    q = shapely.polygons(Q)
+
+    def dist(t):
+        return shapely.distance(shapely.polygons(P + t * u), q)
+    lo, hi = 0.0, 1.0
+    while dist(hi) < gap:
+        hi *= 2
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if dist(mid) < gap else (lo, mid)
+    return hi
+
+
+@pytest.mark.parametrize("yaw_u", [0.0, 0.4])
+def test_slide_to_gap_equals_bisection(yaw_u):
+    rng = np.random.default_rng(3)
+    u = np.array([math.cos(yaw_u), math.sin(yaw_u)])
+    for _ in range(40):
+        Q = _random_rect(rng, 0.02).corners()
+        P = _random_rect(rng, 0.02).corners()  # starts overlapping Q
+        t = slide_to_gap(P, Q, u, 0.003)
+        assert t == pytest.approx(_slide_by_bisection(P, Q, u, 0.003), abs=1e-9)
+        d = shapely.distance(shapely.polygons(P + t * u), shapely.polygons(Q))
+        assert d == pytest.approx(0.003, abs=1e-12)
+
+
+def test_slide_to_gap_rejects_a_line_that_never_comes_near():
+    Q = mut.Rect.at(0.0, 0.0, 0.0, 0.2, 0.1).corners()
+    P = mut.Rect.at(0.0, 1.0, 0.0, 0.2, 0.1).corners()
+    with pytest.raises(ValueError, match="never comes within gap"):
+        slide_to_gap(P, Q, np.array([1.0, 0.0]), 0.003)
+
+
+def test_brick_box_and_protrusion():
+    X = RigidTransform(RotationMatrix.MakeZRotation(math.pi / 2), [1.0, 2.0, 0.5])
+    box = mut.brick_box("b", X, [0.2, 0.1, 0.05])
+    assert box.bounds == pytest.approx((0.95, 1.9, 0.45, 1.05, 2.1, 0.5), abs=1e-12)
+
+    class Plane:  # x = 1.02, outward +x
+        point, normal = [1.02, 0.0, 0.0], [1.0, 0.0, 0.0]
+    assert mut.protrusion(box.rect, Plane) == pytest.approx(0.03, abs=1e-12)
