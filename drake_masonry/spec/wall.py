@@ -330,8 +330,10 @@ def slide_to_gap(P: np.ndarray, Q: np.ndarray, u: np.ndarray, gap: float) -> flo
     B = np.array([[u[0], -u[1]], [u[1], u[0]]])          # x @ B = (x·u, x·u⊥): the line is b = 0
     p, q = np.asarray(P, float) @ B, np.asarray(Q, float) @ B
     V = (q[:, None, :] - p[None, :, :]).reshape(-1, 2)    # vertex differences (a, b)
-    E = np.concatenate([np.repeat(np.roll(q, -1, 0) - q, len(p), 0),   # edge of Q − vertex of P
-                        np.tile(p - np.roll(p, -1, 0), (len(q), 1))])   # vertex of Q − edge of P
+    dq = np.concatenate([q[1:], q[:1]]) - q               # edges (vertex i to i + 1)
+    dp = np.concatenate([p[1:], p[:1]]) - p
+    E = np.concatenate([np.repeat(dq, len(p), 0),         # edge of Q − vertex of P
+                        np.tile(-dp, (len(q), 1))])       # vertex of Q − edge of P
     with np.errstate(divide="ignore", invalid="ignore"):  # edges along u cross nowhere
         N = np.column_stack([-E[:, 1], E[:, 0]]) / np.hypot(E[:, 0], E[:, 1])[:, None]
         start = np.concatenate([V, V])[None] + np.array([gap, -gap])[:, None, None] * N[None]

@@ -29,11 +29,12 @@ The correction of one brick (``X_WOtarget = X_WOdesign · ΔX_z · ΔX_xy``):
   builds them. The last brick of a course is not stretched to the end plane (one cannot keep
   both the gaps and both planes); the resulting end-plane deviation is reported by the
   simulator.
-* **Re-check** before execution (:func:`recheck_descent`): the corrected place descent (a
-  vertical ``LinearMove`` of the held brick and the open fingers from the pre-place height to
-  the release) is swept against the *estimated* as-built wall with FCL boxes and must keep the
-  cell's ``place_clearance``. :func:`full_recheck` runs the validator's whole cycle instead
-  (``Planner.plan_brick``, ≈ 0.7 s per brick).
+* **Re-check** before execution (:meth:`~drake_masonry.tolerance.physics.ToolSweep.recheck`):
+  the corrected place descent (a vertical ``LinearMove`` of the held brick and the open
+  fingers from the pre-place height to the release) is swept against the *estimated*
+  as-built wall (exact vertical-box distances) and must keep the cell's ``place_clearance``.
+  :func:`~drake_masonry.tolerance.physics.full_recheck` runs the validator's whole cycle
+  instead (``Planner.plan_brick``, ≈ 0.7 s per brick).
 """
 
 from __future__ import annotations

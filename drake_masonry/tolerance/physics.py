@@ -56,44 +56,56 @@ def placed_boxes(bricks: list[PlacedBrick], courses: dict[str, int] | None = Non
     return out
 
 
-def descent_boxes(X_WOrelease: RigidTransform, size, X_OT: RigidTransform, cell: Workcell,
-                  rise: float, X_WTrelease: RigidTransform | None = None,
-                  bottom_trim: float = 0.0) -> list[VerticalBox]:
-    """Swept volumes of a vertical place descent: held brick and the two open fingers.
+class ToolSweep:
+    """The swept boxes of a vertical place descent with one cell's tool, and its re-check.
 
-    The boxes are extended upwards by ``rise`` [m] (the descent length: from the pre-place
-    pose down to the release), which is exact for a vertical straight-line motion of boxes
-    with vertical sides (flat bricks, the tool's vertical fingers).
+    The held brick and the two open fingers are extended upwards by the descent length
+    (from the pre-place pose down to the release), which is exact for a vertical
+    straight-line motion of boxes with vertical sides (flat bricks, vertical fingers).
 
     Args:
-      X_WOrelease: pose of the held brick's top-face centre at the release (flat).
-      size: (3,) float, held brick [m].
-      X_OT: TCP in the brick frame at grasp (the finger boxes are placed at
-        ``X_WTrelease = X_WOrelease · X_OT`` unless ``X_WTrelease`` is given).
-      rise: descent length [m].
-      bottom_trim: raise the held brick's swept bottom by this much [m] (its contact with the
-        bed it lands on is the vertical model's business, not the sweep's).
-
-    Raises:
-      ValueError: the TCP's z axis is not vertical (the fingers would not be vertical boxes).
+      cell: the work cell (gripper geometry, ``X_OT``, approach distance, place clearance).
     """
-    s = np.asarray(size, float)
-    X_WT = X_WOrelease @ X_OT if X_WTrelease is None else X_WTrelease
-    held = brick_box("held_brick", X_WOrelease, s)
-    out = [VerticalBox(held.name, held.rect, held.z_lo + bottom_trim, held.z_hi + rise)]
-    R = X_WT.rotation().matrix()
-    if abs(abs(R[2, 2]) - 1.0) > 1e-9:
-        raise ValueError("descent_boxes: the TCP z axis must be vertical at the release "
-                         "(tool.X_OT tilts the fingers)")
-    g = cell.tool.gripper
-    fx, fy, fz = (float(x) for x in g.finger_size)
-    ux, uy = float(R[0, 0]), float(R[1, 0])  # the finger's length axis (T x) in plan
-    for side, p_WF in zip(("finger_left", "finger_right"),
-                          (X_WT @ np.column_stack(g.finger_centres_T())).T):
-        z_c = float(p_WF[2])
-        out.append(VerticalBox(side, Rect(float(p_WF[0]), float(p_WF[1]), ux, uy, fx / 2,
-                                          fy / 2), z_c - fz / 2, z_c + fz / 2 + rise))
-    return out
+
+    def __init__(self, cell: Workcell):
+        self.X_OT = cell.tool.X_OT.to_rigid_transform()
+        g = cell.tool.gripper
+        self.p_TF = np.column_stack(g.finger_centres_T())     # (3, 2) finger centres in T
+        self.finger_size = tuple(float(x) for x in g.finger_size)
+        self.approach = float(cell.motion.approach_distance)
+        self.clearance = float(cell.motion.place_clearance)
+
+    def boxes(self, held: VerticalBox, X_WT: RigidTransform, rise: float) -> list[VerticalBox]:
+        """Held brick (``held``: its box at the release) and fingers (TCP ``X_WT`` at the
+        release) swept up by ``rise`` [m].
+
+        Raises:
+          ValueError: the TCP's z axis is not vertical (the fingers would not be vertical
+            boxes).
+        """
+        R = X_WT.rotation().matrix()
+        if abs(abs(R[2, 2]) - 1.0) > 1e-9:
+            raise ValueError("ToolSweep: the TCP z axis must be vertical at the release "
+                             "(tool.X_OT tilts the fingers)")
+        fx, fy, fz = self.finger_size
+        ux, uy = float(R[0, 0]), float(R[1, 0])  # the finger's length axis (T x) in plan
+        out = [VerticalBox("held_brick", held.rect, held.z_lo, held.z_hi + rise)]
+        for side, p_WF in zip(("finger_left", "finger_right"), (X_WT @ self.p_TF).T):
+            z_c = float(p_WF[2])
+            out.append(VerticalBox(side, Rect(float(p_WF[0]), float(p_WF[1]), ux, uy, fx / 2,
+                                              fy / 2), z_c - fz / 2, z_c + fz / 2 + rise))
+        return out
+
+    def recheck(self, X_WOtarget: RigidTransform, size, estimated: BoxSet) -> SweepResult:
+        """Re-check a corrected place descent against the *estimated* as-built wall.
+
+        The descent is the validator's ``place`` LinearMove: from ``size[2] +
+        approach_distance`` above the release straight down, with the measured ``size``
+        (3,) [m]. Its ``ok`` must be called with the cell's ``place_clearance``.
+        """
+        held = brick_box("held_brick", X_WOtarget, size)
+        moving = self.boxes(held, X_WOtarget @ self.X_OT, float(size[2]) + self.approach)
+        return sweep_test(moving, estimated, self.clearance)
 
 
 @dataclass
@@ -148,21 +160,6 @@ def deepest_contact(moving: list[VerticalBox], fixed: BoxSet, rows: list[int]) -
     return best
 
 
-def recheck_descent(X_WOtarget: RigidTransform, size, estimated: BoxSet, cell: Workcell,
-                    approach: float | None = None) -> SweepResult:
-    """Re-check a corrected place descent against the *estimated* as-built wall.
-
-    The descent is the validator's ``place`` LinearMove: from ``size[2] + approach_distance``
-    above the release straight down. The result's ``ok`` must be called with
-    ``cell.motion.place_clearance``.
-    """
-    m = cell.motion
-    rise = float(size[2]) + (m.approach_distance if approach is None else approach)
-    X_OT = cell.tool.X_OT.to_rigid_transform()
-    return sweep_test(descent_boxes(X_WOtarget, size, X_OT, cell, rise), estimated,
-                      m.place_clearance)
-
-
 def full_recheck(planner, brick: BrickSpec, as_built: AsBuiltWall, q_start: np.ndarray,
                  X_WOpickup: RigidTransform, X_WOtarget: RigidTransform,
                  course_scan: list | None = None, prefer=None, size_measured=None):
@@ -183,6 +180,7 @@ class Landing:
 
     Attributes:
       collision: the first collision of the release, or None.
+      rect: its footprint (where it was released; bricks land flat, straight down).
       z_bottom: the brick's resting bottom [m] (jammed on the squeezed bed after a collision
         that drove it in).
       drop: height [m] it fell onto the bed when released above it by more than the drop
@@ -190,6 +188,7 @@ class Landing:
     """
 
     collision: Collision | None
+    rect: Rect
     z_bottom: float
     drop: float = 0.0
 
@@ -204,8 +203,7 @@ class Execution:
     """
 
     def __init__(self, cell: Workcell, platform_z: float, adhesive: AdhesiveModel):
-        self.cell = cell
-        self.X_OT = cell.tool.X_OT.to_rigid_transform()
+        self.sweep = ToolSweep(cell)
         self.platform_z = float(platform_z)
         self.adhesive = adhesive
 
@@ -219,7 +217,7 @@ class Execution:
           true: the true bricks placed so far.
         """
         box = brick_box(brick.id, X_WOrel, s_true)
-        collision = self._descent(brick, box, X_WOrel, s_true, X_WTact, true)
+        collision = self._descent(brick, box, X_WTact, true)
         z_s, support = self._support(box, brick.course, true)
         t_min = min(self.adhesive.min_thickness, t_adhesive)
         z_cmd = box.z_lo
@@ -227,12 +225,12 @@ class Execution:
             collision = Collision(brick.id, brick.course, "driven into the wall",
                                   z_s + t_min - z_cmd, support)
         if z_cmd < z_s + t_min:
-            return Landing(collision, z_s + t_min)  # jammed on the squeezed bed
+            return Landing(collision, box.rect, z_s + t_min)  # jammed on the squeezed bed
         if z_cmd > z_s + t_adhesive:
             drop = z_cmd - (z_s + t_adhesive)
-            return Landing(collision, z_s + t_adhesive,
+            return Landing(collision, box.rect, z_s + t_adhesive,
                            drop if drop > self.adhesive.drop_tolerance else 0.0)
-        return Landing(collision, z_cmd)
+        return Landing(collision, box.rect, z_cmd)
 
     def _support(self, box: VerticalBox, course: int, true: BoxSet) -> tuple[float, str]:
         """Highest true top [m] under the footprint (or the platform) and whose it is."""
@@ -246,9 +244,8 @@ class Execution:
             return self.platform_z, "platform"
         return max(self.platform_z, best.z_hi), best.name
 
-    def _descent(self, brick: BrickSpec, box: VerticalBox, X_WOrel: RigidTransform,
-                 s_true: np.ndarray, X_WTact: RigidTransform, true: BoxSet,
-                 ) -> Collision | None:
+    def _descent(self, brick: BrickSpec, box: VerticalBox, X_WTact: RigidTransform,
+                 true: BoxSet) -> Collision | None:
         """Collision of the held brick / fingers with the true bricks of its course and above.
 
         One candidate filter for the whole descent (the swept boxes enclose the released
@@ -256,9 +253,7 @@ class Execution:
         then the swept boxes (``descent contact``).
         """
         c = brick.course
-        rise = float(brick.size[2]) + self.cell.motion.approach_distance
-        moving = descent_boxes(X_WOrel, s_true, self.X_OT, self.cell, rise,
-                               X_WTrelease=X_WTact)
+        moving = self.sweep.boxes(box, X_WTact, float(brick.size[2]) + self.sweep.approach)
         rows = true.near(union_bounds(moving), min_course=c)
         for i in rows:
             b = true.boxes[i]

@@ -52,13 +52,18 @@ from drake_masonry.spec.tolerance import MODES, ToleranceConfig
 from drake_masonry.spec.wall import BrickSpec, WallDesign
 from drake_masonry.state import AsBuiltWall, PlacedBrick
 from drake_masonry.tolerance.correction import Corrector
-from drake_masonry.tolerance.geometry import BoxSet, brick_box, protrusion, rect_of
+from drake_masonry.tolerance.geometry import (
+    BoxSet,
+    VerticalBox,
+    brick_box,
+    protrusion,
+    rect_of,
+)
 from drake_masonry.tolerance.physics import (
     Collision,
     Execution,
     Landing,
     full_recheck,
-    recheck_descent,
 )
 from drake_masonry.tolerance.sensors import TrialSensor
 from drake_masonry.tolerance.world import TrialSeeds, TrueWorld, flat_pose, sample_world
@@ -79,7 +84,7 @@ class TrialResult:
       end_deviation: course → protrusion of the course's last brick beyond the design
         position towards the end plane [m].
       collisions, drops (brick id, drop height [m]), rejected (brick id, reason).
-      timing: wall-clock seconds spent per stage (``sense``, ``correct``, ``recheck``,
+      timing: CPU seconds spent per stage (``sense``, ``correct``, ``recheck``,
         ``physics``).
     """
 
@@ -233,11 +238,11 @@ class Simulator:
         else:
             cmd = _Command(brick.X_WOdesign,
                            self.cell.pickup_pose(brick.size[2]) @ self.X_OT)
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         X_WTact, X_WOrel = self._release(k, world, X_pick_true, cmd)
         landing = self.execution.land(brick, X_WOrel, s_true, X_WTact,
                                       float(world.adhesive[k]), b.true)
-        b.timing["physics"] += time.perf_counter() - t0
+        b.timing["physics"] += time.process_time() - t0
         if landing.drop:
             b.res.drops.append((brick.id, landing.drop))
         if landing.collision is not None:
@@ -254,15 +259,15 @@ class Simulator:
     def _adaptive_command(self, b: _Build, brick: BrickSpec, X_pick_true: RigidTransform,
                           s_true: np.ndarray) -> _Command | None:
         """Scan, correct and re-check one brick; None if the re-check rejects it."""
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         X_WOmeas, s_meas = self.sensor.measure_brick(brick, X_pick_true, s_true, b.rng)
-        t1 = time.perf_counter()
+        t1 = time.process_time()
         corr = self.corrector.correct(brick, s_meas, b.est, b.course_mean.get(brick.course - 1))
-        t2 = time.perf_counter()
+        t2 = time.process_time()
         check = self._recheck(b, brick, corr.X_WOtarget, s_meas, X_WOmeas)
         b.timing["sense"] += t1 - t0
         b.timing["correct"] += t2 - t1
-        b.timing["recheck"] += time.perf_counter() - t2
+        b.timing["recheck"] += time.process_time() - t2
         if not check.ok:
             b.res.status = "rejected"
             b.res.rejected = (brick.id, check.reason)
@@ -288,7 +293,7 @@ class Simulator:
         p = X_WOrel.translation().copy()
         p[2] = landing.z_bottom + s_true[2]
         placed = PlacedBrick(brick.id, RigidTransform(X_WOrel.rotation(), p), s_true.copy())
-        box = brick_box(brick.id, placed.X_WO, s_true)
+        box = VerticalBox(brick.id, landing.rect, landing.z_bottom, p[2])
         b.true.add(box, brick.course)
         b.true_bricks[brick.id] = placed
         r = b.res
@@ -307,7 +312,7 @@ class Simulator:
         """Adaptive: scan the finished course top; its tops replace the estimated heights."""
         if not b.adaptive:
             return
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         c = brick.course
         ids = b.course_ids[c]
         tops = self.sensor.measure_course(c, ids, b.true_bricks, b.est_bricks, b.rng)
@@ -318,7 +323,7 @@ class Simulator:
             b.est_bricks[i] = PlacedBrick(i, RigidTransform(e.X_WO.rotation(), p), e.size)
             b.est.set_top(b.est.index[i], float(z))
         b.course_mean[c] = float(np.mean(tops))
-        b.timing["sense"] += time.perf_counter() - t0
+        b.timing["sense"] += time.process_time() - t0
 
     def _recheck(self, b: _Build, brick: BrickSpec, X_WOcmd: RigidTransform,
                  s_meas: np.ndarray, X_WOmeas: RigidTransform) -> RecheckResult:
@@ -327,8 +332,8 @@ class Simulator:
         if mode == "none":
             return RecheckResult(True)
         if mode == "descent":
-            r = recheck_descent(X_WOcmd, s_meas, b.est, self.cell)
-            c = self.cell.motion.place_clearance
+            r = self.execution.sweep.recheck(X_WOcmd, s_meas, b.est)
+            c = self.execution.sweep.clearance
             if r.ok(c):
                 return RecheckResult(True)
             return RecheckResult(False, f"place descent clearance {r.min_distance * 1e3:.2f} mm "

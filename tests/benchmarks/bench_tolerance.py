@@ -1,40 +1,78 @@
-"""Benchmark of the tolerance Monte Carlo on nonstandard_28 (single process).
+"""Benchmark of the tolerance Monte Carlo on nonstandard_28.
 
-Frames: W world, O brick. Units in code: m, s; printed figures in trials/s, ms, MiB. Prints
-figures only (no timed assertions). Run:
+Frames: W world, O brick. Units in code: m, s; printed figures in trials/s, bricks/s, ms,
+KiB. Prints figures only (no timed assertions). Run:
 ``pytest tests/benchmarks/bench_tolerance.py -m benchmark -s``.
+
+Per-core rates are trials (bricks) per CPU second of this process (``time.process_time``),
+serial; bricks/s counts every brick whose cycle ran (open-loop trials stop at the first
+collision); the stage parts are CPU ms per trial. The parallel line runs
+:meth:`Simulator.run` with one worker per core and prints its wall-clock time and the
+workers' CPU seconds (equal to the serial CPU when the parallel run costs nothing extra; the
+wall-clock time shows how many cores were free on a shared machine).
 """
 
 from __future__ import annotations
 
-import resource
+import os
+import time
+import tracemalloc
 
 import pytest
 
 from drake_masonry.cli.inputs import load_inputs
 from drake_masonry.spec.tolerance import load_config
-from drake_masonry.tolerance.study import benchmark
+from drake_masonry.tolerance.study import Simulator, default_workers
+
+TARGET = 100.0  # adaptive trials/s per core (model sensor)
+
+
+def _serial(sim: Simulator, mode: str, trials: int) -> dict:
+    """CPU-time rates and per-stage wall-clock parts of ``trials`` serial trials."""
+    sim.run_trial(mode, 10_000)  # warm-up (imports, caches)
+    parts = dict.fromkeys(("sense", "correct", "recheck", "physics"), 0.0)
+    bricks = 0
+    t0 = time.process_time()
+    for i in range(trials):
+        r = sim.run_trial(mode, i)
+        bricks += r.n_attempted
+        for k in parts:
+            parts[k] += r.timing[k]
+    cpu = time.process_time() - t0
+    tracemalloc.start()
+    for i in range(3):
+        sim.run_trial(mode, trials + i)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    return {"trials_per_s": trials / cpu, "bricks_per_s": bricks / cpu, "peak": peak,
+            "ms": {k: v / trials * 1e3 for k, v in parts.items()}}
 
 
 @pytest.mark.benchmark
 def test_bench_tolerance_trials_per_second():
     wall, cell = load_inputs("planning/walls/nonstandard_28.yaml")
     base = load_config()
-    print(f"\n{wall.name}: {len(wall.bricks)} bricks; target >= 5 adaptive trials/s")
-    print("mode        sensor    recheck   trials/s  ms/trial  sense  correct  recheck  "
-          "physics  other [ms/trial]  peak traced [KiB]")
-    cases = [("open-loop", "model", "descent", 100), ("adaptive", "model", "descent", 100),
-             ("adaptive", "model", "none", 100), ("adaptive", "raycast", "descent", 10)]
+    print(f"\n{wall.name}: {len(wall.bricks)} bricks; target >= {TARGET:.0f} adaptive "
+          "trials/s per core (model sensor)")
+    print("mode        sensor    recheck  trials/s/core  bricks/s/core   sense  correct  "
+          "recheck  physics [CPU ms/trial]  peak traced [KiB]")
+    cases = [("open-loop", "model", "descent", 400), ("adaptive", "model", "descent", 300),
+             ("adaptive", "model", "none", 300), ("adaptive", "raycast", "descent", 5)]
     for mode, sensor, recheck, n in cases:
         cfg = base.model_copy(update={"sensor": sensor, "recheck": recheck})
-        r = benchmark(wall, cell, cfg, mode, n)
-        ms = 1e3 / r["trials_per_s"]
-        p = {k: v * 1e3 for k, v in r["parts_s"].items()}
-        other = ms - sum(p.values())
-        print(f"{mode:11s} {sensor:9s} {recheck:8s} {r['trials_per_s']:9.1f} {ms:9.1f} "
-              f"{p['sense']:6.1f} {p['correct']:8.1f} {p['recheck']:8.1f} {p['physics']:8.1f} "
-              f"{other:6.1f}            {r['peak_bytes'] / 1024:8.0f}")
-    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(f"process peak RSS {rss:.0f} MiB (includes drake/trimesh imports)")
-    print("'sense' = measurement model or ray-cast scans + estimates; 'physics' = true-world "
-          "descent sweep (FCL), bed model, footprint tests; 'other' = sampling, bookkeeping.")
+        r = _serial(Simulator(wall, cell, cfg), mode, n)
+        ms = r["ms"]
+        print(f"{mode:11s} {sensor:9s} {recheck:8s} {r['trials_per_s']:13.1f} "
+              f"{r['bricks_per_s']:14.0f} {ms['sense']:7.2f} {ms['correct']:8.2f} "
+              f"{ms['recheck']:8.2f} {ms['physics']:8.2f}               "
+              f"{r['peak'] / 1024:8.0f}")
+    workers = default_workers()
+    sim = Simulator(wall, cell, base)
+    n = 400
+    t0, c0 = time.perf_counter(), os.times()
+    sim.run(modes=["adaptive"], trials=n, workers=workers)
+    dt, c1 = time.perf_counter() - t0, os.times()
+    cpu = (c1.children_user - c0.children_user) + (c1.children_system - c0.children_system)
+    print(f"parallel: {n} adaptive trials on {workers} workers: {dt:.2f} s wall = "
+          f"{n / dt:.1f} trials/s; workers' CPU {cpu:.2f} s = {n / cpu:.1f} trials/s per core "
+          f"(start-up included)")

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 import pytest
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RollPitchYaw
 
 from drake_masonry.spec.cell import shipped_ur10e_cell
 from drake_masonry.spec.poses import yaw_transform
@@ -18,7 +18,8 @@ from drake_masonry.spec.wall import running_bond, shipped_walls
 from drake_masonry.state import PlacedBrick
 from drake_masonry.tolerance.correction import Corrector, course_links
 from drake_masonry.tolerance.geometry import rect_distance, rect_of, rect_penetration
-from drake_masonry.tolerance.physics import descent_boxes, placed_boxes, recheck_descent
+from drake_masonry.tolerance.geometry import brick_box
+from drake_masonry.tolerance.physics import ToolSweep, placed_boxes
 
 
 def _design_estimates(wall, upto=None):
@@ -129,7 +130,7 @@ def test_descent_boxes_geometry():
     X_OT = cell.tool.X_OT.to_rigid_transform()
     X_WO = RigidTransform([0.3, 0.05, 0.5])
     size = [0.194, 0.092, 0.057]
-    boxes = descent_boxes(X_WO, size, X_OT, cell, rise=0.1)
+    boxes = ToolSweep(cell).boxes(brick_box("b", X_WO, size), X_WO @ X_OT, rise=0.1)
     held, f1, f2 = boxes
     lo, hi = held.aabb()
     np.testing.assert_allclose(lo, [0.3 - 0.097, 0.05 - 0.046, 0.5 - 0.057], atol=1e-12)
@@ -153,8 +154,8 @@ def test_recheck_at_the_clearance_boundary(factor):
     # neighbour `factor × clearance` away from the held brick's end face
     shift = wall.gap - factor * c
     X_t = RigidTransform(b.X_WOdesign.translation() - [shift, 0.0, 0.0])
-    r = recheck_descent(X_t, b.size, placed_boxes([PlacedBrick(a.id, a.X_WOdesign,
-                                                                np.asarray(a.size))]), cell)
+    r = ToolSweep(cell).recheck(X_t, b.size, placed_boxes([PlacedBrick(a.id, a.X_WOdesign,
+                                                                       np.asarray(a.size))]))
     if factor <= 1.0:
         assert r.min_distance == pytest.approx(factor * c, abs=1e-7)
         assert r.pair == ("held_brick", a.id)
@@ -168,7 +169,16 @@ def test_recheck_reports_penetration_depth():
     wall = running_bond(1, 2)
     a, b = wall.in_build_order()
     X_t = RigidTransform(b.X_WOdesign.translation() - [wall.gap + 0.002, 0.0, 0.0])
-    r = recheck_descent(X_t, b.size, placed_boxes([PlacedBrick(a.id, a.X_WOdesign,
-                                                                np.asarray(a.size))]), cell)
+    r = ToolSweep(cell).recheck(X_t, b.size, placed_boxes([PlacedBrick(a.id, a.X_WOdesign,
+                                                                       np.asarray(a.size))]))
     assert r.min_distance == pytest.approx(-0.002, abs=1e-6)
     assert not r.ok(0.0)
+
+
+def test_sweep_needs_vertical_fingers():
+    cell = shipped_ur10e_cell()
+    X_WO = RigidTransform([0.3, 0.05, 0.5])
+    held = brick_box("b", X_WO, [0.194, 0.092, 0.057])
+    X_WTtilted = RigidTransform(RollPitchYaw(math.pi - 0.1, 0.0, 0.0), [0.3, 0.05, 0.475])
+    with pytest.raises(ValueError, match="TCP z axis must be vertical"):
+        ToolSweep(cell).boxes(held, X_WTtilted, rise=0.1)
