@@ -273,3 +273,16 @@ def test_cli_tolerance(tmp_path, capsys):
     assert main(["tolerance", "planning/walls/running_bond_21.yaml", "--trials", "2",
                  "--modes", "open-loop,adaptive", "--no-progress",
                  "--max-adaptive-collision-rate", "0.0"]) == 0
+
+
+def test_cli_tolerance_workers(tmp_path, capsys):
+    """--workers 1 and 2 write the same JSON; a bad count is rejected with its name."""
+    docs = []
+    for w in ("1", "2"):
+        out = tmp_path / f"w{w}.json"
+        assert main(["tolerance", "planning/walls/nonstandard_28.yaml", "--trials", "3",
+                     "--seed", "4", "--workers", w, "--json", str(out), "--no-progress"]) == 0
+        docs.append(out.read_text())
+    assert docs[0] == docs[1]
+    assert main(["tolerance", "planning/walls/running_bond_21.yaml", "--workers", "0"]) == 2
+    assert "--workers must be >= 1, got 0" in capsys.readouterr().err

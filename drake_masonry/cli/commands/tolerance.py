@@ -1,8 +1,9 @@
 """``drake-masonry tolerance WALL``: Monte Carlo of open-loop vs adaptive execution.
 
 Frames: W world, O brick (top-face centre). Units: the config and the JSON are SI (metres,
-rates as fractions of trials); the printed table uses mm and %. See :mod:`drake_masonry.simulation`
-and ``docs/tolerance.md``.
+rates as fractions of trials); the printed table uses mm and %. Trials run in parallel, one
+worker process per core unless ``--workers`` says otherwise; the results do not depend on the
+number of workers. See :mod:`drake_masonry.tolerance.study` and ``docs/tolerance.md``.
 
 Exit codes: 0 ok; 1 ``--max-adaptive-collision-rate`` exceeded; 2 bad input.
 """
@@ -15,7 +16,7 @@ import sys
 from drake_masonry.cli.inputs import add_wall_cell_arguments, load_inputs
 from drake_masonry.spec.errors import InputError
 from drake_masonry.spec.io import atomic_write_text
-from drake_masonry.spec.tolerance import MODES, load_config
+from drake_masonry.spec.tolerance import MODES, ToleranceConfig, load_config
 from drake_masonry.tolerance.study import Simulator
 from drake_masonry.tolerance.summary import format_table, plot_summary, summarize
 
@@ -40,12 +41,14 @@ def register(subparsers) -> None:
     p.add_argument("--plots", default=None, metavar="DIR", help="write PNG plots into DIR")
     p.add_argument("--max-adaptive-collision-rate", type=float, default=None, metavar="RATE",
                    help="exit 1 if the adaptive collision rate exceeds RATE (fraction)")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="worker processes (default: one per core; 1 = in this process)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
 
-def run(args) -> int:
-    wall, cell = load_inputs(args.wall, args.cell)
+def _config(args) -> ToleranceConfig:
+    """The study config with the command line's overrides (named errors for bad values)."""
     cfg = load_config(args.config)
     update = {}
     if args.trials is not None:
@@ -65,8 +68,16 @@ def run(args) -> int:
         update["sensor"] = args.sensor
     if args.recheck is not None:
         update["recheck"] = args.recheck
-    cfg = cfg.model_copy(update=update)
-    results = Simulator(wall, cell, cfg).run(progress=not args.no_progress)
+    return cfg.model_copy(update=update)
+
+
+def run(args) -> int:
+    wall, cell = load_inputs(args.wall, args.cell)
+    cfg = _config(args)
+    if args.workers is not None and args.workers < 1:
+        raise InputError(f"--workers must be >= 1, got {args.workers}")
+    results = Simulator(wall, cell, cfg).run(
+        progress=not args.no_progress and sys.stderr.isatty(), workers=args.workers)
     summary = summarize(wall, results)
     doc = dict(summary)
     doc["study"] = {"wall": wall.name, "cell": cell.name, "config": cfg.model_dump(mode="json"),
@@ -83,10 +94,9 @@ def run(args) -> int:
     elif args.json:
         atomic_write_text(args.json, text)
         print(f"wrote {args.json}", file=out)
-    limit = args.max_adaptive_collision_rate
     rate = summary.get("adaptive", {}).get("collision_rate")
+    limit = args.max_adaptive_collision_rate
     if limit is not None and rate is not None and rate > limit:
-        print(f"adaptive collision rate {summary['adaptive']['collision_rate']:.3f} exceeds "
-              f"{limit}", file=sys.stderr)
+        print(f"adaptive collision rate {rate:.3f} exceeds {limit}", file=sys.stderr)
         return 1
     return 0
