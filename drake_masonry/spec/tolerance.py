@@ -1,5 +1,5 @@
 """Tolerance configuration: brick dimensions, pickup scatter, adhesive, pose errors and the
-measurement model of a Monte Carlo study, read from YAML.
+measurement model of a Monte Carlo study, and sweeps over walls × cells × studies, read from YAML.
 
 Units: m, rad (YAML in mm and degrees where the field name says so).
 """
@@ -118,7 +118,7 @@ class MeasurementModel(Schema):
 
 
 class ToleranceConfig(Schema):
-    """A tolerance study (``planning/tolerance/*.yaml``)."""
+    """A tolerance study (e.g. ``planning/tolerance/default.yaml``)."""
 
     seed: int = Field(0, description="seed of every random draw of the study")
     trials: int = Field(100, ge=1, description="Monte Carlo trials")
@@ -187,6 +187,36 @@ def read_measured_sizes(path: str | Path) -> list[list[float]]:
 
 def load_config(path: str | Path | None = None) -> ToleranceConfig:
     return ToleranceConfig.load(path or DEFAULT_CONFIG)
+
+
+# ---------------------------------------------------------------------------------- sweeps
+class SweepSpec(Schema):
+    """A sweep (``drake-masonry sweep SWEEP.yaml``): one tolerance study per wall × cell ×
+    config × seed. File paths are relative to the sweep file."""
+
+    walls: list[str] = Field(min_length=1, description="wall design YAML files")
+    cells: list[str] = Field(default_factory=list,
+                             description="workcell YAML files (default: the UR10e cell)")
+    configs: list[str] = Field(default_factory=list, description="tolerance study YAML files "
+                               "(default: planning/tolerance/default.yaml)")
+    seeds: list[int] = Field(default_factory=list,
+                             description="one case per seed (default: each config's own)")
+    trials: int | None = Field(None, ge=1, description="trials per case (default: the config's)")
+    modes: list[Literal["open-loop", "adaptive"]] | None = Field(
+        None, min_length=1, description="modes per case (default: the config's)")
+
+    @classmethod
+    def load(cls, path: str | Path) -> SweepSpec:
+        """Read ``path`` and make every file path absolute (named error if one is missing)."""
+        spec = load_yaml_model(path, cls)
+        base = Path(path).parent
+        for name in ("walls", "cells", "configs"):
+            files = [Path(f) if Path(f).is_absolute() else base / f for f in getattr(spec, name)]
+            for i, f in enumerate(files):
+                if not f.is_file():
+                    raise InputError(f"{path}: field '{name}[{i}]': no such file {f}")
+            setattr(spec, name, [str(f) for f in files])
+        return spec
 
 
 def en771_tolerance(d: np.ndarray, category: str) -> np.ndarray:
