@@ -174,7 +174,8 @@ class Simulator:
 
     Args:
       planner: a :class:`~drake_masonry.planner.planner.Planner` for ``recheck: full`` (built
-        on demand; worker processes build their own).
+        on demand). A forked worker process uses its copy; a spawned one receives the
+        simulator without it and builds its own.
     """
 
     def __init__(self, wall: WallDesign, cell: Workcell, cfg: ToleranceConfig, planner=None):
@@ -360,12 +361,13 @@ class Simulator:
         Args:
           trials: number of trials (default the config's).
           progress: show a progress bar.
-          workers: processes (default :func:`default_workers`, one per core; 1 runs here).
+          workers: processes (default :func:`default_workers`, one per core; 1 runs here, as
+            does any run inside a daemonic process such as a Dask worker).
         """
         modes = list(modes or self.cfg.modes)
         n = trials or self.cfg.trials
         workers = min(default_workers() if workers is None else int(workers), n)
-        if workers <= 1:
+        if workers <= 1 or multiprocessing.current_process().daemon:
             per_trial = map(self.run_modes, range(n), [modes] * n)
             return _collect(per_trial, modes, n, progress, self.wall.name)
         ctx = multiprocessing.get_context(

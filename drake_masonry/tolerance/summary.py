@@ -5,6 +5,7 @@ Units: m in code, mm in tables and figures.
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -17,74 +18,84 @@ from drake_masonry.tolerance.study import TrialResult
 # ------------------------------------------------------------------------------- summary
 def summarize(wall: WallDesign, results: dict[str, list[TrialResult]]) -> dict:
     """JSON-ready figures per mode (SI units: metres; rates are fractions of trials)."""
-    nc = wall.n_courses
+    return {mode: _summarize_mode(wall, trials) for mode, trials in results.items()}
+
+
+def _summarize_mode(wall: WallDesign, trials: list[TrialResult]) -> dict:
+    n = len(trials)
+    mae, mx, dmae, face = _course_errors(wall, trials)
+    first, types, collided_by, hits, reached = _failures(wall, trials)
+    return {
+        "trials": n,
+        "collision_rate": sum(t.status == "collision" for t in trials) / n,
+        "rejection_rate": sum(t.status == "rejected" for t in trials) / n,
+        "completion_rate": sum(t.status == "completed" for t in trials) / n,
+        "drop_rate": sum(bool(t.drops) for t in trials) / n,
+        "first_failure_course": first,
+        "first_failure_types": types,
+        "collision_rate_by_course": [float(x / n) for x in collided_by],
+        "course_height_mae_m": _stats(mae),
+        "course_height_max_m": _stats(mx),
+        "course_design_height_mae_m": _stats(dmae),
+        "course_face_deviation_max_m": _stats(face),
+        "brick_collision_probability": {b: hits[b] / n for b in hits},
+        "brick_collision_probability_if_reached": {
+            b: (hits[b] / reached[b] if reached[b] else None) for b in hits},
+        "trials_detail": [{"trial": t.trial, "status": t.status, "message": t.message(),
+                           "first_failure": t.first_failure.as_dict()
+                           if t.first_failure else None,
+                           "n_placed": len(t.placed), "n_drops": len(t.drops)}
+                          for t in trials],
+    }
+
+
+def _course_errors(wall: WallDesign, trials: list[TrialResult]) -> tuple[np.ndarray, ...]:
+    """Per trial and course ``(n, courses)`` [m], NaN where no brick was placed: mean and max
+    |height error|, mean |design height error|, max |face deviation|."""
     course_of = {b.id: b.course for b in wall.bricks}
-    out = {}
-    for mode, trials in results.items():
-        n = len(trials)
-        mae = np.full((n, nc), np.nan)
-        mx = np.full((n, nc), np.nan)
-        dmae = np.full((n, nc), np.nan)
-        face = np.full((n, nc), np.nan)
-        first = [0] * nc
-        types: dict[str, int] = {}
-        brick_hits = {b.id: 0 for b in wall.in_build_order()}
-        brick_reached = {b.id: 0 for b in wall.in_build_order()}
-        collided_by = np.zeros(nc)
-        for i, tr in enumerate(trials):
-            for c in range(nc):
-                ids = [b for b in tr.height_error if course_of[b] == c]
-                if ids:
-                    e = np.abs([tr.height_error[b] for b in ids])
-                    mae[i, c] = e.mean()
-                    mx[i, c] = e.max()
-                    dmae[i, c] = np.mean(np.abs([tr.design_error[b] for b in ids]))
-                    face[i, c] = np.max(np.abs([tr.face_deviation[b] for b in ids]))
-            for b in tr.height_error:
-                brick_reached[b] += 1
-            for col in tr.collisions:
-                brick_hits[col.brick] += 1
-                brick_reached[col.brick] += col.brick not in tr.height_error
-            if tr.first_failure:
-                f = tr.first_failure
-                first[f.course] += 1
-                types[f.type] = types.get(f.type, 0) + 1
-                collided_by[f.course:] += 1
-
-        def stats(a):
-            with np.errstate(all="ignore"):
-                import warnings
-
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore", RuntimeWarning)
-                    return {"mean": _nan_list(np.nanmean(a, axis=0)),
-                            "std": _nan_list(np.nanstd(a, axis=0)),
-                            "n": [int(x) for x in np.sum(np.isfinite(a), axis=0)]}
-
-        out[mode] = {
-            "trials": n,
-            "collision_rate": sum(t.status == "collision" for t in trials) / n,
-            "rejection_rate": sum(t.status == "rejected" for t in trials) / n,
-            "completion_rate": sum(t.status == "completed" for t in trials) / n,
-            "drop_rate": sum(bool(t.drops) for t in trials) / n,
-            "first_failure_course": first,
-            "first_failure_types": types,
-            "collision_rate_by_course": [float(x / n) for x in collided_by],
-            "course_height_mae_m": stats(mae),
-            "course_height_max_m": stats(mx),
-            "course_design_height_mae_m": stats(dmae),
-            "course_face_deviation_max_m": stats(face),
-            "brick_collision_probability": {b: brick_hits[b] / n for b in brick_hits},
-            "brick_collision_probability_if_reached": {
-                b: (brick_hits[b] / brick_reached[b] if brick_reached[b] else None)
-                for b in brick_hits},
-            "trials_detail": [{"trial": t.trial, "status": t.status, "message": t.message(),
-                               "first_failure": t.first_failure.as_dict()
-                               if t.first_failure else None,
-                               "n_placed": len(t.placed), "n_drops": len(t.drops)}
-                              for t in trials],
-        }
+    out = tuple(np.full((len(trials), wall.n_courses), np.nan) for _ in range(4))
+    mae, mx, dmae, face = out
+    for i, tr in enumerate(trials):
+        for c in range(wall.n_courses):
+            ids = [b for b in tr.height_error if course_of[b] == c]
+            if ids:
+                e = np.abs([tr.height_error[b] for b in ids])
+                mae[i, c] = e.mean()
+                mx[i, c] = e.max()
+                dmae[i, c] = np.mean(np.abs([tr.design_error[b] for b in ids]))
+                face[i, c] = np.max(np.abs([tr.face_deviation[b] for b in ids]))
     return out
+
+
+def _failures(wall: WallDesign, trials: list[TrialResult]):
+    """First failures per course, their types, trials collided by each course, and per brick
+    the collisions and the trials that reached it."""
+    first = [0] * wall.n_courses
+    types: dict[str, int] = {}
+    hits = {b.id: 0 for b in wall.in_build_order()}
+    reached = {b.id: 0 for b in wall.in_build_order()}
+    collided_by = np.zeros(wall.n_courses)
+    for tr in trials:
+        for b in tr.height_error:
+            reached[b] += 1
+        for col in tr.collisions:
+            hits[col.brick] += 1
+            reached[col.brick] += col.brick not in tr.height_error
+        if tr.first_failure:
+            f = tr.first_failure
+            first[f.course] += 1
+            types[f.type] = types.get(f.type, 0) + 1
+            collided_by[f.course:] += 1
+    return first, types, collided_by, hits, reached
+
+
+def _stats(a: np.ndarray) -> dict:
+    """Mean, std and count of finite values per column (None where a column has none)."""
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return {"mean": _nan_list(np.nanmean(a, axis=0)),
+                "std": _nan_list(np.nanstd(a, axis=0)),
+                "n": [int(x) for x in np.sum(np.isfinite(a), axis=0)]}
 
 
 def _nan_list(a) -> list:
