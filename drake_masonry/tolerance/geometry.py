@@ -119,10 +119,6 @@ class VerticalBox:
         x0, y0, x1, y1 = rect.bounds()
         self.bounds = (x0, y0, self.z_lo, x1, y1, self.z_hi)
 
-    def aabb(self) -> tuple[np.ndarray, np.ndarray]:
-        """Axis-aligned bounds ``(3,)``, ``(3,)`` [m] in W."""
-        return np.array(self.bounds[:3]), np.array(self.bounds[3:])
-
     def within(self, other: VerticalBox, margin: float) -> bool:
         """Whether the two boxes' bounds come within ``margin`` [m] of each other."""
         a, b = self.bounds, other.bounds
@@ -163,7 +159,6 @@ class BoxSet:
 
     def __init__(self, capacity: int):
         self.n = 0
-        self.ids: list[str] = []
         self.boxes: list[VerticalBox] = []
         self.index: dict[str, int] = {}
         # per row: [x_lo, y_lo, z_lo, -course, -x_hi, -y_hi, -z_hi, course]; a row is near a
@@ -173,7 +168,6 @@ class BoxSet:
     def add(self, box: VerticalBox, course: int) -> int:
         """Append ``box`` of course ``course``; returns its row."""
         i = self.n
-        self.ids.append(box.name)
         self.boxes.append(box)
         self.index[box.name] = i
         x0, y0, z0, x1, y1, z1 = box.bounds

@@ -19,7 +19,7 @@ from pydrake.math import RigidTransform
 from drake_masonry.spec.cell import Workcell
 from drake_masonry.spec.tolerance import AdhesiveModel
 from drake_masonry.spec.wall import BrickSpec
-from drake_masonry.state import AsBuiltWall, PlacedBrick
+from drake_masonry.state import AsBuiltWall
 from drake_masonry.tolerance.geometry import (
     BoxSet,
     Rect,
@@ -46,14 +46,6 @@ class Collision:
     def as_dict(self) -> dict:
         return {"brick": self.brick, "course": self.course, "type": self.type,
                 "depth_m": self.depth, "other": self.other}
-
-
-def placed_boxes(bricks: list[PlacedBrick], courses: dict[str, int] | None = None) -> BoxSet:
-    """A :class:`BoxSet` of placed bricks (``courses``: brick id → course, default 0)."""
-    out = BoxSet(len(bricks))
-    for b in bricks:
-        out.add(brick_box(b.id, b.X_WO, b.size), (courses or {}).get(b.id, 0))
-    return out
 
 
 class ToolSweep:
@@ -90,7 +82,8 @@ class ToolSweep:
         fx, fy, fz = self.finger_size
         ux, uy = float(R[0, 0]), float(R[1, 0])  # the finger's length axis (T x) in plan
         out = [VerticalBox("held_brick", held.rect, held.z_lo, held.z_hi + rise)]
-        for side, p_WF in zip(("finger_left", "finger_right"), (X_WT @ self.p_TF).T):
+        for side, p_WF in zip(("finger_left", "finger_right"), (X_WT @ self.p_TF).T,
+                              strict=True):
             z_c = float(p_WF[2])
             out.append(VerticalBox(side, Rect(float(p_WF[0]), float(p_WF[1]), ux, uy, fx / 2,
                                               fy / 2), z_c - fz / 2, z_c + fz / 2 + rise))

@@ -107,4 +107,4 @@ class TrialSensor:
         # median, which discards a whole brick whose top differs from its neighbours' by more
         # than 4 robust sigmas (≈ 0.2 mm at σ 0.05 mm) — normal for bricks of varying height.
         return np.array([estimate_course_top(scan, [fp], label=f"course {course} brick {i}"
-                                             ).z_top_mean for i, fp in zip(ids, fps)])
+                                             ).z_top_mean for i, fp in zip(ids, fps, strict=True)])

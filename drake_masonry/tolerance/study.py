@@ -317,7 +317,7 @@ class Simulator:
         c = brick.course
         ids = b.course_ids[c]
         tops = self.sensor.measure_course(c, ids, b.true_bricks, b.est_bricks, b.rng)
-        for i, z in zip(ids, tops):
+        for i, z in zip(ids, tops, strict=True):
             e = b.est_bricks[i]
             p = e.X_WO.translation().copy()
             p[2] = z
@@ -395,7 +395,7 @@ def _collect(per_trial, modes: list[str], n: int, progress: bool, name: str,
         per_trial = tqdm(per_trial, total=n, desc=f"tolerance {name}", unit="trial")
     out: dict[str, list[TrialResult]] = {m: [] for m in modes}
     for results in per_trial:
-        for m, r in zip(modes, results):
+        for m, r in zip(modes, results, strict=True):
             out[m].append(r)
     return out
 

@@ -49,7 +49,7 @@ class TrialSeeds:
         """
         child = np.random.SeedSequence(seed, spawn_key=(trial,))
         world, *modes = child.spawn(1 + len(MODES))
-        return cls(world, dict(zip(MODES, modes)))
+        return cls(world, dict(zip(MODES, modes, strict=True)))
 
 
 # ----------------------------------------------------------------------------- true world

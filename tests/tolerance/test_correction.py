@@ -17,9 +17,22 @@ from drake_masonry.spec.poses import yaw_transform
 from drake_masonry.spec.wall import running_bond, shipped_walls
 from drake_masonry.state import PlacedBrick
 from drake_masonry.tolerance.correction import Corrector, course_links
-from drake_masonry.tolerance.geometry import rect_distance, rect_of, rect_penetration
-from drake_masonry.tolerance.geometry import brick_box
-from drake_masonry.tolerance.physics import ToolSweep, placed_boxes
+from drake_masonry.tolerance.geometry import (
+    BoxSet,
+    brick_box,
+    rect_distance,
+    rect_of,
+    rect_penetration,
+)
+from drake_masonry.tolerance.physics import ToolSweep
+
+
+def placed_boxes(bricks: list[PlacedBrick], courses: dict[str, int] | None = None) -> BoxSet:
+    """A BoxSet of placed bricks (``courses``: brick id → course, default 0)."""
+    out = BoxSet(len(bricks))
+    for b in bricks:
+        out.add(brick_box(b.id, b.X_WO, b.size), (courses or {}).get(b.id, 0))
+    return out
 
 
 def _design_estimates(wall, upto=None):
@@ -83,7 +96,7 @@ def test_lateral_correction_of_oversize_bricks():
     np.testing.assert_allclose([d[0] for d in shifts], [0.002, 0.006, 0.010], atol=1e-9)
     np.testing.assert_allclose([d[1] for d in shifts], [0.001] * 3, atol=1e-12)
     ids = [b.id for b in wall.course(0)]
-    for a, b in zip(ids, ids[1:]):
+    for a, b in zip(ids, ids[1:], strict=False):
         d = rect_distance(rect_of(est[a].X_WO, est[a].size), rect_of(est[b].X_WO, est[b].size))
         assert d == pytest.approx(wall.gap, abs=1e-9)
 
@@ -132,12 +145,12 @@ def test_descent_boxes_geometry():
     size = [0.194, 0.092, 0.057]
     boxes = ToolSweep(cell).boxes(brick_box("b", X_WO, size), X_WO @ X_OT, rise=0.1)
     held, f1, f2 = boxes
-    lo, hi = held.aabb()
+    lo, hi = held.bounds[:3], held.bounds[3:]
     np.testing.assert_allclose(lo, [0.3 - 0.097, 0.05 - 0.046, 0.5 - 0.057], atol=1e-12)
     np.testing.assert_allclose(hi, [0.3 + 0.097, 0.05 + 0.046, 0.6], atol=1e-12)
     g = cell.tool.gripper
     for f in (f1, f2):
-        lo, hi = f.aabb()
+        lo, hi = f.bounds[:3], f.bounds[3:]
         # the open fingers sit beside the long faces with the opening clearance
         gap = min(abs(lo[1] - (0.05 + 0.046)), abs((0.05 - 0.046) - hi[1]))
         assert gap == pytest.approx(g.opening_clearance + 0.5 * (g.grip_width - 0.092), abs=1e-9)
