@@ -15,4 +15,5 @@ def test_notebook_runs(monkeypatch):
     assert "4 trials, seed 7" in text
     assert "adaptive collision rate" in text
     assert "measured bricks, adaptive: collision rate" in text
+    assert "1 worker = default workers: True" in text
     assert n_images >= 1
