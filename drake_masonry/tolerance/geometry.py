@@ -33,10 +33,11 @@ class Rect:
     """A rectangle in plan: centre ``(cx, cy)`` [m], unit length axis ``(ux, uy)``, half
     length ``h1`` and half width ``h2`` [m]."""
 
-    __slots__ = ("cx", "cy", "ux", "uy", "h1", "h2")
+    __slots__ = ("cx", "cy", "ux", "uy", "h1", "h2", "_polygon")
 
     def __init__(self, cx: float, cy: float, ux: float, uy: float, h1: float, h2: float):
         self.cx, self.cy, self.ux, self.uy, self.h1, self.h2 = cx, cy, ux, uy, h1, h2
+        self._polygon = None
 
     @classmethod
     def at(cls, x: float, y: float, yaw: float, length: float, width: float) -> Rect:
@@ -50,6 +51,12 @@ class Rect:
         bx, by = -self.h2 * self.uy, self.h2 * self.ux       # half width along v = u⊥
         return np.array([[self.cx + s * ax + t * bx, self.cy + s * ay + t * by]
                          for s, t in _CORNER_SIGNS])
+
+    def polygon(self) -> shapely.Polygon:
+        """The shapely polygon of the rectangle (built on first use, then kept)."""
+        if self._polygon is None:
+            self._polygon = shapely.polygons(self.corners())
+        return self._polygon
 
     def support(self, nx: float, ny: float) -> float:
         """``max p·n`` [m] over the rectangle's points ``p`` for the direction ``n``."""
@@ -101,8 +108,7 @@ def rect_distance(a: Rect, b: Rect) -> float:
     pen = rect_penetration(a, b)
     if pen > 0:
         return -pen
-    return float(shapely.distance(shapely.polygons(a.corners()),
-                                  shapely.polygons(b.corners())))
+    return float(shapely.distance(a.polygon(), b.polygon()))
 
 
 # ---------------------------------------------------------------------------- vertical boxes

@@ -358,6 +358,9 @@ class Simulator:
             workers: int | None = None) -> dict[str, list[TrialResult]]:
         """All trials of every mode (same true world per trial number across modes).
 
+        Worker processes are forked where the platform allows (Linux; they start at once
+        with this simulator), else spawned; results come back in trial order.
+
         Args:
           trials: number of trials (default the config's).
           progress: show a progress bar.
