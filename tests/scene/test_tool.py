@@ -8,7 +8,8 @@ from pydrake.geometry import Box
 
 import drake_masonry.scene.tool as mut
 from drake_masonry.scene.diagram import Scene
-from drake_masonry.tolerance.physics import descent_boxes
+from drake_masonry.tolerance.geometry import brick_box
+from drake_masonry.tolerance.physics import ToolSweep
 
 
 def _scene_tool_corners_F(scene, size=None):
@@ -56,9 +57,12 @@ def test_descent_sweeps_the_same_fingers():
     X_OT = c.tool.X_OT.to_rigid_transform()
     rise = 0.107
     X_WO = c.pickup_pose(0.057)
-    swept = {b.name: b for b in descent_boxes(X_WO, (0.194, 0.092, 0.057), X_OT, c, rise)}
+    held = brick_box("held_brick", X_WO, (0.194, 0.092, 0.057))
+    swept = {b.name: b for b in ToolSweep(c).boxes(held, X_WO @ X_OT, rise)}
     for f in mut.finger_boxes(c.tool.gripper):
-        lo, hi = swept[f.name].aabb()
+        box = swept[f.name]
+        x0, y0, x1, y1 = box.rect.bounds()
         corners = (X_WO @ X_OT @ f.corners_T().T).T  # T's z is vertical at a flat grasp
-        np.testing.assert_allclose(lo, corners.min(axis=0), atol=1e-12)
-        np.testing.assert_allclose(hi, corners.max(axis=0) + [0.0, 0.0, rise], atol=1e-12)
+        np.testing.assert_allclose([x0, y0, box.z_lo], corners.min(axis=0), atol=1e-12)
+        np.testing.assert_allclose([x1, y1, box.z_hi], corners.max(axis=0) + [0.0, 0.0, rise],
+                                   atol=1e-12)

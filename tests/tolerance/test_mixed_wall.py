@@ -11,10 +11,10 @@ from drake_masonry.spec.cell import shipped_ur10e_cell
 from drake_masonry.spec.errors import InputError
 from drake_masonry.spec.tolerance import load_config
 from drake_masonry.spec.wall import running_bond_halves
-from drake_masonry.state import PlacedBrick
 from drake_masonry.tolerance.correction import Corrector
+from drake_masonry.tolerance.geometry import BoxSet, brick_box
 from drake_masonry.tolerance.study import Simulator
-from drake_masonry.tolerance.world import sample_world
+from drake_masonry.tolerance.world import TrialSeeds, sample_world
 
 CELL = shipped_ur10e_cell()
 WALL = running_bond_halves(3, 2)  # 2 + (half, whole, half) + 2 bricks
@@ -45,11 +45,11 @@ def test_measured_sizes_must_cover_every_size():
 
 def test_nominal_measurements_reproduce_the_mixed_design():
     dut = Corrector(WALL)
+    est = BoxSet(len(WALL.bricks))
     for b in WALL.in_build_order():
-        est = {o.id: PlacedBrick(o.id, o.X_WOdesign, np.asarray(o.size))
-               for o in WALL.in_build_order() if o.order < b.order}
         corr = dut.correct(b, b.size, est)
         assert corr.X_WOtarget.IsNearlyEqualTo(b.X_WOdesign, 1e-9), b.id
+        est.add(brick_box(b.id, b.X_WOdesign, b.size), b.course)
 
 
 @pytest.mark.parametrize("sensor", ["model", "raycast"])
@@ -61,6 +61,6 @@ def test_zero_noise_adaptive_build_of_the_mixed_wall_meets_its_targets(sensor):
     assert r.status == "completed", r.message()
     assert len(r.placed) == len(WALL.bricks)
     assert max(abs(e) for e in r.height_error.values()) < 1e-9
-    true = sample_world(WALL, cfg, np.random.default_rng([3, 0])).size
+    true = sample_world(WALL, cfg, np.random.default_rng(TrialSeeds.of(3, 0).world)).size
     for placed, s in zip(r.placed, true, strict=True):
         np.testing.assert_allclose(placed.size, s, atol=0)
