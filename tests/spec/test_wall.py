@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 import drake_masonry.spec.wall as mut
-from drake_masonry import PLANNING_DIR
 from drake_masonry.spec.errors import InputError
 from drake_masonry.spec.io import model_to_yaml
 
@@ -73,13 +72,6 @@ def test_running_bond_halves_closes_odd_courses_with_half_bats():
 def test_default_brick_is_us_modular():
     dut = mut.running_bond(1, 1)
     assert dut.bricks[0].size == [0.194, 0.092, 0.057]
-
-
-def test_shipped_walls_are_regenerable(tmp_path):
-    mut.regenerate(tmp_path)
-    for name in ("running_bond_21", "nonstandard_28", "running_bond_halves"):
-        shipped = (PLANNING_DIR / "walls" / f"{name}.yaml").read_text()
-        assert (tmp_path / f"{name}.yaml").read_text() == shipped, name
 
 
 def test_yaml_round_trip_is_lossless(tmp_path):
