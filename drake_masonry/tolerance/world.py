@@ -12,7 +12,7 @@ import numpy as np
 from pydrake.math import RigidTransform
 
 from drake_masonry.spec.errors import InputError
-from drake_masonry.spec.poses import yaw_transform
+from drake_masonry.spec.poses import yaw_of, yaw_transform
 from drake_masonry.spec.tolerance import (
     EN771_R,
     MODES,
@@ -126,5 +126,4 @@ def sample_world(wall: WallDesign, cfg: ToleranceConfig, rng: np.random.Generato
 
 def flat_pose(X: RigidTransform) -> RigidTransform:
     """The same position with the rotation reduced to its yaw (bricks are laid flat)."""
-    R = X.rotation().matrix()
-    return yaw_transform(math.atan2(R[1, 0], R[0, 0]), X.translation())
+    return yaw_transform(yaw_of(X.rotation()), X.translation())
