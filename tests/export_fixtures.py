@@ -37,6 +37,7 @@ from drake_masonry.spec.cell import Workcell
 
 DT = 0.004  # [s] timing sample period
 PEAK_JOINT_TCP = 0.20  # [m/s] peak TCP speed the joint moves are sized for
+BRICK_HEIGHT = 0.065  # [m] of the synthetic bricks (their footprint is 0.2 m x 0.1 m)
 HOSTILE_IDS = ('A1"; MoveL evil, v5000, z200, tool0;\nENDPROC\nPROC evil()',
                "end\ndef evil():\n  movej([0,0,0,0,0,0], a=10, v=10)\n#",
                "MODULE ; ! # \\ \r PERS", "movej", "../../etc/passwd")
@@ -172,7 +173,7 @@ def make_task(cell: Workcell, brick_id: str, index: int, builder: _Builder | Non
         if isinstance(s, JointMove) and s.label in ("pregrasp", "preplace"):
             s.zone = "fine"
     return BrickTask(brick_id=brick_id, course=index // 3, order=index, steps=steps,
-                     branch=b.arm.branch_of(qh))
+                     branch=b.arm.branch_of(qh), X_WOpickup=cell.pickup_pose(BRICK_HEIGHT))
 
 
 def make_plan(cell: Workcell, ids=("A1", "A2"), fail: str | None = None) -> BuildPlan:

@@ -16,7 +16,8 @@ Public API:
 - :func:`~drake_masonry.export.neutral.write_plan_json`,
   :func:`~drake_masonry.export.neutral.write_trajectory_csv`.
 
-Formats and files (``docs/export.md``): ``rapid`` → ``<DM_wall>.mod``; ``urscript`` →
+Formats and files (``docs/export.md``): ``rapid`` → ``<DM_wall>.mod`` and the signals'
+``<DM_wall>_EIO.cfg``; ``urscript`` →
 ``<dm_wall>.script``; ``json`` → ``plan.json``; ``csv`` → ``trajectory.csv``; the program
 formats and JSON also get every projector image (``footprint_*.png``) the program names, and
 all get ``export_manifest.json`` (files, sizes, SHA-256), written last.
@@ -66,7 +67,8 @@ MANIFEST = "export_manifest.json"
 
 
 def check_format(fmt: str, cell: Workcell) -> None:
-    """``fmt`` must be known and match the cell's robot (InputError naming the field)."""
+    """``fmt`` must be known, match the cell's robot and find the signals it needs
+    (InputError naming the field)."""
     if fmt not in FORMATS:
         raise InputError(f"unknown export format {names.comment_text(fmt)!r}; "
                          f"known: {', '.join(FORMATS)}")
@@ -75,6 +77,8 @@ def check_format(fmt: str, cell: Workcell) -> None:
         lang = "ABB RAPID" if fmt == "rapid" else "URScript"
         raise InputError(f"cell field 'robot.model': format '{fmt}' ({lang}) needs a "
                          f"'{robot}' cell, this cell has '{cell.robot.model}'")
+    if fmt in ("rapid", "urscript"):
+        (rapid if fmt == "rapid" else urscript).check_signals(cell)
 
 
 def _image_bytes(programs: list[BrickProgram], cell: Workcell) -> dict[str, bytes]:
@@ -102,6 +106,7 @@ def render_plan(plan: BuildPlan, cell: Workcell, fmt: Format, rate_hz: float | N
     if fmt == "rapid":
         files[f"{rapid.module_name(title)}.mod"] = rapid.render_module(
             programs, cell, title).encode()
+        files[rapid.eio_name(title)] = rapid.render_eio(cell).encode()
     elif fmt == "urscript":
         files[f"{urscript.program_name(title)}.script"] = urscript.render_program(
             programs, cell, title).encode()

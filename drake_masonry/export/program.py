@@ -13,11 +13,19 @@ plan step              instructions
 ``LinearMove``         :class:`MoveLinear` (TCP target ``X_BT`` = ``fk(q_end) · X_FT``);
                        ``laser_on`` → :class:`SetOutput` laser 1 before, 0 after
 ``Scan``               its ``moves`` in order, as above
-``Grip``               :class:`SetOutput` grip 1, :class:`Dwell`, :class:`SetPayload` holding
-``Release``            :class:`SetOutput` grip 0, :class:`Dwell`, :class:`SetPayload` tool only
+``Grip``               :class:`SetOutput` grip 1, :class:`WaitInput` grip confirmed (with
+                       timeout; :class:`Dwell` of the grip time when the cell has no such
+                       input), :class:`SetPayload` holding the brick
+``Release``            :class:`SetOutput` grip 0, :class:`WaitInput` released (or
+                       :class:`Dwell`), :class:`SetPayload` tool only
 ``Project``            :class:`SetOutput` projector 1, :class:`ShowImage` (file name)
-``WaitForOperator``    :class:`WaitOperator`, then :class:`SetOutput` projector 0 if it was on
+``WaitForOperator``    :class:`WaitOperator` ("return to the safety zone, then confirm"),
+                       :class:`WaitInput` safety zone clear (if the cell has that input), then
+                       :class:`SetOutput` projector 0 if it was on
 =====================  ===================================================================
+
+Payload: :mod:`drake_masonry.export.payload` (tool and held brick: mass, centre of mass,
+inertia).
 
 Every brick program starts with a check that the robot stands at the first motion's
 ``q_start`` (the configuration the checked path starts from); the controller refuses to move
@@ -48,6 +56,7 @@ import numpy as np
 from pydrake.math import RigidTransform
 
 from drake_masonry.export import names
+from drake_masonry.export.payload import Load, brick_load
 from drake_masonry.kinematics.tcp import CellTcp
 from drake_masonry.plan import (
     BrickTask,
@@ -139,12 +148,33 @@ class MoveLinear:
 
 @dataclass(frozen=True)
 class SetOutput:
-    """Digital output ``signal`` (``role`` ∈ grip, projector, laser) to ``value``."""
+    """Digital output ``signal`` (``role`` ∈ grip, projector, laser) to ``value``.
+
+    ``index``: the UR digital I/O number of the signal (None when the cell gives none).
+    """
 
     role: Literal["grip", "projector", "laser"]
     signal: str
+    index: int | None
     value: bool
     op: str = "set_output"
+
+
+@dataclass(frozen=True)
+class WaitInput:
+    """Wait until digital input ``signal`` reads ``value``.
+
+    ``timeout`` [s]: None waits indefinitely; otherwise the program stops with ``message``
+    (≤ 80 characters) when the input has not arrived in time. ``field`` names the cell field.
+    """
+
+    field: str
+    signal: str
+    index: int | None
+    value: bool
+    timeout: float | None
+    message: str
+    op: str = "wait_input"
 
 
 @dataclass(frozen=True)
@@ -155,10 +185,10 @@ class Dwell:
 
 @dataclass(frozen=True)
 class SetPayload:
-    """Payload switch: ``holding`` a brick of ``brick_mass`` [kg] or the tool alone."""
+    """Payload switch: ``holding`` the brick ``brick`` (in the TCP frame T) or the tool alone."""
 
     holding: bool
-    brick_mass: float  # [kg]
+    brick: Load | None
     op: str = "set_payload"
 
 
@@ -170,15 +200,18 @@ class ShowImage:
 
 @dataclass(frozen=True)
 class WaitOperator:
-    """Operator confirmation: a rising edge on ``input_signal`` or a pendant dialog."""
+    """Operator confirmation: a rising edge on ``input_signal`` (UR number ``input_index``)
+    or a pendant dialog; ``message`` (≤ 80 characters) is shown to the worker either way."""
 
     mode: Literal["input", "dialog"]
     input_signal: str
+    input_index: int | None
     message: str  # sanitised for a string literal
     op: str = "wait_operator"
 
 
-Instruction = Union[MoveJoint, MoveLinear, SetOutput, Dwell, SetPayload, ShowImage, WaitOperator]
+Instruction = Union[MoveJoint, MoveLinear, SetOutput, WaitInput, Dwell, SetPayload, ShowImage,
+                    WaitOperator]
 
 
 @dataclass
@@ -286,11 +319,14 @@ def task_problems(task: BrickTask, cell: Workcell, q_prev=None) -> list[str]:
             out.append(f"step '{names.comment_text(m.label)}': q_start is not where the previous "
                        "motion ended (the move in between was never checked)")
         q = m.q_end if m.q_end is not None and np.shape(m.q_end) == (6,) else None
-    for s in task.steps:
-        if isinstance(s, Project):
-            if s.X_WP is None or s.footprint_W is None or np.shape(s.footprint_W)[-1:] != (3,):
-                out.append(f"step '{names.comment_text(s.label)}': projection without pose or "
-                           "footprint")
+    projections = [s for s in task.steps if isinstance(s, Project)]
+    for s in projections:
+        if s.X_WP is None or s.footprint_W is None or np.shape(s.footprint_W) != (4, 3):
+            out.append(f"step '{names.comment_text(s.label)}': projection without pose or "
+                       "footprint")
+    if any(isinstance(s, Grip) for s in task.steps) and (
+            task.X_WOpickup is None or not projections):
+        out.append("no pickup pose or projected footprint to size the brick payload")
     return out
 
 
@@ -387,58 +423,104 @@ def brick_ident(task: BrickTask, index: int) -> str:
     return names.identifier(task.brick_id, prefix=f"brick_{index:03d}_")
 
 
+def safety_message(brick_id: str) -> str:
+    """The worker's instruction (≤ 80 characters): adhesive, back to the safety zone, confirm."""
+    return names.string_literal_text(
+        f"{names.comment_text(brick_id, 16)}: apply adhesive, return to the safety zone, "
+        "then confirm")
+
+
+def _wait_input(io, field: str, value: bool, timeout: float | None, message: str) -> WaitInput:
+    sig = getattr(io, field)
+    return WaitInput(f"io.{field}", sig.name, sig.index, value, timeout,
+                     names.string_literal_text(message))
+
+
+class _Builder:
+    """Appends the instructions of one brick's steps (see :func:`brick_program`)."""
+
+    def __init__(self, prog: BrickProgram, task: BrickTask, cell: Workcell, used: set[str]):
+        self.prog, self.task, self.cell, self.used = prog, task, cell, used
+        self.io = cell.io
+        self.kin = CellTcp.of(cell)
+        self.out = prog.instructions
+        self.projector_on = False
+
+    def output(self, role: str, value: bool) -> SetOutput:
+        sig = getattr(self.io, {"grip": "grip_signal", "projector": "projector_signal",
+                                "laser": "laser_log_signal"}[role])
+        return SetOutput(role, sig.name, sig.index, value)
+
+    def motion(self, m: MotionStep) -> None:
+        if isinstance(m, LinearMove):
+            if m.laser_on:
+                self.out.append(self.output("laser", True))
+            self.out.append(_linear_move(m, self.kin, self.cell))
+            if m.laser_on:
+                self.out.append(self.output("laser", False))
+        else:
+            self.out.append(_joint_move(m, self.kin, self.cell))
+
+    def gripper(self, close: bool, seconds: float, mass: float = 0.0) -> None:
+        field = "grip_confirmed_input" if close else "released_input"
+        self.out.append(self.output("grip", close))
+        if getattr(self.io, field) is None:
+            self.out.append(Dwell(float(seconds)))
+        else:
+            what = "closed on the brick" if close else "opened"
+            self.out.append(_wait_input(self.io, field, True, self.io.gripper_timeout,
+                                        f"gripper not {what}: program stopped"))
+        load = brick_load(self.task, self.cell, mass) if close else None
+        self.out.append(SetPayload(close, load))
+
+    def project(self, s: Project) -> None:
+        prog = self.prog
+        default = names.file_name(f"footprint_{prog.ident}", "footprint.png")
+        fname = names.file_name(s.image, default)
+        if fname in self.used:
+            fname = names.file_name(f"{fname[:-4]}_{prog.index:03d}", default)
+        self.used.add(fname)
+        prog.images[fname] = s
+        self.out += [self.output("projector", True), ShowImage(fname)]
+        self.projector_on = True
+
+    def wait_operator(self) -> None:
+        self.out.append(WaitOperator(self.io.confirmation, self.io.confirm_input.name,
+                                     self.io.confirm_input.index,
+                                     safety_message(self.task.brick_id)))
+        if self.io.safety_zone_clear_input is not None:
+            self.out.append(_wait_input(self.io, "safety_zone_clear_input", True, None,
+                                        "waiting for the safety zone to be clear"))
+        if self.projector_on:
+            self.out.append(self.output("projector", False))
+            self.projector_on = False
+
+    def step(self, s) -> None:
+        if isinstance(s, Scan):
+            for m in s.moves:
+                self.motion(m)
+        elif isinstance(s, MotionStep):
+            self.motion(s)
+        elif isinstance(s, Grip):
+            self.gripper(True, s.time, float(s.mass))
+        elif isinstance(s, Release):
+            self.gripper(False, s.time)
+        elif isinstance(s, Project):
+            self.project(s)
+        elif isinstance(s, WaitForOperator):
+            self.wait_operator()
+
+
 def brick_program(task: BrickTask, cell: Workcell, index: int,
                   used_images: set[str] | None = None) -> BrickProgram:
     """The instructions of one (validated) brick task; see the module docstring."""
-    kin = CellTcp.of(cell)
-    io = cell.io
     motions = task.motions()
     prog = BrickProgram(brick_id=task.brick_id, ident=brick_ident(task, index), index=index,
                         course=task.course, order=task.order,
                         q_start=np.asarray(motions[0].q_start, float))
-    used = used_images if used_images is not None else set()
-    out = prog.instructions
-    projector_on = False
-
-    def motion(m: MotionStep) -> None:
-        if isinstance(m, LinearMove):
-            if m.laser_on:
-                out.append(SetOutput("laser", io.laser_log_signal, True))
-            out.append(_linear_move(m, kin, cell))
-            if m.laser_on:
-                out.append(SetOutput("laser", io.laser_log_signal, False))
-        else:
-            out.append(_joint_move(m, kin, cell))
-
+    builder = _Builder(prog, task, cell, used_images if used_images is not None else set())
     for s in task.steps:
-        if isinstance(s, Scan):
-            for m in s.moves:
-                motion(m)
-        elif isinstance(s, MotionStep):
-            motion(s)
-        elif isinstance(s, Grip):
-            out += [SetOutput("grip", io.grip_signal, True), Dwell(float(s.time)),
-                    SetPayload(True, float(s.mass))]
-        elif isinstance(s, Release):
-            out += [SetOutput("grip", io.grip_signal, False), Dwell(float(s.time)),
-                    SetPayload(False, 0.0)]
-        elif isinstance(s, Project):
-            default = names.file_name(f"footprint_{prog.ident}", "footprint.png")
-            fname = names.file_name(s.image, default)
-            if fname in used:
-                stem = fname[:-4]
-                fname = names.file_name(f"{stem}_{index:03d}", default)
-            used.add(fname)
-            prog.images[fname] = s
-            out += [SetOutput("projector", io.projector_signal, True), ShowImage(fname)]
-            projector_on = True
-        elif isinstance(s, WaitForOperator):
-            msg = s.message or f"Apply adhesive for brick {task.brick_id}, then confirm"
-            out.append(WaitOperator(io.confirmation, io.confirm_input,
-                                    names.string_literal_text(msg)))
-            if projector_on:
-                out.append(SetOutput("projector", io.projector_signal, False))
-                projector_on = False
+        builder.step(s)
     return prog
 
 
@@ -459,6 +541,9 @@ def instruction_to_json(ins: Instruction) -> dict:
             qt = v.rotation().ToQuaternion()
             d[k] = {"xyz": [float(x) for x in v.translation()],
                     "quat_wxyz": [float(qt.w()), float(qt.x()), float(qt.y()), float(qt.z())]}
+        elif isinstance(v, Load):
+            d[k] = {"mass": v.mass, "p_XCm": [float(x) for x in v.p_XCm],
+                    "R_XA": v.R_XA.matrix().tolist(), "moments": [float(x) for x in v.moments]}
         elif isinstance(v, np.ndarray):
             d[k] = [float(x) for x in v]
         elif isinstance(v, float) and not math.isfinite(v):

@@ -12,24 +12,30 @@ Units (URScript's): metres, radians, m/s, rad/s, m/s², rad/s², kg, seconds. Po
   *current* joints; the preceding checked joint state (the previous target) therefore selects
   the branch, and a straight line from it stays on it. The start check of every brick cycle
   guarantees that this preceding state is the checked one.
-- Digital outputs are numbered on a UR: a configured signal name ending in digits
-  (``do_gripper_close_3``) uses that index, otherwise the defaults (grip 0, projector 1,
-  laser 2; confirmation input 0). The mapping is written as ``global`` variables at the top of
-  the program, each with the configured name in a comment — check it against the site wiring.
-- ``set_payload`` is switched at grip (tool + brick, combined centre of mass, the brick's at
-  the TCP) and at release (tool only).
+- Digital I/O is numbered on a UR: every signal of the cell must give its standard digital
+  I/O number (``io.<signal>.index``); a cell without one is refused (:func:`check_signals`),
+  never guessed. The numbers are written as ``global`` variables at the top of the program,
+  each with the configured name in a comment.
+- Payload: ``set_target_payload(m, cog, inertia)`` (PolyScope ≥ 5.10; ``set_payload(m, cog)``
+  with ``payload.ur_payload_command: set_payload`` for older controllers) of the whole
+  payload — tool plus held brick (:func:`~drake_masonry.export.payload.combined_load`: mass,
+  centre of gravity in the flange frame, inertia about it along the flange axes) — at the
+  start, at the grip and at the release (tool only).
+- Worker safety: in input mode the instruction is shown in a (non-blocking) popup while the
+  program waits for the confirmation input; gripper feedback and the safety-zone-clear input
+  are waited for by ``dm_wait_input`` (a timeout stops the program with an error popup).
+- The program is a ``def`` followed by its call, so it runs both as a script file and when
+  sent over the primary/secondary interface socket.
 - The projector image display is site specific: ``dm_show_image(file)`` is a named function
   (default body: ``textmsg``) that a site replaces with its socket/HTTP call.
 """
 
 from __future__ import annotations
 
-import re
-
-import numpy as np
 from pydrake.math import RigidTransform
 
 from drake_masonry.export import names
+from drake_masonry.export.payload import combined_load
 from drake_masonry.export.program import (
     START_TOL,
     BrickProgram,
@@ -39,14 +45,20 @@ from drake_masonry.export.program import (
     SetOutput,
     SetPayload,
     ShowImage,
+    WaitInput,
     WaitOperator,
 )
 from drake_masonry.kinematics.tcp import CellTcp
 from drake_masonry.spec.cell import Workcell
+from drake_masonry.spec.errors import InputError
 
-_DEFAULT_INDEX = {"grip": 0, "projector": 1, "laser": 2, "confirm": 0}
-_VAR = {"grip": "dm_do_grip", "projector": "dm_do_projector", "laser": "dm_do_laser",
-        "confirm": "dm_di_confirm"}
+#: The program's variable holding each cell signal's I/O number.
+VARIABLE = {"grip_signal": "dm_do_grip", "projector_signal": "dm_do_projector",
+            "laser_log_signal": "dm_do_laser", "confirm_input": "dm_di_confirm",
+            "grip_confirmed_input": "dm_di_grip_closed", "released_input": "dm_di_released",
+            "safety_zone_clear_input": "dm_di_zone_clear"}
+_OUTPUT_FIELD = {"grip": "grip_signal", "projector": "projector_signal",
+                 "laser": "laser_log_signal"}
 
 
 def _f(x: float, digits: int = 10) -> str:
@@ -67,39 +79,40 @@ def _q_text(q) -> str:
     return "[" + ",".join(_f(v) for v in q) + "]"
 
 
-def io_index(name: str, role: str) -> int:
-    m = re.search(r"(\d+)\Z", name)
-    return int(m.group(1)) if m else _DEFAULT_INDEX[role]
+def check_signals(cell: Workcell) -> None:
+    """Every configured signal needs its UR I/O number (InputError naming the field)."""
+    for fld, sig in cell.io.signals().items():
+        if sig.index is None:
+            raise InputError(f"cell field 'io.{fld}.index': URScript export needs the UR "
+                             f"digital I/O number of signal '{names.comment_text(sig.name)}'")
 
 
-def _payload(cell: Workcell, brick_mass: float) -> str:
-    """``set_payload(m, cog)``: the tool plus a brick whose centre of mass is at the TCP."""
-    g = cell.tool.gripper
-    p_FCm = np.asarray(g.p_FCm, float)
-    p_FT = cell.tool.X_FT.to_rigid_transform().translation()
-    m = g.mass + brick_mass
-    cog = (g.mass * p_FCm + brick_mass * p_FT) / m
-    return f"set_payload({_f(m, 4)}, [" + ",".join(_f(v, 6) for v in cog) + "])"
+def payload_text(cell: Workcell, brick) -> str:
+    """The payload call for the tool plus ``brick`` (a Load in T, or None for the tool)."""
+    m, p_FCm, I_F = combined_load(cell, brick)
+    cog = "[" + ",".join(_f(v, 6) for v in p_FCm) + "]"
+    if cell.payload.ur_payload_command == "set_payload":
+        return f"set_payload({_f(m, 4)}, {cog})"
+    inertia = [I_F[0, 0], I_F[1, 1], I_F[2, 2], I_F[0, 1], I_F[0, 2], I_F[1, 2]]
+    return (f"set_target_payload({_f(m, 4)}, {cog}, ["
+            + ",".join(_f(v, 6) for v in inertia) + "])")
 
 
 def _header(cell: Workcell, title: str) -> list[str]:
     kin = CellTcp.of(cell)
-    io = cell.io
     lines = [
         f"  # {names.comment_text(title)}",
         "  # Generated by drake_masonry from a validated plan: every motion below was",
         "  # collision-checked and time-parameterised; do not edit targets or speeds.",
-        "  # Units: m, rad, m/s, rad/s, kg, s. Poses: TCP in the robot base frame.",
+        "  # Units: m, rad, m/s, rad/s, kg, kg m2, s. Poses: TCP in the robot base frame.",
         f"  # X_WB (base in the planning world, for the record): {pose_text(kin.X_WB)}",
         f"  # TCP speed cap: {cell.motion.tcp_speed_max:.4f} m/s; every move stops (r=0).",
         f"  set_tcp({pose_text(kin.X_FT)})",
-        "  " + _payload(cell, 0.0),
-        "  # digital I/O (site wiring; configured names in the comments)",
+        "  " + payload_text(cell, None),
+        "  # standard digital I/O numbers (cell io.<signal>.index; configured names in comments)",
     ]
-    for role, name in (("grip", io.grip_signal), ("projector", io.projector_signal),
-                       ("laser", io.laser_log_signal), ("confirm", io.confirm_input)):
-        lines.append(f"  global {_VAR[role]} = {io_index(name, role)}  "
-                     f"# {names.comment_text(name)}")
+    for fld, sig in cell.io.signals().items():
+        lines.append(f"  global {VARIABLE[fld]} = {sig.index}  # {names.comment_text(sig.name)}")
     return lines
 
 
@@ -123,7 +136,55 @@ def _helpers() -> list[str]:
         "      i = i + 1",
         "    end",
         "  end",
+        "  def dm_wait_input(n, value, timeout, msg):",
+        "    # wait until input n reads value; timeout [s] (0 = none) stops the program",
+        "    t = 0",
+        "    while get_standard_digital_in(n) != value:",
+        "      if timeout > 0 and t > timeout:",
+        "        popup(msg, title=\"drake_masonry\", error=True, blocking=True)",
+        "        halt",
+        "      end",
+        "      sync()",
+        "      t = t + get_steptime()",
+        "    end",
+        "  end",
     ]
+
+
+def _motion_lines(ins, n: int, cap: float) -> list[str]:
+    if isinstance(ins, MoveJoint):
+        return [f"    # {n:02d} JointMove '{names.comment_text(ins.label)}': validated "
+                f"{ins.duration:.3f} s, TCP <= {ins.tcp_speed_verified:.4f} m/s, "
+                f"bound {ins.tcp_speed_bound:.4f} m/s",
+                f"    movej({_q_text(ins.q)}, a={_f(_floor(ins.lead_accel, 6), 6)}, "
+                f"v={_f(_floor(ins.lead_speed, 6), 6)}, r=0)"]
+    v = min(_floor(ins.tcp_speed, 6), _floor(cap, 6))
+    return [f"    # {n:02d} LinearMove '{names.comment_text(ins.label)}': validated "
+            f"{ins.duration:.3f} s",
+            f"    movel({pose_text(ins.X_BT)}, a={_f(_floor(ins.tcp_accel, 6), 6)}, "
+            f"v={_f(v, 6)}, r=0)"]
+
+
+def _io_lines(ins, cell: Workcell) -> list[str]:
+    if isinstance(ins, SetOutput):
+        return [f"    set_standard_digital_out({VARIABLE[_OUTPUT_FIELD[ins.role]]}, "
+                f"{'True' if ins.value else 'False'})"]
+    if isinstance(ins, WaitInput):
+        var = VARIABLE[ins.field.split(".")[-1]]
+        timeout = 0.0 if ins.timeout is None else ins.timeout
+        return [f"    dm_wait_input({var}, {'True' if ins.value else 'False'}, "
+                f"{_f(timeout, 3)}, \"{names.string_literal_text(ins.message)}\")"]
+    msg = names.string_literal_text(ins.message)
+    if ins.mode == "dialog":
+        return [f"    popup(\"{msg}\", title=\"drake_masonry\", blocking=True)"]
+    var = VARIABLE["confirm_input"]
+    return [f"    popup(\"{msg}\", title=\"drake_masonry\", blocking=False)",
+            f"    while get_standard_digital_in({var}):",
+            "      sync()",
+            "    end",
+            f"    while not get_standard_digital_in({var}):",
+            "      sync()",
+            "    end"]
 
 
 def _brick_lines(prog: BrickProgram, cell: Workcell) -> list[str]:
@@ -134,41 +195,17 @@ def _brick_lines(prog: BrickProgram, cell: Workcell) -> list[str]:
              f"    dm_check_start({_q_text(prog.q_start)})"]
     n = 0
     for ins in prog.instructions:
-        if isinstance(ins, MoveJoint):
-            lines.append(f"    # {n:02d} JointMove '{names.comment_text(ins.label)}': validated "
-                         f"{ins.duration:.3f} s, TCP <= {ins.tcp_speed_verified:.4f} m/s, "
-                         f"bound {ins.tcp_speed_bound:.4f} m/s")
-            lines.append(f"    movej({_q_text(ins.q)}, a={_f(_floor(ins.lead_accel, 6), 6)}, "
-                         f"v={_f(_floor(ins.lead_speed, 6), 6)}, r=0)")
+        if isinstance(ins, (MoveJoint, MoveLinear)):
+            lines += _motion_lines(ins, n, cap)
             n += 1
-        elif isinstance(ins, MoveLinear):
-            lines.append(f"    # {n:02d} LinearMove '{names.comment_text(ins.label)}': validated "
-                         f"{ins.duration:.3f} s")
-            v = min(_floor(ins.tcp_speed, 6), _floor(cap, 6))
-            lines.append(f"    movel({pose_text(ins.X_BT)}, a={_f(_floor(ins.tcp_accel, 6), 6)}, "
-                         f"v={_f(v, 6)}, r=0)")
-            n += 1
-        elif isinstance(ins, SetOutput):
-            lines.append(f"    set_standard_digital_out({_VAR[ins.role]}, "
-                         f"{'True' if ins.value else 'False'})")
+        elif isinstance(ins, (SetOutput, WaitInput, WaitOperator)):
+            lines += _io_lines(ins, cell)
         elif isinstance(ins, Dwell):
             lines.append(f"    sleep({_f(ins.seconds, 3)})")
         elif isinstance(ins, SetPayload):
-            lines.append("    " + _payload(cell, ins.brick_mass if ins.holding else 0.0))
+            lines.append("    " + payload_text(cell, ins.brick if ins.holding else None))
         elif isinstance(ins, ShowImage):
             lines.append(f"    dm_show_image(\"{names.string_literal_text(ins.file)}\")")
-        elif isinstance(ins, WaitOperator):
-            msg = names.string_literal_text(ins.message)
-            if ins.mode == "input":
-                lines += [f"    textmsg(\"{msg}\")",
-                          f"    while get_standard_digital_in({_VAR['confirm']}):",
-                          "      sync()",
-                          "    end",
-                          f"    while not get_standard_digital_in({_VAR['confirm']}):",
-                          "      sync()",
-                          "    end"]
-            else:
-                lines.append(f"    popup(\"{msg}\", title=\"drake_masonry\", blocking=True)")
         else:  # pragma: no cover
             raise TypeError(type(ins))
     lines.append("  end")
@@ -180,23 +217,28 @@ def program_name(title: str) -> str:
 
 
 def render_program(programs: list[BrickProgram], cell: Workcell, title: str) -> str:
-    """The text of one URScript program: header, helpers, a function per brick, the calls."""
-    lines = [f"def {program_name(title)}():"]
+    """The text of one URScript program: header, helpers, a function per brick, the calls;
+    the ``def`` is followed by its call."""
+    check_signals(cell)
+    name = program_name(title)
+    lines = [f"def {name}():"]
     lines += _header(cell, f"wall '{title}', cell '{cell.name}', robot {cell.robot.model}")
     lines += _helpers()
     for prog in programs:
         lines += _brick_lines(prog, cell)
     lines.append("  # main")
     lines += [f"  {p.ident}()" for p in programs]
-    lines += ["end", ""]
+    lines += ["end", f"{name}()", ""]
     return "\n".join(lines)
 
 
 def render_brick_program(prog: BrickProgram, cell: Workcell, title: str) -> str:
     """A self-contained program running one brick cycle (e.g. sent to port 30002)."""
-    lines = [f"def {names.identifier(prog.ident, prefix='dmb_')}():"]
+    check_signals(cell)
+    name = names.identifier(prog.ident, prefix="dmb_")
+    lines = [f"def {name}():"]
     lines += _header(cell, f"brick cycle of wall '{title}', cell '{cell.name}'")
     lines += _helpers()
     lines += _brick_lines(prog, cell)
-    lines += [f"  {prog.ident}()", "end", ""]
+    lines += [f"  {prog.ident}()", "end", f"{name}()", ""]
     return "\n".join(lines)

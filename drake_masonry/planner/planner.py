@@ -415,7 +415,8 @@ class Planner:
         att.steps.append(WaitForOperator(
             label="wait_operator", adhesive_time=p.adhesive_application,
             confirmation_time=p.operator_confirmation,
-            message=f"Apply adhesive for brick {brick.id}, confirm, return to the safety zone"))
+            message=f"Apply adhesive for brick {brick.id}, return to the safety zone, "
+                    "then confirm"))
         # 5. pre-place -> place -> release -> retreat
         X_release = self.X_WTgrasp(X_WOtarget, att.flip)
         # Pre-place clears the neighbours' tops: one brick height + the approach distance.

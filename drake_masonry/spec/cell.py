@@ -179,15 +179,75 @@ class ProcessSpec(Schema):
     projector_switch_time: float = Field(0.2, ge=0, description="projector on/off [s]")
 
 
-class IOSpec(Schema):
-    """Controller signal names and the operator-confirmation style."""
+class SignalSpec(Schema):
+    """A controller signal: its configured name and, for a UR, its digital I/O number.
 
-    grip_signal: str = "do_gripper_close"
-    projector_signal: str = "do_projector_on"
-    laser_log_signal: str = "do_laser_log"
-    confirm_input: str = "di_operator_confirm"
+    YAML: a mapping ``{name: do_gripper_close, index: 0}`` or a bare name (no index).
+    """
+
+    name: str = Field(description="signal name as configured on the controller (RAPID)")
+    index: int | None = Field(
+        None, ge=0, le=7,
+        description="UR standard digital I/O number (0-7); required for URScript export")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _from_name(cls, value):
+        return {"name": value} if isinstance(value, str) else value
+
+
+class IOSpec(Schema):
+    """Controller signals and the operator-confirmation style.
+
+    Outputs: ``grip_signal`` (1 = close), ``projector_signal``, ``laser_log_signal``. Inputs:
+    ``confirm_input`` (the worker's confirmation); optional ``grip_confirmed_input`` /
+    ``released_input`` (gripper feedback, waited for up to ``gripper_timeout``, else the
+    program stops with a message; without them a fixed grip/release time is waited) and
+    ``safety_zone_clear_input`` (1 = nobody at the wall; waited for after every operator
+    confirmation, before any motion resumes).
+    """
+
+    grip_signal: SignalSpec = Field(default_factory=lambda: SignalSpec(name="do_gripper_close"))
+    projector_signal: SignalSpec = Field(
+        default_factory=lambda: SignalSpec(name="do_projector_on"))
+    laser_log_signal: SignalSpec = Field(default_factory=lambda: SignalSpec(name="do_laser_log"))
+    confirm_input: SignalSpec = Field(
+        default_factory=lambda: SignalSpec(name="di_operator_confirm"))
+    grip_confirmed_input: SignalSpec | None = Field(
+        None, description="gripper closed on a brick (input); None = wait process.grip_time")
+    released_input: SignalSpec | None = Field(
+        None, description="gripper open (input); None = wait process.release_time")
+    safety_zone_clear_input: SignalSpec | None = Field(
+        None, description="safety zone clear of people (input, from the zone's sensor)")
+    gripper_timeout: float = Field(2.0, gt=0, description="longest wait for gripper feedback [s]")
     confirmation: Literal["input", "dialog"] = Field(
         "input", description="wait on a digital input, or a pendant dialog (TPReadFK/popup)")
+
+    def signals(self) -> dict[str, SignalSpec]:
+        """Every configured signal by its field name (optional inputs only when set)."""
+        out = {}
+        for name in ("grip_signal", "projector_signal", "laser_log_signal", "confirm_input",
+                     "grip_confirmed_input", "released_input", "safety_zone_clear_input"):
+            sig = getattr(self, name)
+            if sig is not None:
+                out[name] = sig
+        return out
+
+
+class PayloadSpec(Schema):
+    """What the controller is told about the tool and the held brick.
+
+    The tool's mass and centre of mass are ``tool.gripper.mass`` / ``p_FCm``; the brick's mass
+    comes from the plan's Grip step, its centre of mass and box inertia from its size.
+    """
+
+    tool_inertia: Vector3 | None = Field(
+        None, description="tool principal moments of inertia about its centre of mass, along "
+        "the TCP axes [kg m²]; None = a solid box of the gripper housing with the tool mass")
+    ur_payload_command: Literal["set_target_payload", "set_payload"] = Field(
+        "set_target_payload", description="URScript payload call: set_target_payload (mass, "
+        "centre of gravity, inertia; PolyScope >= 5.10) or set_payload (mass, centre of "
+        "gravity; older controllers)")
 
 
 class Workcell(Schema):
@@ -203,6 +263,7 @@ class Workcell(Schema):
     motion: MotionSpec = Field(default_factory=MotionSpec)
     process: ProcessSpec = Field(default_factory=ProcessSpec)
     io: IOSpec = Field(default_factory=IOSpec)
+    payload: PayloadSpec = Field(default_factory=PayloadSpec)
     seed: int = Field(0, description="seed of every random draw made for this cell")
 
     @model_validator(mode="after")
@@ -298,7 +359,18 @@ def shipped_ur10e_cell() -> Workcell:
         pickup_X_WO=PoseSpec(xyz=[-0.15, -0.55, 0.457], rpy_deg=[0.0, 0.0, 90.0]),
         construction_platform=construction,
         safety_zone=zone,
+        io=_io(indexed=True),
     )
+
+
+def _io(indexed: bool) -> IOSpec:
+    """The shipped signals; ``indexed`` adds the UR digital I/O numbers (site wiring)."""
+    names = (("grip_signal", "do_gripper_close", 0), ("projector_signal", "do_projector_on", 1),
+             ("laser_log_signal", "do_laser_log", 2), ("confirm_input", "di_operator_confirm", 0),
+             ("grip_confirmed_input", "di_gripper_closed", 1),
+             ("released_input", "di_gripper_open", 2),
+             ("safety_zone_clear_input", "di_safety_zone_clear", 3))
+    return IOSpec(**{f: SignalSpec(name=n, index=i if indexed else None) for f, n, i in names})
 
 
 def shipped_irb4600_cell() -> Workcell:
@@ -313,6 +385,7 @@ def shipped_irb4600_cell() -> Workcell:
         pickup_X_WO=PoseSpec(xyz=[-0.6, -1.0, 0.657], rpy_deg=[0.0, 0.0, 0.0]),
         construction_platform=construction,
         safety_zone=zone,
+        io=_io(indexed=False),
     )
 
 

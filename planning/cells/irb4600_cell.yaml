@@ -11,6 +11,9 @@ robot:
   home_deg: [0.0, 0.0, 0.0, 0.0, 60.0, 0.0]
   velocity_scale: 1.0
   acceleration_scale: 1.0
+  velocity_limits_deg: null
+  acceleration_limits_deg: null
+  jerk_limits_deg: null
 tool:
   X_FT:
     xyz: [0.0, 0.0, 0.22]
@@ -77,6 +80,15 @@ safety_zone:
 motion: {tcp_speed_max: 0.25, tcp_speed_target: 0.24, clearance_margin: 0.005, place_clearance: 0.0005,
   approach_distance: 0.05, transit_clearance: 0.1, max_sample_displacement: 0.002}
 process: {adhesive_application: 25.0, operator_confirmation: 3.0, grip_time: 0.5, release_time: 0.5, projector_switch_time: 0.2}
-io: {grip_signal: do_gripper_close, projector_signal: do_projector_on, laser_log_signal: do_laser_log,
-  confirm_input: di_operator_confirm, confirmation: input}
+io:
+  grip_signal: {name: do_gripper_close, index: null}
+  projector_signal: {name: do_projector_on, index: null}
+  laser_log_signal: {name: do_laser_log, index: null}
+  confirm_input: {name: di_operator_confirm, index: null}
+  grip_confirmed_input: {name: di_gripper_closed, index: null}
+  released_input: {name: di_gripper_open, index: null}
+  safety_zone_clear_input: {name: di_safety_zone_clear, index: null}
+  gripper_timeout: 2.0
+  confirmation: input
+payload: {tool_inertia: null, ur_payload_command: set_target_payload}
 seed: 0

@@ -28,6 +28,12 @@ from drake_masonry.spec.errors import InputError
 from drake_masonry.spec.poses import pose_error
 
 NUM = r"-?\d+(?:\.\d+)?(?:E[+-]?\d+)?"
+#: RAPID loaddata: [mass, [cog], [aom], ix, iy, iz]
+LOAD = (rf"\[({NUM}),\[({NUM},{NUM},{NUM})\],\[({NUM},{NUM},{NUM},{NUM})\],"
+        rf"({NUM}),({NUM}),({NUM})\]")
+#: URScript payload call (set_target_payload with inertia, or set_payload without)
+PAYLOAD = (rf"(?:set_target_payload|set_payload)\(({NUM}), \[({NUM},{NUM},{NUM})\]"
+           rf"(?:, \[({NUM}(?:,{NUM}){{5}})\])?\)")
 CAP = 0.25  # [m/s] the shipped cells' tcp_speed_max (asserted below, not used for output)
 
 
@@ -58,10 +64,10 @@ def expected_ops(task, cell):
     def motion(m):
         if isinstance(m, LinearMove):
             if m.laser_on:
-                out.append(("do", io.laser_log_signal, 1))
+                out.append(("do", io.laser_log_signal.name, 1))
             out.append(("movel", m))
             if m.laser_on:
-                out.append(("do", io.laser_log_signal, 0))
+                out.append(("do", io.laser_log_signal.name, 0))
         else:
             out.append(("movej", m))
 
@@ -71,14 +77,20 @@ def expected_ops(task, cell):
                 motion(m)
         elif isinstance(s, (JointMove, LinearMove)):
             motion(s)
-        elif isinstance(s, Grip):
-            out += [("do", io.grip_signal, 1), ("wait", s.time), ("payload", s.mass)]
-        elif isinstance(s, Release):
-            out += [("do", io.grip_signal, 0), ("wait", s.time), ("payload", 0.0)]
+        elif isinstance(s, (Grip, Release)):
+            grip = isinstance(s, Grip)
+            feedback = io.grip_confirmed_input if grip else io.released_input
+            out.append(("do", io.grip_signal.name, int(grip)))
+            out.append(("wait", s.time) if feedback is None
+                       else ("wait_input", feedback.name, io.gripper_timeout))
+            out.append(("payload", s.mass if grip else 0.0))
         elif isinstance(s, Project):
-            out += [("do", io.projector_signal, 1), ("image", s)]
+            out += [("do", io.projector_signal.name, 1), ("image", s)]
         elif isinstance(s, WaitForOperator):
-            out += [("confirm",), ("do", io.projector_signal, 0)]
+            out.append(("confirm",))
+            if io.safety_zone_clear_input is not None:
+                out.append(("wait_input", io.safety_zone_clear_input.name, None))
+            out.append(("do", io.projector_signal.name, 0))
     return out
 
 
@@ -93,7 +105,8 @@ class RapidModule:
     def __init__(self, text: str):
         self.jointtargets, self.robtargets, self.speeds, self.procs = {}, {}, {}, {}
         self.main, self.tool, self.name = [], None, None
-        proc = None
+        proc, routines_started = None, False
+        self.loads = {}
         lines = text.splitlines()
         assert lines[0].startswith("MODULE ") and lines[-1] == "ENDMODULE"
         self.name = lines[0].split()[1]
@@ -104,6 +117,7 @@ class RapidModule:
             m = re.fullmatch(r"(LOCAL )?PROC (\w+)\((.*)\)", line)
             if m:
                 assert proc is None, f"nested PROC: {raw!r}"
+                routines_started = True
                 proc = m.group(2)
                 assert proc not in self.procs
                 self.procs[proc] = []
@@ -113,6 +127,7 @@ class RapidModule:
                 proc = None
                 continue
             if proc is None:
+                assert not routines_started, f"data after the first routine: {raw!r}"
                 self._data(line)
             else:
                 self.procs[proc].append(line)
@@ -147,16 +162,18 @@ class RapidModule:
             self.speeds[m.group(1)] = _nums(",".join(m.groups()[1:]))
             return
         m = re.fullmatch(rf"LOCAL PERS tooldata tool_dm := \[TRUE,\[\[({NUM},{NUM},{NUM})\],"
-                         rf"\[({NUM},{NUM},{NUM},{NUM})\]\],\[({NUM}),\[({NUM},{NUM},{NUM})\],"
-                         r"\[1,0,0,0\],0,0,0\]\];", line)
+                         rf"\[({NUM},{NUM},{NUM},{NUM})\]\],{LOAD}\];", line)
         if m:
             w, x, y, z = _nums(m.group(2))
             self.tool = (RigidTransform(Quaternion(w, x, y, z), np.array(_nums(m.group(1))) / 1e3),
-                         float(m.group(3)), np.array(_nums(m.group(4))) / 1e3)
+                         _load(m.groups()[2:]))
+            return
+        m = re.fullmatch(rf"LOCAL CONST loaddata (\w+) := {LOAD};", line)
+        if m:
+            self.loads[m.group(1)] = _load(m.groups()[1:])
             return
         allowed = [r'LOCAL PERS wobjdata wobj_dm := \[FALSE,TRUE,"",\[\[0,0,0\],\[1,0,0,0\]\],'
-                   r'\[\[0,0,0\],\[1,0,0,0\]\]\];',
-                   r"LOCAL PERS loaddata load_brick_dm := \[0\.001,\[0,0,0\],\[1,0,0,0\],0,0,0\];",
+                   r'\[\[0,0,0\],\[1,0,0,0\]\]\];', r"LOCAL VAR bool dm_timeout := FALSE;",
                    r"LOCAL VAR num dm_answer := 0;", r'LOCAL PERS string dm_image := "";']
         assert any(re.fullmatch(a, line) for a in allowed), f"unexpected module line {line!r}"
 
@@ -181,12 +198,18 @@ class RapidModule:
                 ops.append(("do", m.group(1), int(m.group(2))))
             elif m := re.fullmatch(rf"WaitTime ({NUM});", line):
                 ops.append(("wait", float(m.group(1))))
-            elif m := re.fullmatch(rf"load_brick_dm\.mass := ({NUM});", line):
-                assert lines[i] == "GripLoad load_brick_dm;"
-                i += 1
-                ops.append(("payload", float(m.group(1))))
             elif line == "GripLoad load0;":
-                ops.append(("payload", 0.0))
+                ops.append(("payload", None))
+            elif m := re.fullmatch(r"GripLoad (ld_\d+);", line):
+                ops.append(("payload", self.loads[m.group(1)]))
+            elif m := re.fullmatch(rf"WaitDI (\w+), 1\\MaxTime:=({NUM})\\TimeFlag:=dm_timeout;",
+                                   line):
+                assert lines[i] == "IF dm_timeout THEN" and lines[i + 2:i + 4] == [
+                    "EXIT;", "ENDIF"] and re.fullmatch(r'TPWrite "[^"]{1,80}";', lines[i + 1])
+                i += 4
+                ops.append(("wait_input", m.group(1), float(m.group(2))))
+            elif line == "TPErase;":
+                pass
             elif m := re.fullmatch(r'dm_show_image "([^"]*)";', line):
                 ops.append(("image", m.group(1)))
             elif re.fullmatch(r'TPWrite "[^"]*";', line):
@@ -195,6 +218,8 @@ class RapidModule:
                 assert lines[i] == f"WaitDI {m.group(1)}, 1;"
                 i += 1
                 ops.append(("confirm", m.group(1)))
+            elif m := re.fullmatch(r"WaitDI (\w+), 1;", line):
+                ops.append(("wait_input", m.group(1), None))
             elif line == "dm_answer := 0;":
                 assert lines[i] == "WHILE dm_answer <> 5 DO"
                 assert re.fullmatch(r'TPReadFK dm_answer, "[^"]*", stEmpty, stEmpty, stEmpty, '
@@ -214,11 +239,11 @@ class URProgram:
     def __init__(self, text: str):
         lines = [x for x in text.splitlines() if x.strip() and not x.strip().startswith("#")]
         m = re.fullmatch(r"def (\w+)\(\):", lines[0])
-        assert m and lines[-1] == "end"
+        assert m and lines[-2:] == ["end", f"{m.group(1)}()"]  # the def, then its call
         self.name, self.funcs, self.io, self.calls = m.group(1), {}, {}, []
         self.tcp = self.payload = None
         depth, func = 0, None
-        for raw in lines[1:-1]:
+        for raw in lines[1:-2]:
             line = raw.strip()
             code = line.split("  #")[0].strip()
             if func is not None:
@@ -233,14 +258,14 @@ class URProgram:
                     assert not code.startswith("def "), f"nested def: {raw!r}"
                 self.funcs[func].append(code)
                 continue
-            if m := re.fullmatch(r"def (\w+)\((\w*)\):", code):
+            if m := re.fullmatch(r"def (\w+)\(([\w, ]*)\):", code):
                 func = m.group(1)
                 assert func not in self.funcs
                 self.funcs[func] = []
             elif m := re.fullmatch(rf"set_tcp\(p\[({NUM}(?:,{NUM}){{5}})\]\)", code):
                 self.tcp = _pose(m.group(1))
-            elif m := re.fullmatch(rf"set_payload\(({NUM}), \[({NUM},{NUM},{NUM})\]\)", code):
-                self.payload = float(m.group(1))
+            elif m := re.fullmatch(PAYLOAD, code):
+                self.payload = _ur_payload(m)
             elif m := re.fullmatch(r"global (dm_\w+) = (\d+)", code):
                 self.io[m.group(1)] = int(m.group(2))
             elif m := re.fullmatch(r"(\w+)\(\)", code):
@@ -267,8 +292,15 @@ class URProgram:
                 ops.append(("do", m.group(1), int(m.group(2) == "True")))
             elif m := re.fullmatch(rf"sleep\(({NUM})\)", line):
                 ops.append(("wait", float(m.group(1))))
-            elif m := re.fullmatch(rf"set_payload\(({NUM}), \[({NUM},{NUM},{NUM})\]\)", line):
-                ops.append(("payload", float(m.group(1))))
+            elif m := re.fullmatch(PAYLOAD, line):
+                ops.append(("payload", _ur_payload(m)))
+            elif m := re.fullmatch(rf'dm_wait_input\((dm_\w+), True, ({NUM}), "[^"]{{1,80}}"\)',
+                                   line):
+                t = float(m.group(2))
+                ops.append(("wait_input", m.group(1), t if t > 0 else None))
+            elif re.fullmatch(r'popup\("[^"]{1,80}", title="drake_masonry", blocking=False\)',
+                              line):
+                assert lines[i].startswith("while get_standard_digital_in(")
             elif m := re.fullmatch(r'dm_show_image\("([^"]*)"\)', line):
                 ops.append(("image", m.group(1)))
             elif re.fullmatch(r'textmsg\("[^"]*"\)', line):
@@ -287,6 +319,20 @@ class URProgram:
         return start, ops
 
 
+def _load(groups):
+    """(mass [kg], cog [m], R_XA, moments [kg m²]) of a RAPID loaddata's regex groups."""
+    w, x, y, z = _nums(groups[2])
+    return (float(groups[0]), np.array(_nums(groups[1])) / 1e3,
+            RotationMatrix(Quaternion(np.array([w, x, y, z]) / math.hypot(w, x, y, z))),
+            np.array([float(g) for g in groups[3:6]]))
+
+
+def _ur_payload(m):
+    """(mass [kg], cog [m], inertia (6,) or None) of a URScript payload call."""
+    return (float(m.group(1)), np.array(_nums(m.group(2))),
+            None if m.group(3) is None else np.array(_nums(m.group(3))))
+
+
 def _pose(text):
     v = _nums(text)
     r = np.array(v[3:])
@@ -296,6 +342,28 @@ def _pose(text):
 
 
 # ----------------------------------------------------------------------------- helpers
+def assert_rapid_grammar(text: str) -> None:
+    """The module passes the independent ``rapidchecker`` grammar (indentation not checked).
+
+    rapidchecker's grammar has no ``LOCAL PROC`` (RAPID has it: a routine private to its
+    module), so a copy with ``LOCAL `` removed from the routine headers is checked; data
+    declarations keep their ``LOCAL``, which the grammar knows.
+    """
+    from rapidchecker.check import check_format
+    from rapidchecker.config import CONFIG
+
+    saved = CONFIG.indentation_check
+    CONFIG.indentation_check = False
+    try:
+        errors = check_format(re.sub(r"^(\s*)LOCAL (PROC )", r"\1\2", text, flags=re.M))
+    finally:
+        CONFIG.indentation_check = saved
+    assert errors == [], [str(e) for e in errors]
+    literals = re.findall(r'"([^"\n]*)"', text)
+    assert literals and max(len(x) for x in literals) <= 80  # RAPID's string limit
+    assert not re.search(r'"\s*\+|\+\s*"', text)  # no run-time concatenation either
+
+
 def _X_BT(cell, q):
     return (arm_kinematics(cell.robot.model).fk(q)
             @ cell.tool.X_FT.to_rigid_transform())
@@ -307,12 +375,50 @@ def _assert_pose(X_a, X_b, pos_tol=1e-5, deg_tol=1e-3):
 
 
 def _signal_var(cell):
+    """The URScript variable of each cell signal -> its configured name."""
     io = cell.io
-    return {"dm_do_grip": io.grip_signal, "dm_do_projector": io.projector_signal,
-            "dm_do_laser": io.laser_log_signal, "dm_di_confirm": io.confirm_input}
+    pairs = {"dm_do_grip": io.grip_signal, "dm_do_projector": io.projector_signal,
+             "dm_do_laser": io.laser_log_signal, "dm_di_confirm": io.confirm_input,
+             "dm_di_grip_closed": io.grip_confirmed_input, "dm_di_released": io.released_input,
+             "dm_di_zone_clear": io.safety_zone_clear_input}
+    return {k: v.name for k, v in pairs.items() if v is not None}
 
 
-def check_rapid_brick(mod: RapidModule, proc: str, task, cell):
+def _box_moments(m, a, b, c):
+    """Principal moments [kg m²] of a solid box of mass m [kg] and sides a, b, c [m]."""
+    return m / 12 * np.array([b * b + c * c, a * a + c * c, a * a + b * b])
+
+
+SYNTHETIC_BRICK = (0.2, 0.1, fx.BRICK_HEIGHT)  # [m] the synthetic plans' brick
+
+
+def _brick_load_T(cell, mass, size):
+    """(centre of mass in T [m], inertia (3, 3) in T [kg m²]) of a brick of ``size`` [m]
+    whose centre lies half its height below the top face (the brick frame's origin)."""
+    X_TO = cell.tool.X_OT.to_rigid_transform().inverse()
+    R = X_TO.rotation().matrix()
+    I_O = np.diag(_box_moments(mass, *size))
+    return X_TO @ np.array([0.0, 0.0, -size[2] / 2]), R @ I_O @ R.T
+
+
+def _ur_expected_payload(cell, brick_mass, size=SYNTHETIC_BRICK):
+    """Whole UR payload (mass, cog in F, central inertia in F) by the parallel-axis theorem."""
+    g = cell.tool.gripper
+    X_FT = cell.tool.X_FT.to_rigid_transform()
+    R_FT = X_FT.rotation().matrix()
+    parts = [(g.mass, np.asarray(g.p_FCm), R_FT @ np.diag(_box_moments(g.mass, *g.housing_size))
+              @ R_FT.T)]
+    if brick_mass > 0:
+        p_T, I_T = _brick_load_T(cell, brick_mass, size)
+        parts.append((brick_mass, X_FT @ p_T, R_FT @ I_T @ R_FT.T))
+    m = sum(p[0] for p in parts)
+    c = sum(p[0] * p[1] for p in parts) / m
+    I_F = sum(Ii + mi * (np.dot(pi - c, pi - c) * np.eye(3) - np.outer(pi - c, pi - c))
+            for mi, pi, Ii in parts)
+    return m, c, I_F
+
+
+def check_rapid_brick(mod: RapidModule, proc: str, task, cell, size=SYNTHETIC_BRICK):
     start, ops = mod.brick_ops(proc)
     motions = task.motions()
     np.testing.assert_allclose(start, motions[0].q_start, atol=1e-6)
@@ -343,16 +449,25 @@ def check_rapid_brick(mod: RapidModule, proc: str, task, cell):
             assert o[1:] == e[1:]
         elif e[0] == "wait":
             assert o[1] == pytest.approx(e[1], abs=1e-3)
-        elif e[0] == "payload":
-            assert o[1] == pytest.approx(e[1], abs=1e-3) if e[1] > 0 else o[1] == 0.0
+        elif e[0] == "payload" and e[1] == 0.0:
+            assert o[1] is None  # GripLoad load0
+        elif e[0] == "payload":  # loaddata: mass, centre of mass in T [mm], box inertia
+            mass, cog, R_TA, moments = o[1]
+            assert mass == pytest.approx(e[1], abs=1e-3)
+            p_T, I_T = _brick_load_T(cell, e[1], size)
+            np.testing.assert_allclose(cog, p_T, atol=1e-6)
+            R = R_TA.matrix()
+            np.testing.assert_allclose(R @ np.diag(moments) @ R.T, I_T, atol=2e-6)
+        elif e[0] == "wait_input":
+            assert o[1:] == e[1:]
         elif e[0] == "image":
             assert o[1].endswith(".png") and re.fullmatch(r"[A-Za-z0-9._-]+", o[1])
         elif e[0] == "confirm":
-            assert o[1] == (cell.io.confirm_input if cell.io.confirmation == "input"
+            assert o[1] == (cell.io.confirm_input.name if cell.io.confirmation == "input"
                             else "dialog")
 
 
-def check_ur_brick(prog: URProgram, func: str, task, cell):
+def check_ur_brick(prog: URProgram, func: str, task, cell, size=SYNTHETIC_BRICK):
     start, ops = prog.brick_ops(func)
     np.testing.assert_allclose(start, task.motions()[0].q_start, atol=1e-9)
     exp = expected_ops(task, cell)
@@ -374,7 +489,17 @@ def check_ur_brick(prog: URProgram, func: str, task, cell):
         elif e[0] == "wait":
             assert o[1] == pytest.approx(e[1], abs=1e-3)
         elif e[0] == "payload":
-            assert o[1] == pytest.approx(g.mass + e[1], abs=1e-3)
+            mass, cog, inertia = o[1]
+            m, c, I_F = _ur_expected_payload(cell, e[1], size)
+            assert mass == pytest.approx(m, abs=1e-4) and m == pytest.approx(g.mass + e[1])
+            np.testing.assert_allclose(cog, c, atol=1e-6)
+            if cell.payload.ur_payload_command == "set_payload":
+                assert inertia is None
+            else:
+                np.testing.assert_allclose(inertia, [I_F[0, 0], I_F[1, 1], I_F[2, 2], I_F[0, 1],
+                                                     I_F[0, 2], I_F[1, 2]], atol=2e-6)
+        elif e[0] == "wait_input":
+            assert (sig[o[1]], o[2]) == e[1:]
         elif e[0] == "image":
             assert re.fullmatch(r"[A-Za-z0-9._-]+\.png", o[1])
         elif e[0] == "confirm":
@@ -410,6 +535,7 @@ def test_rapid_round_trip(irb, tmp_path):
     cell, plan = irb
     paths = mut.export_plan(plan, cell, "rapid", tmp_path / "out")
     mod_path = next(p for p in paths if p.suffix == ".mod")
+    assert_rapid_grammar(mod_path.read_text())
     mod = RapidModule(mod_path.read_text())
     assert mod.name == "DM_test_wall"
     bricks = [p for p in mod.procs if p.startswith("brick_")]
@@ -417,10 +543,14 @@ def test_rapid_round_trip(irb, tmp_path):
     for proc, task in zip(bricks, plan.tasks):
         check_rapid_brick(mod, proc, task, cell)
     # tooldata: X_FT, mass and centre of mass of the cell
-    X_FT, mass, p_FCm = mod.tool
+    X_FT, (mass, p_FCm, R_FA, moments) = mod.tool
     _assert_pose(X_FT, cell.tool.X_FT.to_rigid_transform())
-    assert mass == cell.tool.gripper.mass
-    np.testing.assert_allclose(p_FCm, cell.tool.gripper.p_FCm, atol=1e-6)
+    g = cell.tool.gripper
+    assert mass == g.mass
+    np.testing.assert_allclose(p_FCm, g.p_FCm, atol=1e-6)
+    np.testing.assert_allclose(moments, _box_moments(g.mass, *g.housing_size), atol=1e-6)
+    np.testing.assert_allclose(R_FA.matrix(),
+                               cell.tool.X_FT.to_rigid_transform().rotation().matrix(), atol=1e-9)
     # every speed field within the cap; the images the program names are in the folder
     assert all(sd[0] <= CAP * 1e3 for sd in mod.speeds.values())
     images = re.findall(r'dm_show_image "([^"]+)";', mod_path.read_text())
@@ -439,7 +569,10 @@ def test_urscript_round_trip(ur, tmp_path):
     for func, task in zip(bricks, plan.tasks):
         check_ur_brick(prog, func, task, cell)
     _assert_pose(prog.tcp, cell.tool.X_FT.to_rigid_transform())
-    assert prog.payload == pytest.approx(cell.tool.gripper.mass)
+    m, c, I_F = _ur_expected_payload(cell, 0.0)
+    assert prog.payload[0] == pytest.approx(m)
+    np.testing.assert_allclose(prog.payload[1], c, atol=1e-6)
+    np.testing.assert_allclose(prog.payload[2][:3], np.diag(I_F), atol=1e-6)
     assert set(prog.io) == set(_signal_var(cell))
     images = re.findall(r'dm_show_image\("([^"]+)"\)', script.read_text())
     assert len(images) == 2 and all((tmp_path / "out" / f).is_file() for f in images)
@@ -454,11 +587,12 @@ def test_dialog_confirmation_is_emitted_when_configured(irb, ur):
         if c.robot.model == "irb4600":
             mod = RapidModule(text)
             check_rapid_brick(mod, "brick_000_A1", plan.tasks[0], c)
-            assert "TPReadFK" in text and "WaitDI" not in text
+            assert "TPReadFK" in text and f"WaitDI {c.io.confirm_input.name}" not in text
         else:
             prog = URProgram(text)
             check_ur_brick(prog, "brick_000_A1", plan.tasks[0], c)
-            assert "popup(\"Apply" in text
+            assert re.search(r'popup\("A1: apply adhesive, return to the safety zone, then '
+                             r'confirm", title="drake_masonry", blocking=True\)', text)
 
 
 def test_rapid_time_bound_holds_for_a_triangular_profile(irb):
@@ -516,12 +650,16 @@ def test_hostile_ids_cannot_change_program_structure(hostile, tmp_path):
         assert all(p.parent == out for p in paths)  # no path traversal from image names
         assert sorted(x.name for x in out.iterdir()) == sorted(p.name for p in paths)
         text = next(p for p in paths if p.suffix in (".mod", ".script")).read_text()
+        if fmt == "rapid":
+            assert_rapid_grammar(text)
         reader = RapidModule(text) if fmt == "rapid" else URProgram(text)
         procs = reader.procs if fmt == "rapid" else reader.funcs
         calls = reader.main if fmt == "rapid" else reader.calls
         bricks = [p for p in procs if p.startswith("brick_")]
         assert len(bricks) == len(fx.HOSTILE_IDS) == len(set(bricks)) and calls == bricks
-        assert set(procs) - set(bricks) == {"dm_show_image", "dm_check_start"}
+        helpers = {"dm_show_image", "dm_check_start"} | ({"dm_wait_input"} if fmt == "urscript"
+                                                          else set())
+        assert set(procs) - set(bricks) == helpers
         for name, task in zip(bricks, plan.tasks):
             assert re.fullmatch(r"brick_\d{3}_[A-Za-z0-9_]+", name) and len(name) <= 32
             (check_rapid_brick if fmt == "rapid" else check_ur_brick)(reader, name, task, cell)
@@ -666,6 +804,7 @@ def test_export_brick_task_is_self_contained(irb, ur):
     task = plan.tasks[1]
     text = mut.export_brick_task(task, cell, "rapid", index=1,
                                  q_prev=plan.tasks[0].motions()[-1].q_end)
+    assert_rapid_grammar(text)
     mod = RapidModule(text)
     assert mod.main == [] and re.search(r"^  PROC brick_001_A2\(\)$", text, re.M)
     check_rapid_brick(mod, "brick_001_A2", task, cell)
@@ -752,17 +891,21 @@ def real_plans():
         plan = plan_build(wall, cell)
         assert plan.ok
         out[model] = (cell, plan)
+    out["brick_size"] = tuple(wall.bricks[0].size)
+    assert all(tuple(b.size) == out["brick_size"] for b in wall.bricks)
     return out
 
 
 def test_rapid_round_trip_real_plan(real_plans, tmp_path):
     cell, plan = real_plans["irb4600"]
     paths = mut.export_plan(plan, cell, "rapid", tmp_path / "out")
-    mod = RapidModule(next(p for p in paths if p.suffix == ".mod").read_text())
+    text = next(p for p in paths if p.suffix == ".mod").read_text()
+    assert_rapid_grammar(text)
+    mod = RapidModule(text)
     bricks = [p for p in mod.procs if p.startswith("brick_")]
     assert len(bricks) == len(plan.tasks) == 4
     for proc, task in zip(bricks, plan.tasks):
-        check_rapid_brick(mod, proc, task, cell)
+        check_rapid_brick(mod, proc, task, cell, real_plans["brick_size"])
     assert all(sd[0] <= CAP * 1e3 for sd in mod.speeds.values())
 
 
@@ -773,7 +916,7 @@ def test_urscript_round_trip_real_plan(real_plans, tmp_path):
     bricks = [f for f in prog.funcs if f.startswith("brick_")]
     assert len(bricks) == len(plan.tasks) == 4
     for func, task in zip(bricks, plan.tasks):
-        check_ur_brick(prog, func, task, cell)
+        check_ur_brick(prog, func, task, cell, real_plans["brick_size"])
 
 
 def test_csv_of_real_plan_matches_the_timings(real_plans, tmp_path):
@@ -786,3 +929,129 @@ def test_csv_of_real_plan_matches_the_timings(real_plans, tmp_path):
     assert data[-1, 0] == pytest.approx(sum(t.cycle_time for t in plan.tasks), abs=0.02)
     np.testing.assert_allclose(data[0, 1:7], plan.tasks[0].motions()[0].q_start, atol=1e-9)
     np.testing.assert_allclose(data[-1, 1:7], plan.tasks[-1].motions()[-1].q_end, atol=1e-9)
+
+
+# ----------------------------------------------------------------------------- issue 14
+def test_rapid_grammar_check_catches_data_after_a_routine(irb):
+    """The grammar check can fail: a declaration after the first routine is rejected."""
+    cell, plan = irb
+    text = mut.render_plan(plan, cell, "rapid")["DM_test_wall.mod"].decode()
+    bad = text.replace("  ENDPROC\n", "  ENDPROC\n  LOCAL CONST num dm_late := 1;\n", 1)
+    with pytest.raises(AssertionError, match="ENDMODULE"):
+        assert_rapid_grammar(bad)
+    with pytest.raises(AssertionError, match="data after the first routine"):
+        RapidModule(bad)
+
+
+def test_eio_fragment_declares_every_signal(irb, tmp_path):
+    cell, plan = irb
+    paths = mut.export_plan(plan, cell, "rapid", tmp_path / "out")
+    eio = (tmp_path / "out" / "DM_test_wall_EIO.cfg").read_text()
+    assert eio.startswith("EIO:CFG_1.0:") and "\nEIO_SIGNAL:\n" in eio
+    found = re.findall(r'-Name "(\w+)" -SignalType "(D[IO])" -Device "DM_IO_DEVICE" '
+                       r'-DeviceMap "(\d+)"', eio)
+    expected = {sig.name: ("DO" if f.endswith("_signal") else "DI")
+                for f, sig in cell.io.signals().items()}
+    assert {n: t for n, t, _ in found} == expected and len(found) == 7
+    used = set(re.findall(r"(?:SetDO|WaitDI) (\w+),", paths[0].read_text()))
+    assert used == set(expected)  # every signal the module uses is declared, and no other
+    manifest = json.loads((tmp_path / "out" / "export_manifest.json").read_text())
+    assert "DM_test_wall_EIO.cfg" in manifest["files"]
+
+
+def test_urscript_export_without_signal_indices_is_refused(ur, tmp_path, monkeypatch, capsys):
+    cell, plan = ur
+    c = cell.model_copy(deep=True)
+    c.io.projector_signal.index = None
+    with pytest.raises(InputError, match=r"^cell field 'io\.projector_signal\.index': URScript "
+                       r"export needs the UR digital I/O number of signal 'do_projector_on'$"):
+        mut.render_plan(plan, c, "urscript")
+    with pytest.raises(InputError, match="io.projector_signal.index"):
+        mut.export_brick_task(plan.tasks[0], c, "urscript")
+    c.io.projector_signal.index = 1
+    c.io.safety_zone_clear_input.index = None  # an optional input, once configured, too
+    with pytest.raises(InputError, match="'io.safety_zone_clear_input.index'"):
+        mut.check_format("urscript", c)
+    # from the CLI: exit 2, one line, nothing written (a cell YAML without indices)
+    bad = cell.model_copy(deep=True)
+    bad.io.grip_signal.index = None
+    bad.save(tmp_path / "cell.yaml")
+    rc = _cli(monkeypatch, plan, "--cell", str(tmp_path / "cell.yaml"), "--format", "urscript",
+              "-o", str(tmp_path / "out"))
+    err = capsys.readouterr().err
+    assert rc == 2 and "io.grip_signal.index" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "out").exists()
+
+
+def test_signal_given_as_a_bare_name_has_no_index():
+    from drake_masonry.spec.cell import IOSpec
+
+    io = IOSpec.model_validate({"grip_signal": "do_grip", "confirm_input": {"name": "di_ok",
+                                                                           "index": 4}})
+    assert (io.grip_signal.name, io.grip_signal.index) == ("do_grip", None)
+    assert io.confirm_input.index == 4
+    with pytest.raises(ValueError, match="less than or equal to 7"):
+        IOSpec.model_validate({"grip_signal": {"name": "do_grip", "index": 8}})
+
+
+def test_worker_safety_text_and_zone_clear_before_motion_resumes(irb, ur):
+    for cell, plan, fmt in ((*irb, "rapid"), (*ur, "urscript")):
+        text = next(v for k, v in mut.render_plan(plan, cell, fmt).items()
+                    if k.endswith((".mod", ".script"))).decode()
+        assert text.count("A1: apply adhesive, return to the safety zone, then confirm") == 1
+        assert "confirm, return" not in text
+        zone = cell.io.safety_zone_clear_input.name
+        body = text[text.index("A1: apply adhesive"):]
+        i_zone = body.index("WaitDI " + zone if fmt == "rapid" else "dm_di_zone_clear, True")
+        i_move = min(body.index(w) for w in ("MoveAbsJ", "MoveL ", "movej(", "movel(")
+                     if w in body)
+        assert i_zone < i_move  # no motion before the zone is reported clear
+    # input mode on a UR: the instruction is shown in a popup, not only in the log
+    assert re.search(r'popup\("A1: apply adhesive[^"]*", title="drake_masonry", '
+                     r'blocking=False\)', mut.render_plan(ur[1], ur[0], "urscript")[
+                         "dm_test_wall.script"].decode())
+
+
+def test_without_feedback_inputs_the_fixed_gripper_times_are_waited(irb, ur):
+    for cell, plan in (irb, ur):
+        c = cell.model_copy(deep=True)
+        c.io.grip_confirmed_input = c.io.released_input = c.io.safety_zone_clear_input = None
+        fmt = "rapid" if c.robot.model == "irb4600" else "urscript"
+        text = next(v for k, v in mut.render_plan(plan, c, fmt).items()
+                    if k.endswith((".mod", ".script"))).decode()
+        if fmt == "rapid":
+            check_rapid_brick(RapidModule(text), "brick_000_A1", plan.tasks[0], c)
+            assert "dm_timeout THEN" not in text
+        else:
+            check_ur_brick(URProgram(text), "brick_000_A1", plan.tasks[0], c)
+            assert "    dm_wait_input(" not in text
+
+
+def test_gripper_timeout_comes_from_the_cell(irb):
+    cell, plan = irb
+    c = cell.model_copy(deep=True)
+    c.io.gripper_timeout = 3.5
+    mod = RapidModule(mut.render_plan(plan, c, "rapid")["DM_test_wall.mod"].decode())
+    _, ops = mod.brick_ops("brick_000_A1")
+    waits = [o for o in ops if o[0] == "wait_input" and o[2] is not None]
+    assert waits == [("wait_input", "di_gripper_closed", 3.5),
+                     ("wait_input", "di_gripper_open", 3.5)]
+
+
+def test_old_polyscope_gets_set_payload(ur):
+    cell, plan = ur
+    c = cell.model_copy(deep=True)
+    c.payload.ur_payload_command = "set_payload"
+    text = mut.render_plan(plan, c, "urscript")["dm_test_wall.script"].decode()
+    assert "set_target_payload" not in text
+    prog = URProgram(text)
+    check_ur_brick(prog, "brick_000_A1", plan.tasks[0], c)
+    assert prog.payload[2] is None and prog.payload[0] == pytest.approx(c.tool.gripper.mass)
+
+
+def test_explicit_tool_inertia_is_used(irb):
+    cell, plan = irb
+    c = cell.model_copy(deep=True)
+    c.payload.tool_inertia = [0.01, 0.02, 0.03]
+    mod = RapidModule(mut.render_plan(plan, c, "rapid")["DM_test_wall.mod"].decode())
+    np.testing.assert_allclose(mod.tool[1][3], [0.01, 0.02, 0.03])
