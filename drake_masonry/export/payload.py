@@ -6,8 +6,8 @@ Units: kg, m, kg m².
 :func:`tool_load`: the tool is ``tool.gripper.mass`` at ``p_FCm`` with
 ``payload.tool_inertia`` (or a solid box of the gripper housing) along the TCP axes.
 :func:`brick_load`: the held brick is a solid box of its size (length and width from the
-projected footprint, height from the pickup pose's top above the pickup platform) whose centre lies at
-``p_OCm = (0, 0, −h/2)`` in the brick frame, i.e. at ``X_OT⁻¹ · p_OCm`` in T (below the TCP by
+projected footprint, height from the pickup pose's top above the pickup platform) whose
+centre lies at ``p_OCm = (0, 0, −h/2)`` in the brick frame, i.e. at ``X_OT⁻¹ · p_OCm`` in T (below the TCP by
 half the height minus the grasp depth).
 :func:`combined_load` adds the two about the flange (the whole payload a UR expects).
 """

@@ -392,6 +392,21 @@ class Simulator:
             return f"validator: {f.step}: {f.reason}"
         return (task.motions()[-1].q_end, planner._last_combo)
 
+    # ---------------------------------------------------------------- for the online loop
+    def measure_brick(self, brick, X_WOtrue, s_true, rng):
+        """(X_WOmeasured, size_measured) of ``brick`` lying at ``X_WOtrue`` with true size
+        ``s_true`` [m] on the pickup platform, sensed as ``cfg.sensor`` says."""
+        return self._measure_brick(brick, X_WOtrue, s_true, rng)
+
+    def measure_course(self, course_ids, true_bricks, est_bricks, rng):
+        """Measured per-brick tops ``(k,)`` [m] and their mean of a finished course."""
+        return self._measure_course(course_ids, true_bricks, est_bricks, rng)
+
+    def descent_collision(self, brick, X_WOrel, s_true, X_WTact, true_bricks):
+        """The collision of a place descent with the true bricks, or None."""
+        return self._descent(brick, X_WOrel, s_true, X_WTact, rect_xy(X_WOrel, s_true),
+                             true_bricks)
+
     # ---------------------------------------------------------------- Monte Carlo
     def run(self, modes=None, trials: int | None = None, progress: bool = False,
             ) -> dict[str, list[TrialResult]]:

@@ -1,0 +1,239 @@
+"""The one interface the online loop drives, and its simulated cell (``--backend sim``).
+
+Frames: W world, T TCP, O brick (top-face centre), S laser. Units: m, rad, s.
+
+A :class:`Backend` does what the loop cannot do by computation alone:
+
+- :meth:`Backend.scan_brick` — scan the brick on the pickup platform and estimate its pose
+  and size (``X_WOmeasured``, size);
+- :meth:`Backend.execute` — send one brick's checked program (with its projector image) and
+  run it: pick, project, wait for the worker, place, and the course-top pass if the brick ends
+  a course; it reports the phases it went through with their durations;
+- :meth:`Backend.scan_course` — the measured top of each brick of a finished course;
+- :meth:`Backend.snapshot` / :meth:`Backend.restore` — its own record for the run state.
+
+:class:`SimBackend` is the cell in simulation. Its *true world* is drawn from the tolerance
+model (:func:`~drake_masonry.tolerance.world.sample_world`, seeded by ``--seed``): true brick
+sizes, pickup scatter, adhesive beds, grasp slip and placement error. The laser is simulated
+by ray casting the true geometry (:mod:`drake_masonry.sensing.scan_sim` through the
+tolerance :class:`~drake_masonry.tolerance.study.Simulator` in ``raycast`` mode, then the
+brick and course-top estimators). A placed brick lands where the commanded release and the
+true slip and placement error put it, on its true adhesive bed; a place descent that touches a
+true neighbour or drives the brick into the bed is a collision that stops the loop. Robot
+phases take the checked timings of the program; the worker takes the cell's
+``process.adhesive_application`` and ``process.operator_confirmation``. Every random draw
+comes from ``default_rng([seed, k, …])`` of brick ``k``, so a resumed run repeats exactly.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
+
+from drake_masonry.plan import (
+    BrickTask,
+    MotionStep,
+    Project,
+    Scan,
+    WaitForOperator,
+)
+from drake_masonry.run.state import brick_from_json, brick_to_json
+from drake_masonry.sensing.raster import brick_scan_raster
+from drake_masonry.spec.cell import Workcell
+from drake_masonry.spec.poses import yaw_transform
+from drake_masonry.spec.tolerance import ToleranceConfig
+from drake_masonry.spec.wall import BrickSpec, WallDesign
+from drake_masonry.state import PlacedBrick
+from drake_masonry.tolerance.correction import rect_penetration, rect_xy
+from drake_masonry.tolerance.world import flat_pose, sample_world
+
+
+@dataclass(frozen=True)
+class Phase:
+    """One state of the loop as it ran: ``state`` (scan, pick, project, wait, place,
+    course_scan, ...), its cycle-log ``category`` and ``duration`` [s]."""
+
+    state: str
+    category: str
+    duration: float
+    detail: str = ""
+
+
+@dataclass
+class Measurement:
+    """A scanned brick: ``X_WO`` (top-face centre) and ``size`` (3,) [m]; the scan's
+    ``phases`` (the robot's scan pass and the estimation)."""
+
+    X_WO: RigidTransform
+    size: np.ndarray
+    phases: list[Phase] = field(default_factory=list)
+
+
+@dataclass
+class Execution:
+    """What running one brick's program did: its ``phases``, and a ``collision`` (reason)
+    if the brick could not be placed as commanded."""
+
+    phases: list[Phase]
+    collision: str | None = None
+
+
+class Backend(ABC):
+    """The cell the loop drives (see the module docstring)."""
+
+    name: str = ""
+
+    @abstractmethod
+    def scan_brick(self, k: int, brick: BrickSpec) -> Measurement:
+        """Scan and estimate the ``k``-th brick (build order) on the pickup platform."""
+
+    @abstractmethod
+    def execute(self, k: int, brick: BrickSpec, task: BrickTask, program: str,
+                images: dict[str, bytes], measured: Measurement) -> Execution:
+        """Send and run the brick's checked ``program`` (the controller's text)."""
+
+    @abstractmethod
+    def scan_course(self, k: int, course_ids: list[str],
+                    estimated: dict[str, PlacedBrick]) -> np.ndarray:
+        """Measured tops ``(len(course_ids),)`` [m] of a finished course."""
+
+    def snapshot(self) -> dict:
+        """The backend's record for the run state (JSON-ready)."""
+        return {}
+
+    def restore(self, record: dict) -> None:  # noqa: B027 - a backend without a record
+        """Take up a record written by :meth:`snapshot`."""
+
+    def close(self) -> None:  # noqa: B027 - nothing to release by default
+        """Release connections."""
+
+
+def task_phases(task: BrickTask, skip_brick_scan: bool = True) -> list[Phase]:
+    """The phases of a checked brick cycle with their planned durations [s].
+
+    Motions before the projection are ``pick``, the projection ``project``, the worker
+    ``wait`` (adhesive, then confirmation and return to the safety zone), motions after it
+    ``place`` and the course-top scan ``course_scan``. The brick scan is left out with
+    ``skip_brick_scan`` (the loop logs it as its own state).
+    """
+    out: list[Phase] = []
+    state = "pick"
+    for s in task.steps:
+        if isinstance(s, Scan):
+            if s.target == "brick" and skip_brick_scan:
+                continue
+            name = "course_scan" if s.target == "course" else "scan"
+            out += [Phase(name, m.category, m.duration, m.label) for m in s.moves]
+            out.append(Phase(name, "data_collection", s.data_collection_time, s.label))
+        elif isinstance(s, MotionStep):
+            out.append(Phase(state, s.category, s.duration, s.label))
+        elif isinstance(s, Project):
+            out.append(Phase("project", "traversal", s.duration, s.label))
+        elif isinstance(s, WaitForOperator):
+            out += [Phase("wait", "adhesive", s.adhesive_time, "adhesive"),
+                    Phase("wait", "operator_wait", s.confirmation_time, "confirm")]
+            state = "place"
+        else:
+            out.append(Phase(state, "traversal", s.duration, s.label))
+    return out
+
+
+class SimBackend(Backend):
+    """The cell in simulation (see the module docstring).
+
+    Args:
+      wall, cell: the design and the cell.
+      cfg: the tolerance model of the true world (``sensor`` is forced to ``raycast``).
+      seed: seed of the true world and of every measurement.
+    """
+
+    name = "sim"
+
+    def __init__(self, wall: WallDesign, cell: Workcell, cfg: ToleranceConfig, seed: int):
+        from drake_masonry.tolerance.study import Simulator
+
+        self.cfg = cfg.model_copy(update={"sensor": "raycast", "seed": seed})
+        self.seed = seed
+        self.wall, self.cell = wall, cell
+        self.bricks = wall.in_build_order()
+        self.index = {b.id: k for k, b in enumerate(self.bricks)}
+        self.world = sample_world(wall, self.cfg, np.random.default_rng([seed, 0]))
+        self.simulator = Simulator(wall, cell, self.cfg)
+        self.X_OT = cell.tool.X_OT.to_rigid_transform()
+        self.true: dict[str, PlacedBrick] = {}
+
+    def true_pickup(self, k: int) -> RigidTransform:
+        """True pose of the ``k``-th brick on the pickup platform (its scatter applied)."""
+        dx, dy, dpsi = self.world.pickup[k]
+        return self.cell.pickup_pose(self.world.size[k][2]) @ yaw_transform(dpsi, [dx, dy, 0.0])
+
+    def scan_brick(self, k: int, brick: BrickSpec) -> Measurement:
+        rng = np.random.default_rng([self.seed, k, 1])
+        X_WO, size = self.simulator.measure_brick(brick, self.true_pickup(k), self.world.size[k],
+                                                  rng)
+        laser = self.cell.tool.laser
+        passes = brick_scan_raster(self.cell.pickup_pose(brick.size[2]), brick.size, laser)
+        length = sum(float(np.linalg.norm(b.translation() - a.translation())) for a, b in passes)
+        return Measurement(X_WO, np.asarray(size, float), [
+            Phase("scan", "scanning", length / laser.scan_speed, f"{len(passes)} passes"),
+            Phase("estimate", "data_collection", laser.data_collection_time, "estimate")])
+
+    def execute(self, k: int, brick: BrickSpec, task: BrickTask, program: str,
+                images: dict[str, bytes], measured: Measurement) -> Execution:
+        X_WOrel, X_WTact = self._release_pose(k, measured.X_WO, task.X_WOtarget)
+        s_true = self.world.size[k]
+        hit = self.simulator.descent_collision(brick, X_WOrel, s_true, X_WTact, self.true)
+        collision = None if hit is None else (f"{hit.type} with {hit.other}, depth "
+                                              f"{hit.depth * 1e3:.2f} mm")
+        z_bot, bed_hit = self._bed(k, brick, X_WOrel, s_true)
+        collision = collision or bed_hit
+        p = X_WOrel.translation().copy()
+        p[2] = z_bot + s_true[2]
+        if collision is None:
+            self.true[brick.id] = PlacedBrick(brick.id, RigidTransform(X_WOrel.rotation(), p),
+                                              np.asarray(s_true, float).copy())
+        return Execution(task_phases(task), collision)
+
+    def _release_pose(self, k: int, X_WOmeasured: RigidTransform, X_WOtarget: RigidTransform
+                      ) -> tuple[RigidTransform, RigidTransform]:
+        """True brick pose at the release (flat) and the true TCP there."""
+        X_WTgrasp = X_WOmeasured @ self.X_OT
+        sx, sy, sz, spsi = self.world.slip[k]
+        X_TOtrue = X_WTgrasp.inverse() @ self.true_pickup(k) @ yaw_transform(spsi, [sx, sy, sz])
+        X_WTcmd = X_WOtarget @ self.X_OT
+        ex, ey, ez, epsi = self.world.execution[k]
+        X_WTact = RigidTransform(RotationMatrix.MakeZRotation(epsi) @ X_WTcmd.rotation(),
+                                 X_WTcmd.translation() + [ex, ey, ez])
+        return flat_pose(X_WTact @ X_TOtrue), X_WTact
+
+    def _bed(self, k: int, brick: BrickSpec, X_WOrel: RigidTransform, s_true
+             ) -> tuple[float, str | None]:
+        """Bottom height [m] the brick settles at on its true adhesive bed, and a collision
+        if the commanded bottom lies below the squeezed bed."""
+        fp = rect_xy(X_WOrel, s_true)
+        below = [b for b in self.true.values()
+                 if self.bricks[self.index[b.id]].course < brick.course
+                 and rect_penetration(fp, rect_xy(b.X_WO, b.size)) > 0]
+        z_s = max([self.wall.platform_z] + [float(b.X_WO.translation()[2]) for b in below])
+        t_a = float(self.world.adhesive[k])
+        t_min = min(self.cfg.adhesive.min_thickness, t_a)
+        z_cmd = float(X_WOrel.translation()[2]) - s_true[2]
+        if z_cmd < z_s + t_min - 1e-12:
+            return z_s + t_min, (f"driven into the wall by "
+                                 f"{(z_s + t_min - z_cmd) * 1e3:.2f} mm")
+        return min(z_cmd, z_s + t_a), None
+
+    def scan_course(self, k: int, course_ids: list[str],
+                    estimated: dict[str, PlacedBrick]) -> np.ndarray:
+        rng = np.random.default_rng([self.seed, k, 2])
+        tops, _ = self.simulator.measure_course(course_ids, self.true, estimated, rng)
+        return np.asarray(tops, float)
+
+    def snapshot(self) -> dict:
+        return {"true": [brick_to_json(b) for b in self.true.values()]}
+
+    def restore(self, record: dict) -> None:
+        self.true = {d["id"]: brick_from_json(d) for d in record.get("true", [])}
