@@ -7,8 +7,8 @@ Units: kg, m, kg m².
 ``payload.tool_inertia`` (or a solid box of the gripper housing) along the TCP axes.
 :func:`brick_load`: the held brick is a solid box of its size (length and width from the
 projected footprint, height from the pickup pose's top above the pickup platform) whose
-centre lies at ``p_OCm = (0, 0, −h/2)`` in the brick frame, i.e. at ``X_OT⁻¹ · p_OCm`` in T (below the TCP by
-half the height minus the grasp depth).
+centre lies at ``p_OCm = (0, 0, −h/2)`` in the brick frame, i.e. at ``X_OT⁻¹ · p_OCm`` in T
+(below the TCP by half the height minus the grasp depth).
 :func:`combined_load` adds the two about the flange (the whole payload a UR expects).
 """
 
@@ -61,7 +61,9 @@ def brick_load(task: BrickTask, cell: Workcell, mass: float) -> Load:
         raise PlanningError(f"brick '{names.comment_text(task.brick_id)}': no projected "
                             "footprint or pickup pose to size the payload")
     Q = np.asarray(project.footprint_W, float)
-    length, width = (float(np.linalg.norm(Q[(k + 1) % 4] - Q[k])) for k in range(2))
+    # O's +x is along the brick's length: the longer side of the footprint
+    length, width = sorted((float(np.linalg.norm(Q[(k + 1) % 4] - Q[k])) for k in range(2)),
+                           reverse=True)
     height = float(task.X_WOpickup.translation()[2]) - cell.pickup_platform.top_z
     X_TO = cell.tool.X_OT.to_rigid_transform().inverse()
     moments = mass * UnitInertia.SolidBox(length, width, height).get_moments()

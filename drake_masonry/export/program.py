@@ -87,6 +87,9 @@ TCP_LINE_TOL = 2e-4
 SPEED_TOL = 1e-9
 #: Safety factor applied to every derived joint speed (samples of G are discrete).
 SPEED_FACTOR = 0.99
+#: The cell field (``cell.io.<field>``) of each output role.
+OUTPUT_FIELD = {"grip": "grip_signal", "projector": "projector_signal",
+                "laser": "laser_log_signal"}
 #: The robot must stand this close to the checked start before a brick cycle [rad].
 START_TOL = math.radians(0.2)
 
@@ -447,8 +450,7 @@ class _Builder:
         self.projector_on = False
 
     def output(self, role: str, value: bool) -> SetOutput:
-        sig = getattr(self.io, {"grip": "grip_signal", "projector": "projector_signal",
-                                "laser": "laser_log_signal"}[role])
+        sig = getattr(self.io, OUTPUT_FIELD[role])
         return SetOutput(role, sig.name, sig.index, value)
 
     def motion(self, m: MotionStep) -> None:

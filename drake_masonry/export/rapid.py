@@ -40,6 +40,7 @@ from pydrake.math import RigidTransform
 from drake_masonry.export import names
 from drake_masonry.export.payload import Load, tool_load
 from drake_masonry.export.program import (
+    OUTPUT_FIELD,
     START_TOL,
     BrickProgram,
     Dwell,
@@ -213,7 +214,7 @@ class _Brick:
         self.n += 1
 
     def output(self, ins: SetOutput) -> None:
-        sig = names.signal_name(ins.signal, f"io.{_OUTPUT_FIELD[ins.role]}", "rapid")
+        sig = names.signal_name(ins.signal, f"io.{OUTPUT_FIELD[ins.role]}", "rapid")
         self.body.append(f"    SetDO {sig}, {int(ins.value)};")
 
     def wait_input(self, ins: WaitInput) -> None:
@@ -264,8 +265,6 @@ class _Brick:
                 "  ENDPROC"]
 
 
-_OUTPUT_FIELD = {"grip": "grip_signal", "projector": "projector_signal",
-                 "laser": "laser_log_signal"}
 
 
 def _mm(v: float | None) -> str:

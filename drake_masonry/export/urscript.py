@@ -37,6 +37,7 @@ from pydrake.math import RigidTransform
 from drake_masonry.export import names
 from drake_masonry.export.payload import combined_load
 from drake_masonry.export.program import (
+    OUTPUT_FIELD,
     START_TOL,
     BrickProgram,
     Dwell,
@@ -57,8 +58,6 @@ VARIABLE = {"grip_signal": "dm_do_grip", "projector_signal": "dm_do_projector",
             "laser_log_signal": "dm_do_laser", "confirm_input": "dm_di_confirm",
             "grip_confirmed_input": "dm_di_grip_closed", "released_input": "dm_di_released",
             "safety_zone_clear_input": "dm_di_zone_clear"}
-_OUTPUT_FIELD = {"grip": "grip_signal", "projector": "projector_signal",
-                 "laser": "laser_log_signal"}
 
 
 def _f(x: float, digits: int = 10) -> str:
@@ -167,7 +166,7 @@ def _motion_lines(ins, n: int, cap: float) -> list[str]:
 
 def _io_lines(ins, cell: Workcell) -> list[str]:
     if isinstance(ins, SetOutput):
-        return [f"    set_standard_digital_out({VARIABLE[_OUTPUT_FIELD[ins.role]]}, "
+        return [f"    set_standard_digital_out({VARIABLE[OUTPUT_FIELD[ins.role]]}, "
                 f"{'True' if ins.value else 'False'})"]
     if isinstance(ins, WaitInput):
         var = VARIABLE[ins.field.split(".")[-1]]
