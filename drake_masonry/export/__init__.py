@@ -197,4 +197,4 @@ def export_brick_task(task: BrickTask, cell: Workcell, fmt: Format, index: int =
 
 def render_brick_images(task: BrickTask, cell: Workcell, index: int = 0) -> dict[str, bytes]:
     """The PNG images ``{file name: bytes}`` one brick cycle names (see export_brick_task)."""
-    return _image_bytes([brick_program(task, cell, index)], cell)
+    return _image_bytes([brick_program(task, cell, index, motions=False)], cell)

@@ -442,8 +442,10 @@ def _wait_input(io, field: str, value: bool, timeout: float | None, message: str
 class _Builder:
     """Appends the instructions of one brick's steps (see :func:`brick_program`)."""
 
-    def __init__(self, prog: BrickProgram, task: BrickTask, cell: Workcell, used: set[str]):
+    def __init__(self, prog: BrickProgram, task: BrickTask, cell: Workcell, used: set[str],
+                 motions: bool = True):
         self.prog, self.task, self.cell, self.used = prog, task, cell, used
+        self.motions = motions
         self.io = cell.io
         self.kin = CellTcp.of(cell)
         self.out = prog.instructions
@@ -454,6 +456,8 @@ class _Builder:
         return SetOutput(role, sig.name, sig.index, value)
 
     def motion(self, m: MotionStep) -> None:
+        if not self.motions:
+            return
         if isinstance(m, LinearMove):
             if m.laser_on:
                 self.out.append(self.output("laser", True))
@@ -514,13 +518,18 @@ class _Builder:
 
 
 def brick_program(task: BrickTask, cell: Workcell, index: int,
-                  used_images: set[str] | None = None) -> BrickProgram:
-    """The instructions of one (validated) brick task; see the module docstring."""
+                  used_images: set[str] | None = None, motions: bool = True) -> BrickProgram:
+    """The instructions of one (validated) brick task; see the module docstring.
+
+    ``motions=False`` leaves the motions (and their speed derivation, the costly part) out:
+    the images and their names are the same, for :func:`~drake_masonry.export.render_brick_images`.
+    """
     motions = task.motions()
     prog = BrickProgram(brick_id=task.brick_id, ident=brick_ident(task, index), index=index,
                         course=task.course, order=task.order,
                         q_start=np.asarray(motions[0].q_start, float))
-    builder = _Builder(prog, task, cell, used_images if used_images is not None else set())
+    builder = _Builder(prog, task, cell, used_images if used_images is not None else set(),
+                       motions)
     for s in task.steps:
         builder.step(s)
     return prog
