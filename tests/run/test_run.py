@@ -162,6 +162,49 @@ def test_a_brick_failing_its_recheck_stops_the_loop_unsent(wall, cell, tmp_path,
     assert state["next_index"] == 3 and state["status"].startswith("stopped: brick")
 
 
+def test_cli_exit_1_names_the_brick_that_failed_its_recheck(wall, tmp_path, monkeypatch,
+                                                           capsys):
+    def nowhere(self, brick, *args, **kwargs):  # every target 0.5 m under the platform
+        from pydrake.math import RigidTransform
+
+        corr = correct(self, brick, *args, **kwargs)
+        corr.X_WOtarget = corr.X_WOtarget @ RigidTransform([0.0, 0.0, -0.5])
+        return corr
+
+    correct = mut.Corrector.correct
+    monkeypatch.setattr(mut.Corrector, "correct", nowhere)
+    wall.save(tmp_path / "wall.yaml")
+    log = tmp_path / "run.csv"
+    rc = cli_main(["run", str(tmp_path / "wall.yaml"), "--log", str(log), "--seed", "3"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 1 and len(err.splitlines()) == 1
+    assert err.startswith("error: stopped after 0 bricks: brick 'c0b0' failed the re-check")
+    assert not (tmp_path / "run_bricks").exists()  # nothing generated, nothing sent
+    assert [r["state"] for r in csv.DictReader(open(log))] == ["scan", "estimate", "correct",
+                                                               "recheck"]
+
+
+def test_online_rapid_modules_pass_the_grammar(tmp_path):
+    """The ABB cell on line: every brick module is a self-contained RAPID module that passes
+    rapidchecker (indentation off; ``LOCAL `` removed from routine headers, which its grammar
+    lacks)."""
+    from rapidchecker.check import check_format
+    from rapidchecker.config import CONFIG
+
+    cell = Workcell.load(PLANNING_DIR / "cells" / "irb4600_cell.yaml")
+    wall = running_bond(1, 3)
+    assert _run(wall, cell, tmp_path / "run.csv").status == "completed"
+    modules = sorted((tmp_path / "run_bricks").glob("brick_*.mod"))
+    assert len(modules) == 3
+    saved, CONFIG.indentation_check = CONFIG.indentation_check, False
+    try:
+        for m in modules:
+            text = re.sub(r"^(\s*)LOCAL (PROC )", r"\1\2", m.read_text(), flags=re.M)
+            assert check_format(text) == [], m.name
+    finally:
+        CONFIG.indentation_check = saved
+
+
 def test_progress_is_shown_only_on_a_terminal(wall, cell, tmp_path, capsys):
     run = mut.OnlineRun(wall, cell, SimBackend(wall, cell, load_config(None), SEED),
                         tmp_path / "r.csv", SEED)
