@@ -409,7 +409,8 @@ class Planner:
         att.steps.append(WaitForOperator(
             label="wait_operator", adhesive_time=p.adhesive_application,
             confirmation_time=p.operator_confirmation,
-            message=f"Apply adhesive for brick {brick.id}, confirm, return to the safety zone"))
+            message=f"Apply adhesive for brick {brick.id}, return to the safety zone, "
+                    "then confirm"))
         # 5. pre-place -> place -> release -> retreat
         self.ik(att, "place", frames.X_WTrelease, m.place_clearance)  # fail early
         self.transit(att, "preplace", frames.X_WTpreplace, None, as_built)

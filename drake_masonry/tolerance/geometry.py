@@ -210,3 +210,13 @@ def union_bounds(boxes: list[VerticalBox]) -> tuple[float, ...]:
     bs = [b.bounds for b in boxes]
     return tuple(min(b[k] for b in bs) for k in range(3)) + \
         tuple(max(b[k] for b in bs) for k in range(3, 6))
+
+
+def box_set(bricks, courses: dict[str, int]) -> BoxSet:
+    """A :class:`BoxSet` of placed bricks (``PlacedBrick``: id, ``X_WO``, size [m]) of the given
+    ``courses`` (brick id → course index), in the order given."""
+    bricks = list(bricks)
+    out = BoxSet(max(len(bricks), 1))
+    for b in bricks:
+        out.add(brick_box(b.id, b.X_WO, b.size), courses[b.id])
+    return out
