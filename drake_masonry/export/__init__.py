@@ -62,7 +62,9 @@ __all__ = ["FORMATS", "ExportRefused", "check_exportable", "check_format", "expo
 
 Format = Literal["rapid", "urscript", "json", "csv"]
 FORMATS: tuple[str, ...] = ("rapid", "urscript", "json", "csv")
-_ROBOT_OF = {"rapid": "irb4600", "urscript": "ur10e"}
+#: Which arms each controller language drives: URScript every UR e-Series/UR20/UR30 model,
+#: RAPID the ABB arm (the KUKA and generic OPW arms get the neutral JSON/CSV only).
+ROBOTS_OF = {"rapid": ("irb4600",), "urscript": ("ur3e", "ur5e", "ur10e", "ur16e", "ur20", "ur30")}
 MANIFEST = "export_manifest.json"
 
 
@@ -72,11 +74,11 @@ def check_format(fmt: str, cell: Workcell) -> None:
     if fmt not in FORMATS:
         raise InputError(f"unknown export format {names.comment_text(fmt)!r}; "
                          f"known: {', '.join(FORMATS)}")
-    robot = _ROBOT_OF.get(fmt)
-    if robot is not None and cell.robot.model != robot:
+    robots = ROBOTS_OF.get(fmt)
+    if robots is not None and cell.robot.model not in robots:
         lang = "ABB RAPID" if fmt == "rapid" else "URScript"
         raise InputError(f"cell field 'robot.model': format '{fmt}' ({lang}) needs a "
-                         f"'{robot}' cell, this cell has '{cell.robot.model}'")
+                         f"{' / '.join(robots)} cell, this cell has '{cell.robot.model}'")
     if fmt in ("rapid", "urscript"):
         (rapid if fmt == "rapid" else urscript).check_signals(cell)
 
