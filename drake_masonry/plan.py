@@ -9,241 +9,62 @@ linear for :class:`JointMove`, the dense IK samples of a straight TCP line for
 :class:`LinearMove`), its time parameterisation (:class:`Timing`) and its minimum clearance.
 Exporters translate these steps one to one; nothing unchecked is exported.
 
-JSON schema (``BuildPlan.to_json``): see ``docs/plan_json.md``.
+This module is the one schema of the plan file (``drake_masonry.plan/2``, ``docs/plan_json.md``):
+:meth:`BuildPlan.to_json` writes it, :meth:`BuildPlan.from_json` / :func:`load_plan` read it
+back loss-free (JSON → plan → JSON is byte-identical). Arrays are rounded to 12 decimals
+when written, so a plan read back writes the same numbers; poses are written as translation
+and rotation matrix (exact round trip). The file records its provenance (SHA-256 of the
+canonical wall and cell, the package version, the settings) and the SHA-256 of its own
+canonical content (``digest``): a plan edited after validation is refused on reading.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, Literal
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 from pydrake.math import RigidTransform
 
-StepKind = Literal["JointMove", "LinearMove", "Scan", "Project", "WaitForOperator", "Grip",
-                   "Release"]
+from drake_masonry.plan_steps import (  # noqa: F401  (the plan's step types, re-exported)
+    CheckResult,
+    Grip,
+    JointMove,
+    LinearMove,
+    MotionStep,
+    Project,
+    Release,
+    Scan,
+    Step,
+    StepKind,
+    Timing,
+    WaitForOperator,
+    dumps,
+    finite_or_none,
+    json_array_opt,
+    number_or,
+    pose_from_json,
+    pose_to_json,
+    to_array,
+)
+from drake_masonry.spec.errors import InputError
+
+SCHEMA = "drake_masonry.plan/2"
 
 
-def _X_to_json(X: RigidTransform) -> dict:
-    q = X.rotation().ToQuaternion()
-    return {"xyz": [float(v) for v in X.translation()],
-            "quat_wxyz": [float(q.w()), float(q.x()), float(q.y()), float(q.z())]}
+def canonical_sha256(data: Any) -> str:
+    """SHA-256 (hex) of plain data as canonical JSON (sorted keys, no spaces)."""
+    text = json.dumps(data, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
-def _arr(a) -> list:
-    return np.asarray(a, float).round(12).tolist()
-
-
-@dataclass
-class Timing:
-    """The time parameterisation of one motion.
-
-    ``t`` ``(k,)`` [s], ``q`` ``(k, 6)`` [rad], ``qd`` ``(k, 6)`` [rad/s] sampled at ``dt``
-    from the underlying trajectory (``trajectory`` keeps the evaluable object in memory).
-    """
-
-    method: str  # "ruckig" | "toppra" | "static"
-    duration: float  # [s]
-    t: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray
-    max_tcp_speed: float  # [m/s], verified by dense sampling
-    max_joint_speed_ratio: float  # max |qd| / limit over the samples
-    verify_dt: float  # [s] sampling period of the verification
-    trajectory: Any = field(default=None, repr=False, compare=False)
-
-    def summary_json(self) -> dict:
-        return {"method": self.method, "duration": self.duration,
-                "max_tcp_speed": self.max_tcp_speed,
-                "max_joint_speed_ratio": self.max_joint_speed_ratio,
-                "verify_dt": self.verify_dt}
-
-    def to_json(self) -> dict:
-        return {"method": self.method, "duration": self.duration,
-                "max_tcp_speed": self.max_tcp_speed,
-                "max_joint_speed_ratio": self.max_joint_speed_ratio,
-                "verify_dt": self.verify_dt, "t": _arr(self.t), "q": _arr(self.q),
-                "qd": _arr(self.qd)}
-
-
-@dataclass
-class CheckResult:
-    """Collision/clearance outcome of a motion (or a static pose)."""
-
-    min_clearance: float  # [m] smallest signed distance found (inf if nothing within range)
-    pair: tuple[str, str]  # bodies of the closest pair
-    n_samples: int
-    max_sample_displacement: float  # [m] bound on TCP/link-point travel between samples
-    required: float  # [m] the clearance this motion had to keep
-    ok: bool
-    allowed_contacts: tuple[tuple[str, str], ...] = ()
-
-    def to_json(self) -> dict:
-        mc = self.min_clearance
-        return {"min_clearance": None if not np.isfinite(mc) else mc,
-                "pair": list(self.pair), "n_samples": self.n_samples,
-                "max_sample_displacement": self.max_sample_displacement,
-                "required": self.required, "ok": self.ok,
-                "allowed_contacts": [list(p) for p in self.allowed_contacts]}
-
-
-@dataclass
-class Step:
-    """Base of every step. ``label`` names the step within a brick task (e.g. "pregrasp")."""
-
-    label: str
-    kind: ClassVar[str] = "Step"
-
-    @property
-    def duration(self) -> float:
-        return 0.0
-
-    def to_json(self, trajectories: bool = False) -> dict:
-        return {"kind": self.kind, "label": self.label, "duration": self.duration}
-
-
-@dataclass
-class MotionStep(Step):
-    """A robot motion from ``q_start`` to ``q_end`` along a checked path."""
-
-    q_start: np.ndarray = None
-    q_end: np.ndarray = None
-    X_WT_end: RigidTransform = None
-    path_q: np.ndarray = None  # (k, 6) the checked path samples [rad]
-    timing: Timing | None = None
-    check: CheckResult | None = None
-    holding: bool = False  # a brick is in the gripper during this motion
-    zone: Literal["fine", "transit"] = "fine"  # exact stop at the end, or blend allowed
-    category: str = "traversal"  # time category: "traversal" or "scanning"
-
-    @property
-    def duration(self) -> float:
-        return self.timing.duration if self.timing else 0.0
-
-    def to_json(self, trajectories: bool = False) -> dict:
-        d = super().to_json(trajectories)
-        d.update({"q_start": _arr(self.q_start), "q_end": _arr(self.q_end),
-                  "X_WT_end": _X_to_json(self.X_WT_end), "holding": self.holding,
-                  "zone": self.zone, "category": self.category,
-                  "path_q": _arr(self.path_q),
-                  "max_tcp_speed": self.timing.max_tcp_speed if self.timing else None,
-                  "timing": (self.timing.to_json() if trajectories else
-                             self.timing.summary_json()) if self.timing else None,
-                  "check": self.check.to_json() if self.check else None})
-        return d
-
-
-@dataclass
-class JointMove(MotionStep):
-    """Joint-space linear motion (controller MoveAbsJ / movej)."""
-
-    kind: ClassVar[str] = "JointMove"
-
-
-@dataclass
-class LinearMove(MotionStep):
-    """Straight TCP line from the start pose to ``X_WT_end`` (controller MoveL / movel)."""
-
-    kind: ClassVar[str] = "LinearMove"
-    X_WT_start: RigidTransform = None
-    tcp_speed: float = 0.0  # [m/s] commanded TCP speed on the controller (<= the cap)
-    laser_on: bool = False
-
-    def to_json(self, trajectories: bool = False) -> dict:
-        d = super().to_json(trajectories)
-        d.update({"X_WT_start": _X_to_json(self.X_WT_start), "tcp_speed": self.tcp_speed,
-                  "laser_on": self.laser_on})
-        return d
-
-
-@dataclass
-class Scan(Step):
-    """A laser scan: straight passes with the laser logging, plus the moves between them.
-
-    ``target``: "brick" (on the pickup platform) or "course" (top of a finished course).
-    ``moves``: the motions in order (passes are :class:`LinearMove` with ``laser_on``).
-    """
-
-    kind: ClassVar[str] = "Scan"
-    target: Literal["brick", "course"] = "brick"
-    course: int = -1
-    moves: list[MotionStep] = field(default_factory=list)
-    data_collection_time: float = 0.0  # [s] processing after the last pass
-
-    @property
-    def duration(self) -> float:
-        return sum(m.duration for m in self.moves) + self.data_collection_time
-
-    def to_json(self, trajectories: bool = False) -> dict:
-        d = super().to_json(trajectories)
-        d.update({"target": self.target, "course": self.course,
-                  "data_collection_time": self.data_collection_time,
-                  "moves": [m.to_json(trajectories) for m in self.moves]})
-        return d
-
-
-@dataclass
-class Project(Step):
-    """Switch the projector on showing ``image`` (the brick's footprint)."""
-
-    kind: ClassVar[str] = "Project"
-    image: str = ""  # file name of the PNG in the exported folder
-    X_WP: RigidTransform = None
-    footprint_W: np.ndarray = None  # (4, 3) [m]
-    footprint_uv: np.ndarray = None  # (4, 2) normalised image coordinates
-    switch_time: float = 0.0
-
-    @property
-    def duration(self) -> float:
-        return self.switch_time
-
-    def to_json(self, trajectories: bool = False) -> dict:
-        d = super().to_json(trajectories)
-        d.update({"image": self.image, "X_WP": _X_to_json(self.X_WP),
-                  "footprint_W": _arr(self.footprint_W), "footprint_uv": _arr(self.footprint_uv)})
-        return d
-
-
-@dataclass
-class WaitForOperator(Step):
-    """The worker applies adhesive, confirms and returns to the safety zone."""
-
-    kind: ClassVar[str] = "WaitForOperator"
-    adhesive_time: float = 0.0  # [s]
-    confirmation_time: float = 0.0  # [s]
-    message: str = ""
-
-    @property
-    def duration(self) -> float:
-        return self.adhesive_time + self.confirmation_time
-
-    def to_json(self, trajectories: bool = False) -> dict:
-        d = super().to_json(trajectories)
-        d.update({"adhesive_time": self.adhesive_time,
-                  "confirmation_time": self.confirmation_time, "message": self.message})
-        return d
-
-
-@dataclass
-class Grip(Step):
-    kind: ClassVar[str] = "Grip"
-    time: float = 0.0
-    mass: float = 0.0  # [kg] brick mass (payload switch)
-
-    @property
-    def duration(self) -> float:
-        return self.time
-
-
-@dataclass
-class Release(Step):
-    kind: ClassVar[str] = "Release"
-    time: float = 0.0
-
-    @property
-    def duration(self) -> float:
-        return self.time
+def content_sha256(model) -> str:
+    """SHA-256 of a schema instance's canonical content (a wall or a cell): independent of
+    comments, key order and number formatting in its YAML file."""
+    return canonical_sha256(model.model_dump(mode="json"))
 
 
 TIME_CATEGORIES = ("traversal", "scanning", "data_collection", "adhesive", "operator_wait")
@@ -251,12 +72,28 @@ TIME_CATEGORIES = ("traversal", "scanning", "data_collection", "adhesive", "oper
 
 @dataclass
 class Failure:
+    """Why a brick cannot be built: the failing step, the reason and the bodies involved.
+
+    ``q`` (6,) [rad]: the configuration where it failed (the colliding sample of a motion,
+    the rejected target pose, or where the robot stood); ``holding``: a brick was in the
+    gripper; ``placed``: the brick itself was already released into the wall.
+    """
+
     step: str  # label of the failing step
     reason: str
     bodies: tuple[str, ...] = ()
+    q: np.ndarray | None = None
+    holding: bool = False
+    placed: bool = False
 
     def to_json(self) -> dict:
-        return {"step": self.step, "reason": self.reason, "bodies": list(self.bodies)}
+        return {"step": self.step, "reason": self.reason, "bodies": list(self.bodies),
+                "q": json_array_opt(self.q), "holding": self.holding, "placed": self.placed}
+
+    @classmethod
+    def from_json(cls, d: dict) -> Failure:
+        return cls(d["step"], d["reason"], tuple(d["bodies"]), to_array(d["q"]), bool(d["holding"]),
+                   bool(d["placed"]))
 
 
 @dataclass
@@ -325,30 +162,74 @@ class BrickTask:
         return float(sum(self.breakdown().values()))
 
     def to_json(self, trajectories: bool = False) -> dict:
-        mc = self.min_clearance
         return {
             "id": self.brick_id, "course": self.course, "order": self.order,
             "status": "ok" if self.ok else "failed",
             "failure": self.failure.to_json() if self.failure else None,
-            "X_WOtarget": _X_to_json(self.X_WOtarget) if self.X_WOtarget else None,
-            "X_WOpickup": _X_to_json(self.X_WOpickup) if self.X_WOpickup else None,
+            "X_WOtarget": pose_to_json(self.X_WOtarget),
+            "X_WOpickup": pose_to_json(self.X_WOpickup),
             "branch": self.branch,
-            "min_clearance": mc if np.isfinite(mc) else None,
+            "min_clearance": finite_or_none(self.min_clearance),
             "min_clearance_pair": list(self.min_clearance_pair()),
             "max_tcp_speed": self.max_tcp_speed,
-            "manipulability_min": self.manipulability_min
-            if np.isfinite(self.manipulability_min) else None,
-            "joint_limit_margin_min": self.joint_limit_margin_min
-            if np.isfinite(self.joint_limit_margin_min) else None,
+            "manipulability_min": finite_or_none(self.manipulability_min),
+            "joint_limit_margin_min": finite_or_none(self.joint_limit_margin_min),
             "cycle_time": self.cycle_time,
             "breakdown": self.breakdown(),
             "steps": [s.to_json(trajectories) for s in self.steps],
         }
 
+    @classmethod
+    def from_json(cls, d: dict) -> BrickTask:
+        """Read one brick back (the derived keys — clearances, times — are recomputed)."""
+        return cls(brick_id=d["id"], course=int(d["course"]), order=int(d["order"]),
+                   steps=[Step.from_json(s) for s in d["steps"]],
+                   failure=Failure.from_json(d["failure"]) if d["failure"] else None,
+                   X_WOtarget=pose_from_json(d["X_WOtarget"]),
+                   X_WOpickup=pose_from_json(d["X_WOpickup"]), branch=d["branch"],
+                   manipulability_min=number_or(d["manipulability_min"]),
+                   joint_limit_margin_min=number_or(d["joint_limit_margin_min"]))
+
+
+@dataclass
+class Provenance:
+    """What a plan was made from: SHA-256 of the canonical wall and cell content
+    (:func:`content_sha256`), the cell itself (canonical data, so the plan can be exported
+    on its own), the package version and the brick tolerance model used (None: the
+    design's nominal dimensions)."""
+
+    wall_sha256: str
+    cell_sha256: str
+    package_version: str
+    cell: dict
+    tolerance: dict | None = None
+
+    @classmethod
+    def of(cls, wall, cell, tolerance=None) -> Provenance:
+        from drake_masonry import __version__
+
+        return cls(content_sha256(wall), content_sha256(cell), __version__,
+                   cell.model_dump(mode="json"),
+                   None if tolerance is None else tolerance.model_dump(mode="json"))
+
+    def to_json(self) -> dict:
+        return {"wall_sha256": self.wall_sha256, "cell_sha256": self.cell_sha256,
+                "package_version": self.package_version, "tolerance": self.tolerance,
+                "cell": self.cell}
+
+    @classmethod
+    def from_json(cls, d: dict) -> Provenance:
+        return cls(d["wall_sha256"], d["cell_sha256"], d["package_version"], d["cell"],
+                   d["tolerance"])
+
 
 @dataclass
 class BuildPlan:
-    """The whole build of a wall in a cell, brick by brick in build order."""
+    """The whole build of a wall in a cell, brick by brick in build order.
+
+    ``trajectories``: whether the plan carries every motion's checked path and timed
+    samples (a plan read from a file written without them has only the summaries).
+    """
 
     wall: str
     cell: str
@@ -356,6 +237,8 @@ class BuildPlan:
     tasks: list[BrickTask] = field(default_factory=list)
     settings: dict = field(default_factory=dict)
     q_home: np.ndarray | None = None
+    provenance: Provenance | None = None
+    trajectories: bool = True
 
     @property
     def ok(self) -> bool:
@@ -363,6 +246,12 @@ class BuildPlan:
 
     def failed(self) -> list[BrickTask]:
         return [t for t in self.tasks if not t.ok]
+
+    def task(self, brick_id: str) -> BrickTask:
+        for t in self.tasks:
+            if t.brick_id == brick_id:
+                return t
+        raise InputError(f"plan of '{self.wall}': no brick '{brick_id}'")
 
     @property
     def total_time(self) -> float:
@@ -380,21 +269,67 @@ class BuildPlan:
         return max((t.max_tcp_speed for t in self.tasks), default=0.0)
 
     def to_json_dict(self, trajectories: bool = False) -> dict:
-        return {
-            "schema": "drake_masonry.plan/1",
+        """The plan as plain data (``docs/plan_json.md``), ``digest`` last."""
+        doc = {
+            "schema": SCHEMA,
             "wall": self.wall, "cell": self.cell, "robot": self.robot,
             "ok": self.ok,
             "failed_bricks": [t.brick_id for t in self.failed()],
+            "trajectories": bool(trajectories and self.trajectories),
+            "provenance": self.provenance.to_json() if self.provenance else None,
             "settings": self.settings,
-            "q_home": _arr(self.q_home) if self.q_home is not None else None,
+            "q_home": json_array_opt(self.q_home),
             "total_time": self.total_time,
             "breakdown": self.breakdown(),
             "max_tcp_speed": self.max_tcp_speed,
             "bricks": [t.to_json(trajectories) for t in self.tasks],
         }
+        doc["digest"] = canonical_sha256(doc)
+        return doc
 
     def to_json(self, trajectories: bool = False) -> str:
-        """The plan as JSON text (``docs/plan_json.md``); ``trajectories`` adds the timed
-        samples ``t, q, qd`` of every motion (large)."""
-        return json.dumps(self.to_json_dict(trajectories), indent=1, sort_keys=False,
-                          allow_nan=False)
+        """The plan as JSON text; ``trajectories`` adds every motion's checked path
+        ``path_q`` and timed samples ``t, q, qd`` (what ``export PLAN.json`` needs)."""
+        return dumps(self.to_json_dict(trajectories))
+
+    @classmethod
+    def from_json(cls, text: str, source: str = "plan") -> BuildPlan:
+        """Read a plan written by :meth:`to_json`; raises :class:`InputError` (one line naming
+        ``source``) for malformed JSON, another schema, an edited file (digest mismatch) or a
+        missing key."""
+        try:
+            doc = json.loads(text)
+        except json.JSONDecodeError as e:
+            raise InputError(f"{source}: malformed JSON at line {e.lineno}: {e.msg}") from None
+        if not isinstance(doc, dict) or doc.get("schema") != SCHEMA:
+            found = doc.get("schema") if isinstance(doc, dict) else type(doc).__name__
+            raise InputError(f"{source}: not a {SCHEMA} plan (schema {found!r})")
+        body = {k: v for k, v in doc.items() if k != "digest"}
+        if doc.get("digest") != canonical_sha256(body):
+            raise InputError(f"{source}: digest mismatch: the plan was edited after validation")
+        try:
+            return cls.from_dict(doc)
+        except (KeyError, TypeError, ValueError, IndexError) as e:
+            what = f"missing key {e}" if isinstance(e, KeyError) else str(e)
+            raise InputError(f"{source}: {what}") from None
+
+    @classmethod
+    def from_dict(cls, doc: dict) -> BuildPlan:
+        tasks = []
+        for b in doc["bricks"]:
+            try:
+                tasks.append(BrickTask.from_json(b))
+            except KeyError as e:
+                raise ValueError(f"brick '{b.get('id')}': missing key {e}") from None
+        prov = doc["provenance"]
+        return cls(wall=doc["wall"], cell=doc["cell"], robot=doc["robot"], tasks=tasks,
+                   settings=doc["settings"], q_home=to_array(doc["q_home"]),
+                   provenance=Provenance.from_json(prov) if prov else None,
+                   trajectories=bool(doc["trajectories"]))
+
+
+def load_plan(path: str | Path) -> BuildPlan:
+    """Read a plan file (``validate --json``); :class:`InputError` naming the file otherwise."""
+    from drake_masonry.spec.io import read_text
+
+    return BuildPlan.from_json(read_text(path), str(path))

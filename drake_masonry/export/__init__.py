@@ -10,6 +10,11 @@ Public API:
   :class:`~drake_masonry.export.program.ExportRefused` naming the failing bricks), render every
   file in memory, then write them all at once (a fresh folder is filled under a temporary name
   and renamed; into an existing folder each file is written atomically, the manifest last).
+- :func:`load_exportable_plan` ``(path, cell=None, wall=None) -> (plan, cell)`` — a plan file
+  (``validate --json P --trajectories``) read back for export without planning: refused
+  (:class:`~drake_masonry.spec.errors.InputError`, one line) if it failed validation, was
+  edited after validation (digest), lacks the checked paths and timed samples, or was made
+  from another wall or cell than the ones given.
 - :func:`export_brick_task` ``(task, cell, fmt, ...) -> str`` — the text of one brick cycle for
   an online executor (the adaptive run re-plans each brick after its scan): a self-contained
   RAPID module or URScript program, or the brick's JSON.
@@ -49,15 +54,15 @@ from drake_masonry.export.program import (
     check_exportable,
     task_problems,
 )
-from drake_masonry.plan import BrickTask, BuildPlan
+from drake_masonry.plan import BrickTask, BuildPlan, content_sha256, load_plan
 from drake_masonry.sensing.projector import Projector
 from drake_masonry.spec.cell import Workcell
 from drake_masonry.spec.errors import InputError
 from drake_masonry.spec.io import atomic_write_bytes
 
 __all__ = ["FORMATS", "ExportRefused", "check_exportable", "check_format", "export_brick_task",
-           "export_plan", "plan_export_dict", "render_brick_images", "render_plan",
-           "timed_trajectory", "write_plan_json", "write_trajectory_csv"]
+           "export_plan", "load_exportable_plan", "plan_export_dict", "render_brick_images",
+           "render_plan", "timed_trajectory", "write_plan_json", "write_trajectory_csv"]
 
 Format = Literal["rapid", "urscript", "json", "csv"]
 FORMATS: tuple[str, ...] = ("rapid", "urscript", "json", "csv")
@@ -155,6 +160,33 @@ def export_plan(plan: BuildPlan, cell: Workcell, fmt: Format, out_dir: str | os.
     """
     files = render_plan(plan, cell, fmt, rate_hz)
     return _write_all(files, Path(out_dir))
+
+
+def load_exportable_plan(path: str | os.PathLike, cell: Workcell | None = None,
+                         wall=None) -> tuple[BuildPlan, Workcell]:
+    """The plan in ``path`` and the cell to export it for (the plan's own recorded cell
+    unless ``cell`` is given, which must then be the recorded one; so must ``wall``)."""
+    from drake_masonry.spec.io import validate_model
+
+    plan = load_plan(path)
+    if not plan.ok:
+        raise InputError(f"{path}: plan failed validation (bricks "
+                         f"{', '.join(t.brick_id for t in plan.failed())}): not exported")
+    if not plan.trajectories:
+        raise InputError(f"{path}: written without --trajectories: it has no checked paths "
+                         "and timed samples to export")
+    prov = plan.provenance
+    if prov is None:
+        raise InputError(f"{path}: no provenance: cannot tell which wall and cell it is for")
+    for what, given, recorded in (("cell", cell, prov.cell_sha256),
+                                  ("wall", wall, prov.wall_sha256)):
+        if given is not None and content_sha256(given) != recorded:
+            raise InputError(f"{path}: the plan was made for another {what} "
+                             f"(recorded sha256 {recorded[:12]}, --{what} '{given.name}' has "
+                             f"{content_sha256(given)[:12]})")
+    if cell is None:
+        cell = validate_model(prov.cell, Workcell, f"{path}: provenance.cell")
+    return plan, cell
 
 
 def export_brick_task(task: BrickTask, cell: Workcell, fmt: Format, index: int = 0,

@@ -42,6 +42,7 @@ from drake_masonry.plan import (
     JointMove,
     LinearMove,
     Project,
+    Provenance,
     Release,
     Scan,
     WaitForOperator,
@@ -90,9 +91,12 @@ class _Stopwatch:
 
 
 class _StepFailed(Exception):
-    def __init__(self, step: str, reason: str, bodies=(), n_steps: int = 0):
+    """A step of an attempt failed; ``q`` (6,) [rad] the configuration it failed at (None:
+    where the robot stood, filled in by :meth:`Planner.plan_brick`)."""
+
+    def __init__(self, step: str, reason: str, bodies=(), n_steps: int = 0, q=None):
         super().__init__(f"{step}: {reason}")
-        self.failure = Failure(step, reason, tuple(b for b in bodies if b))
+        self.failure = Failure(step, reason, tuple(b for b in bodies if b), q)
         self.n_steps = n_steps
 
 
@@ -107,6 +111,7 @@ class _Attempt:
     holding: tuple | None = None
     manip: list = field(default_factory=list)
     margins: list = field(default_factory=list)
+    placed: bool = False  # the brick has been released into the wall
 
 
 def _shift_z(X: RigidTransform, dz: float) -> RigidTransform:
@@ -201,16 +206,29 @@ class Planner:
             raise _StepFailed(label, f"in collision at the target pose: clearance "
                               f"{chk.min_clearance * 1e3:.1f} mm < {required * 1e3:.1f} mm "
                               f"between {chk.pair[0]} and {chk.pair[1]}", chk.pair,
-                              n_steps=len(att.steps))
+                              n_steps=len(att.steps), q=q)
         att.manip.append(self.arm.manipulability(q))
         att.margins.append(self.arm.joint_limit_margin(q))
         return q
 
     # ------------------------------------------------------------------------ motions
-    def _check_fail(self, label: str, chk: CheckResult, att: _Attempt):
+    def _check_fail(self, label: str, chk: CheckResult, att: _Attempt, path: np.ndarray,
+                    ignore=frozenset()):
         raise _StepFailed(label, f"collision: clearance {chk.min_clearance * 1e3:.1f} mm < "
                           f"{chk.required * 1e3:.1f} mm between {chk.pair[0]} and {chk.pair[1]}",
-                          chk.pair, n_steps=len(att.steps))
+                          chk.pair, n_steps=len(att.steps),
+                          q=self._closest_sample(path, chk.required, ignore))
+
+    def _closest_sample(self, path: np.ndarray, required: float, ignore) -> np.ndarray:
+        """The configuration of the smallest clearance along the polyline ``path`` (k, 6)
+        [rad], sampled every ≤ 0.01 rad of joint travel (for showing a failure)."""
+        qs = [path[0]]
+        for a, b in zip(path[:-1], path[1:], strict=True):
+            n = max(1, int(np.ceil(np.max(np.abs(b - a)) / 0.01)))
+            qs.extend(a + (b - a) * (k / n) for k in range(1, n + 1))
+        with self.stopwatch("collision"):
+            d = [self.checker.check_config(q, required, ignore).min_clearance for q in qs]
+        return np.asarray(qs[int(np.argmin(d))], float)
 
     def linear(self, att: _Attempt, label: str, X_WT_goal: RigidTransform, required: float,
                ignore=frozenset(), category: str = "traversal", laser_on: bool = False,
@@ -236,7 +254,7 @@ class Planner:
         with self.stopwatch("collision"):
             chk = self.checker.check_polyline(path, required, ignore)
         if not chk.ok:
-            self._check_fail(label, chk, att)
+            self._check_fail(label, chk, att, path, ignore)
         if cached is None:
             try:
                 with self.stopwatch("timing"):
@@ -265,7 +283,7 @@ class Planner:
         if not chk.ok:
             if not raise_on_fail:
                 return None
-            self._check_fail(label, chk, att)
+            self._check_fail(label, chk, att, path)
         m = self.cell.motion
         with self.stopwatch("timing"):
             timing = time_joint_move(att.q, q_goal, self.limits, self.tcp,
@@ -424,6 +442,7 @@ class Planner:
         self.transit(att, "preplace", X_preplace, None, as_built)
         self.linear(att, "place", X_release, m.place_clearance)
         att.steps.append(Release(label="release", time=self.cell.process.release_time))
+        att.placed = True
         placed = as_built.copy()
         placed.place(PlacedBrick(brick.id, X_WOtarget, size_now))
         scene.set_holding(None)
@@ -472,6 +491,9 @@ class Planner:
                 self._cycle(att, brick, X_WOpickup, X_WOtarget, as_built, course_scan,
                             size_measured)
             except _StepFailed as e:
+                f = e.failure
+                f.q = np.asarray(att.q if f.q is None else f.q, float)
+                f.holding, f.placed = att.holding is not None, att.placed
                 if best_fail is None or e.n_steps > best_fail.n_steps:
                     best_fail = e
                 continue
@@ -490,7 +512,8 @@ class Planner:
     def plan(self, progress: bool = False) -> BuildPlan:
         cell, wall = self.cell, self.wall
         plan = BuildPlan(wall=wall.name, cell=cell.name, robot=cell.robot.model,
-                         q_home=cell.robot.q_home, settings=self.settings())
+                         q_home=cell.robot.q_home, settings=self.settings(),
+                         provenance=Provenance.of(wall, cell))
         as_built = AsBuiltWall()
         q = cell.robot.q_home.copy()
         prefer = None
@@ -509,9 +532,8 @@ class Planner:
             if task.ok:
                 q = task.motions()[-1].q_end
                 prefer = self._last_combo
-            else:
-                # The failed brick is assumed laid by other means; the robot restarts at home.
-                q = cell.robot.q_home.copy()
+            # A failed brick is assumed laid by other means; the robot has not moved, so the
+            # next brick starts where the last good one ended (no unchecked jump home).
             plan.tasks.append(task)
             as_built.place(PlacedBrick(brick.id, brick.X_WOdesign, np.asarray(brick.size)))
         self._return_home(plan, q, as_built)
@@ -528,7 +550,8 @@ class Planner:
             self.transit(att, "return_home", self.tcp.X_WT(self.cell.robot.q_home),
                          self.cell.robot.q_home, as_built)
         except _StepFailed as e:
-            last.failure = Failure(e.failure.step, e.failure.reason, e.failure.bodies)
+            last.failure = e.failure
+            last.failure.q = np.asarray(att.q if e.failure.q is None else e.failure.q, float)
             return
         last.steps.extend(att.steps)
 

@@ -11,28 +11,25 @@ A brick's cycle time is ``max(end) − min(start)`` over its events; each catego
 the sum of its event durations; ``idle`` is the part of the cycle covered by no event.
 Events may overlap (e.g. data collection during traversal), then the shares sum to > 1.
 
-Predicted breakdown JSON (written by ``validate``)::
-
-    {"bricks": [{"id": "c0b0", "breakdown": {"traversal": 12.1, "scanning": 3.0,
-                 "data_collection": 1.2, "adhesive": 40.0, "operator_wait": 5.0}}]}
+The predicted breakdown is read from a plan file (``validate --json``, ``docs/plan_json.md``)
+with the plan schema's own reader (:func:`drake_masonry.plan.load_plan`): each brick's
+``breakdown()`` of :data:`CATEGORIES`.
 """
 
 from __future__ import annotations
 
 import csv
 import dataclasses
-import json
 import math
 from datetime import datetime
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
-from pydantic import Field, ValidationError, field_validator
 
+from drake_masonry.plan import BuildPlan, load_plan
 from drake_masonry.spec.errors import InputError
-from drake_masonry.spec.io import atomic_output, format_validation_error
-from drake_masonry.spec.poses import Schema
+from drake_masonry.spec.io import atomic_output
 
 CATEGORIES = ("traversal", "scanning", "data_collection", "adhesive", "operator_wait")
 
@@ -161,51 +158,14 @@ def summarize(cycles: Sequence[BrickCycle]) -> dict:
     return out
 
 
-class PredictedBreakdown(Schema):
-    traversal: float = Field(ge=0.0, description="[s]")
-    scanning: float = Field(ge=0.0, description="[s]")
-    data_collection: float = Field(ge=0.0, description="[s]")
-    adhesive: float = Field(ge=0.0, description="[s]")
-    operator_wait: float = Field(ge=0.0, description="[s]")
+def read_plan(path) -> BuildPlan:
+    """The plan file ``path`` (:func:`drake_masonry.plan.load_plan`; InputError naming it)."""
+    return load_plan(path)
 
 
-class PredictedBrick(Schema):
-    model_config = Schema.model_config | {"extra": "ignore"}
-    id: str
-    breakdown: PredictedBreakdown
-
-    @field_validator("id", mode="before")
-    @classmethod
-    def _str(cls, v):
-        return str(v)
-
-
-class PredictedPlan(Schema):
-    """The plan JSON's breakdown part: ``{"bricks": [{"id", "breakdown": {...}}]}``."""
-
-    model_config = Schema.model_config | {"extra": "ignore"}
-    bricks: list[PredictedBrick]
-
-
-def read_plan(path) -> PredictedPlan:
-    p = Path(path)
-    try:
-        data = json.loads(p.read_text())
-    except FileNotFoundError:
-        raise InputError(f"{p}: file not found") from None
-    except json.JSONDecodeError as e:
-        raise InputError(f"{p}: malformed JSON at line {e.lineno}: {e.msg}") from None
-    if not isinstance(data, dict):
-        raise InputError(f"{p}: expected a JSON object at the top level")
-    try:
-        return PredictedPlan.model_validate(data)
-    except ValidationError as e:
-        raise InputError(format_validation_error(str(p), e)) from None
-
-
-def compare(cycles: Sequence[BrickCycle], plan: PredictedPlan) -> dict:
+def compare(cycles: Sequence[BrickCycle], plan: BuildPlan) -> dict:
     """Measured − predicted per brick and category [s] over bricks present in both."""
-    pred = {b.id: b.breakdown.model_dump() for b in plan.bricks}
+    pred = {t.brick_id: t.breakdown() for t in plan.tasks}
     meas = {c.brick_id: c for c in cycles}
     common = [b for b in meas if b in pred]
     per_brick = []

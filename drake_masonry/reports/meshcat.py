@@ -1,21 +1,32 @@
-"""Meshcat pictures of the cell and of a plan, as standalone HTML files.
+"""Meshcat pictures of the cell, of a plan's failure and of the whole build, as HTML files.
 
-Frames: W world. Units: metres, seconds (animation time).
+Frames: W world, T TCP, O brick. Units: metres, seconds (animation time = plan time).
 
 Drake's ``Meshcat`` serves on localhost only; ``Meshcat.StaticHtml()`` inlines the viewer, so
-the written file opens in any browser without a server (≈ 2.3 MB).
+the written file opens in any browser without a server (≈ 2.3 MB). Every page written here
+gets a title naming the wall and cell and a camera that frames the wall from the side away
+from the robot (the pedestal does not hide the wall's middle). :func:`write_failure_html`
+draws the robot at one step's configuration with the wall as built at that moment and the
+colliding/closest bodies in red; :func:`drake_masonry.reports.animation.write_plan_html`
+animates the build.
 """
 
 from __future__ import annotations
 
+import html
 import logging
 from pathlib import Path
 
 import numpy as np
-from pydrake.geometry import Meshcat, MeshcatParams
+from pydrake.geometry import Meshcat, MeshcatParams, Rgba
 
-from drake_masonry.plan import BuildPlan, Grip, MotionStep, Release, Scan
+from drake_masonry.plan import BrickTask, BuildPlan
 from drake_masonry.spec.io import atomic_write_text
+
+#: Colour of failed bricks and of the colliding/closest bodies of a failure.
+FAILED_RGBA = Rgba(0.9, 0.05, 0.05, 0.75)
+#: Meshcat path of the human safety zone drawn by the scene.
+ZONE_PATH = "/drake/cell/safety_zone"
 
 
 def new_meshcat() -> Meshcat:
@@ -26,96 +37,123 @@ def new_meshcat() -> Meshcat:
     return Meshcat(params)
 
 
-def write_cell_html(scene, path: str | Path, q=None) -> Path:
+def frame_wall(meshcat: Meshcat, wall, cell) -> None:
+    """Point the camera at the wall's centre from the side away from the robot (turned 35°
+    about the vertical so both faces of a corner show), raised by 30°, far enough to see the
+    whole wall (extent [m] × 1.4 + 0.5 m); the safety zone is drawn nearly transparent."""
+    lo, hi = wall.bounds()
+    c = 0.5 * (np.asarray(lo) + np.asarray(hi))
+    d = c - cell.robot.X_WBase.translation()
+    d[2] = 0.0
+    n = np.linalg.norm(d)
+    d = d / n if n > 1e-9 else np.array([0.0, 1.0, 0.0])
+    a = np.radians(35.0)
+    d = np.array([np.cos(a) * d[0] - np.sin(a) * d[1], np.sin(a) * d[0] + np.cos(a) * d[1], 0.0])
+    dist = 1.4 * float(np.max(np.asarray(hi) - np.asarray(lo))) + 0.5
+    eye = c + dist * (np.cos(np.pi / 6) * d + np.array([0.0, 0.0, np.sin(np.pi / 6)]))
+    meshcat.SetCameraPose(eye, c)
+    if meshcat.HasPath(ZONE_PATH):  # the worker's zone is air: keep it from tinting the view
+        meshcat.SetProperty(ZONE_PATH, "opacity", 0.06)
+
+
+def finish_html(text: str, title: str, overlay_html: str = "", script: str = "") -> str:
+    """The static page with ``title``, an overlay box (top left) and extra script."""
+    text = text.replace("<title>Drake MeshCat</title>", f"<title>{html.escape(title)}</title>")
+    box = (f'<div id="dm-overlay" style="position:fixed;left:10px;top:10px;z-index:10;'
+           f'background:rgba(255,255,255,.88);padding:6px 10px;font:14px sans-serif;'
+           f'border-radius:4px;max-width:45vw">{overlay_html}</div>')
+    tail = box + (f"<script>{script}</script>" if script else "")
+    i = text.rfind("</body>")
+    return text[:i] + tail + text[i:]
+
+
+def write_cell_html(scene, path: str | Path, q=None, title: str | None = None) -> Path:
     """Publish the scene at ``q`` (home if None) and write the standalone HTML to ``path``."""
     if scene.meshcat is None:
         raise ValueError("build the Scene with meshcat=new_meshcat() to draw it")
     scene.set_q(scene.cell.robot.q_home if q is None else q)
     scene.publish()
-    atomic_write_text(path, scene.meshcat.StaticHtml())
+    if scene.wall is not None and scene.wall.bricks:
+        frame_wall(scene.meshcat, scene.wall, scene.cell)
+    name = scene.wall.name if scene.wall is not None else "empty"
+    title = title or f"{name} in {scene.cell.name}"
+    atomic_write_text(path, finish_html(scene.meshcat.StaticHtml(), title,
+                                        html.escape(title)))
     return Path(path)
 
 
-def write_animation_html(scene, frames, path: str | Path, fps: float = 25.0) -> Path:
-    """Record an animation and write it as standalone HTML.
-
-    Args:
-      frames: iterable of ``(t [s], q (6,), as_built, holding_size | None, pickup_X_WO | None)``
-        in increasing time; each becomes one published frame of the recording.
-    """
-    if scene.meshcat is None:
-        raise ValueError("build the Scene with meshcat=new_meshcat() to draw it")
-    meshcat = scene.meshcat
-    meshcat.StartRecording(frames_per_second=fps, set_visualizations_while_recording=False)
-    last_state = None
-    for t, q, as_built, holding, pickup in frames:
-        state = (id(as_built), len(as_built.bricks), holding, id(pickup))
-        if state != last_state:
-            scene.set_holding(holding)
-            scene.set_as_built(as_built, pickup)
-            last_state = state
-        scene.set_q(np.asarray(q, float))
-        scene.context.SetTime(float(t))
-        scene.publish()
-    meshcat.StopRecording()
-    meshcat.PublishRecording()
-    atomic_write_text(path, meshcat.StaticHtml())
-    return Path(path)
+def highlight_bodies(scene, names, q, prefix: str = "/highlight") -> list[str]:
+    """Draw the collision shapes of the bodies ``names`` at ``q`` in red (1 % larger, so they
+    show over the bodies); returns the Meshcat paths."""
+    paths = []
+    for k, (name, mesh) in enumerate(scene.solid_meshes(q)):
+        if name not in names:
+            continue
+        c = mesh.centroid
+        v = c + 1.01 * (mesh.vertices - c)
+        path = f"{prefix}/{k}_{name}"
+        scene.meshcat.SetTriangleMesh(path, v.T, np.asarray(mesh.faces).T, FAILED_RGBA)
+        paths.append(path)
+    return paths
 
 
-def animation_frames(plan: BuildPlan, wall, cell, fps: float = 5.0, hold: float = 1.0,
-                     scan_speedup: float = 4.0):
-    """Frames ``(t, q, as_built, holding, pickup_X_WO)`` replaying the plan in Meshcat.
-
-    Motions play in real time from their timings, laser scans ``scan_speedup`` times faster;
-    each non-motion step (grip, wait, ...) is shown as a ``hold`` [s] pause. Failed bricks
-    appear in place without robot motion.
-    """
+def step_state(plan: BuildPlan, task: BrickTask, wall, label: str | None):
+    """What the cell looks like at a step of ``task``: ``(q (6,) [rad], as_built, holding,
+    bodies, text)``. ``label`` None: the failing step of a failed brick (else an error)."""
+    from drake_masonry.spec.errors import InputError
     from drake_masonry.state import AsBuiltWall, PlacedBrick
 
-    as_built = AsBuiltWall()
-    t_now = 0.0
-    q = np.asarray(plan.q_home if plan.q_home is not None else cell.robot.q_home, float)
     design = {b.id: b for b in wall.bricks}
-    for task in plan.tasks:
-        b = design[task.brick_id]
-        size = tuple(b.size)
-        holding = None
-        pickup = task.X_WOpickup
-        if not task.ok:
-            as_built = as_built.copy()
-            as_built.place(PlacedBrick(b.id, task.X_WOtarget, np.asarray(b.size)))
-            yield t_now, q, as_built, None, None
-            t_now += hold
-            continue
-        for step in task.steps:
-            moves = step.moves if isinstance(step, Scan) else (
-                [step] if isinstance(step, MotionStep) else [])
-            for m in moves:
-                traj = m.timing.trajectory if m.timing is not None else None
-                k = scan_speedup if m.category == "scanning" else 1.0
-                n = max(2, int(np.ceil(m.duration / k * fps)) + 1)
-                ts = np.linspace(0.0, m.duration, n)
-                qs = traj.q(ts) if traj is not None else np.linspace(m.q_start, m.q_end, n)
-                for ti, qi in zip(ts, qs):
-                    yield t_now + ti / k, qi, as_built, holding, pickup
-                t_now += m.duration / k
-                q = qs[-1]
-            if not moves:
-                if isinstance(step, Grip):
-                    holding, pickup = size, None
-                elif isinstance(step, Release):
-                    holding = None
-                    as_built = as_built.copy()
-                    as_built.place(PlacedBrick(b.id, task.X_WOtarget, np.asarray(b.size)))
-                yield t_now + hold, q, as_built, holding, pickup
-                t_now += hold
+    as_built = AsBuiltWall()
+    for t in plan.tasks:
+        if t.brick_id == task.brick_id:
+            break
+        as_built.place(PlacedBrick(t.brick_id, t.X_WOtarget, np.asarray(design[t.brick_id].size)))
+    f = task.failure
+    if label is None or (f is not None and label == f.step):
+        if f is None:
+            raise InputError(f"brick '{task.brick_id}' did not fail: name a step with --step")
+        if f.placed:
+            as_built.place(PlacedBrick(task.brick_id, task.X_WOtarget,
+                                       np.asarray(design[task.brick_id].size)))
+        q = f.q if f.q is not None else plan.q_home
+        return (np.asarray(q, float), as_built, f.holding, set(f.bodies),
+                f"brick {task.brick_id} FAILED at step '{f.step}': {f.reason}")
+    released = False
+    for s in task.steps:
+        moves = getattr(s, "moves", None) or ([s] if hasattr(s, "q_end") else [])
+        for m in moves:
+            if m.label == label or s.label == label:
+                if released:
+                    as_built.place(PlacedBrick(task.brick_id, task.X_WOtarget,
+                                               np.asarray(design[task.brick_id].size)))
+                mc = m.check.min_clearance * 1e3 if m.check else float("nan")
+                return (np.asarray(m.q_end, float), as_built, m.holding,
+                        set(m.check.pair) if m.check else set(),
+                        f"brick {task.brick_id}, step '{m.label}' (end): clearance "
+                        f"{mc:.1f} mm, closest {' / '.join(m.check.pair) if m.check else '-'}")
+        released = released or s.kind == "Release"
+    known = [m.label for m in task.motions()]
+    raise InputError(f"brick '{task.brick_id}': no motion step '{label}' (steps: "
+                     f"{', '.join(known) or 'none'})")
 
 
-def write_plan_html(plan: BuildPlan, wall, cell, path: str | Path, fps: float = 5.0) -> Path:
-    """Standalone Meshcat HTML animation of the whole build."""
-    from drake_masonry.reports.meshcat import new_meshcat, write_animation_html
+def write_failure_html(plan: BuildPlan, wall, cell, brick_id: str, path: str | Path,
+                       step: str | None = None) -> tuple[Path, str]:
+    """Meshcat HTML of the robot at ``brick_id``'s failing step (or motion ``step``'s end)
+    with the wall as built then and the colliding/closest bodies in red."""
     from drake_masonry.scene.diagram import Scene
 
+    task = plan.task(brick_id)
+    q, as_built, holding, bodies, text = step_state(plan, task, wall, step)
     scene = Scene(cell, wall, meshcat=new_meshcat())
-    return write_animation_html(scene, animation_frames(plan, wall, cell, fps), path, fps)
+    size = tuple(next(b.size for b in wall.bricks if b.id == brick_id))
+    scene.set_holding(size if holding else None)
+    scene.set_as_built(as_built, None)
+    scene.set_q(q)
+    scene.publish()
+    highlight_bodies(scene, bodies, q)
+    frame_wall(scene.meshcat, wall, cell)
+    title = f"{plan.wall} in {plan.cell}: brick {brick_id}"
+    atomic_write_text(path, finish_html(scene.meshcat.StaticHtml(), title, html.escape(text)))
+    return Path(path), text

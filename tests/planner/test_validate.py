@@ -2,6 +2,7 @@
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -254,3 +255,36 @@ def test_cell_joint_rate_overrides_slow_the_plan_down():
     for m in plan_slow.tasks[0].motions():
         rep = verify(m.timing, slow.limits, slow.tcp, dt=1e-3)
         assert rep.max_joint_speed_ratio <= 1.0 + 1e-9
+
+
+@pytest.mark.slow
+def test_l_corner_validate_and_export_name_the_same_failed_bricks(tmp_path, monkeypatch,
+                                                                  capsys):
+    """On an L-corner wall (tests/fixtures/l_corner.yaml) the odd courses' corner bricks
+    cannot be placed (the fingers hit the leg's last brick). ``validate`` and ``export`` name
+    exactly those: a failed brick no longer sends the robot home by an unchecked jump, which
+    the export gate refused for the brick after each failure."""
+    import drake_masonry.cli.commands.export as export_cmd
+    import drake_masonry.cli.commands.validate as validate_cmd
+    from drake_masonry.cli.inputs import load_inputs
+    from drake_masonry.export.program import ExportRefused, check_exportable
+    from drake_masonry.plan import BuildPlan
+
+    path = str(Path(__file__).parent.parent / "fixtures" / "l_corner.yaml")
+    wall, cell = load_inputs(path)
+    planned = mut.plan_build(wall, cell)
+    assert [t.brick_id for t in planned.failed()] == ["c1b3", "c3b3"]
+    assert all("finger_left" in t.failure.bodies for t in planned.failed())
+    with pytest.raises(ExportRefused) as e:
+        check_exportable(planned, cell)
+    assert e.value.bricks == ["c1b3", "c3b3"]
+    ms = [t.motions() for t in planned.tasks]
+    assert np.allclose(ms[9][0].q_start, ms[7][-1].q_end)  # c1b4 starts where c1a2 ended
+    verdict = BuildPlan.from_json(planned.to_json(trajectories=True))
+    validate_cmd.apply_export_gate(verdict, cell)
+    monkeypatch.setattr(validate_cmd, "validated_plan", lambda w, c, progress=False: verdict)
+    monkeypatch.setattr(export_cmd, "make_plan", lambda w, c: verdict)
+    assert main(["validate", path, "--quiet"]) == 1
+    assert "not buildable: c1b3, c3b3\n" in capsys.readouterr().err
+    assert main(["export", path, "--format", "urscript", "-o", str(tmp_path / "o")]) == 1
+    assert "not exported: c1b3, c3b3\n" in capsys.readouterr().err

@@ -64,13 +64,22 @@ def test_bad_logs_named(tmp_path, text, match):
         mut.read_log(write(tmp_path, text))
 
 
+def _plan_file(tmp_path) -> str:
+    """A plan file (the plan schema) predicting b1 and b3: 9 s traversal (grip), 1 s data
+    collection, 35 s adhesive, 5 s operator wait."""
+    from drake_masonry.plan import BrickTask, BuildPlan, Grip, Scan, WaitForOperator
+
+    def task(bid, k):
+        return BrickTask(bid, 0, k, steps=[
+            Scan(label="scan_brick", data_collection_time=1.0), Grip(label="grip", time=9.0),
+            WaitForOperator(label="wait_operator", adhesive_time=35.0, confirmation_time=5.0)])
+
+    plan = BuildPlan("w", "c", "ur10e", tasks=[task("b1", 0), task("b3", 1)])
+    return write(tmp_path, plan.to_json(), "plan.json")
+
+
 def test_compare_and_cli(tmp_path):
-    plan = {"bricks": [
-        {"id": "b1", "breakdown": {"traversal": 9, "scanning": 4, "data_collection": 1,
-                                   "adhesive": 35, "operator_wait": 5}},
-        {"id": "b3", "breakdown": {"traversal": 9, "scanning": 4, "data_collection": 1,
-                                   "adhesive": 35, "operator_wait": 5}}]}
-    pj = write(tmp_path, json.dumps(plan), "plan.json")
+    pj = _plan_file(tmp_path)
     cmp = mut.compare(mut.brick_cycles(mut.read_log(write(tmp_path, LOG))), mut.read_plan(pj))
     assert cmp["bricks_compared"] == 1 and cmp["only_in_log"] == ["b2"]
     assert cmp["only_in_plan"] == ["b3"]
@@ -85,7 +94,7 @@ def test_compare_and_cli(tmp_path):
     assert lines[1] == "b1,50,10,4,1,30,5,1"
     bad = write(tmp_path, json.dumps({"bricks": [{"id": 1, "breakdown": {"traversal": 1}}]}),
                 "bad.json")
-    with pytest.raises(InputError, match="bad.json: field 'bricks.0.breakdown.scanning'"):
+    with pytest.raises(InputError, match=r"bad.json: not a drake_masonry\.plan/2 plan"):
         mut.read_plan(bad)
     assert main(["cycle", str(tmp_path / "log.csv"), "--plan", str(bad),
                  "-o", str(tmp_path / "o2")]) == 2

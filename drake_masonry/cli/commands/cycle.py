@@ -1,7 +1,7 @@
 """``drake-masonry cycle LOG.csv [--plan PLAN.json]``: per-brick cycle time and breakdown.
 
-Units: seconds [s]; shares are fractions of the cycle time. See :mod:`drake_masonry.cyclelog`
-for the log and plan formats.
+Units: seconds [s]; shares are fractions of the cycle time. See
+:mod:`drake_masonry.reports.cyclelog` for the log format and ``docs/plan_json.md`` for the plan.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("cycle", help="cycle-time breakdown from a process log",
                               description=__doc__.splitlines()[0])
     p.add_argument("log", help="CSV: brick_id, event, start, end")
-    p.add_argument("--plan", help="predicted breakdown JSON {bricks: [{id, breakdown}]}")
+    p.add_argument("--plan", help="plan file (validate --json): the predicted breakdown")
     p.add_argument("-o", "--out", default="cycle_out", help="output folder")
     p.set_defaults(func=run)
 

@@ -1,8 +1,12 @@
-"""``drake-masonry validate WALL [--cell CELL] [--json FILE] [--html FILE] [--figure FILE]``.
+"""``drake-masonry validate WALL [--cell CELL] [--json FILE [--trajectories]] [--html FILE]
+[--figure FILE] [--report FILE]``.
 
 Plans the whole build as the robot would run it and says, brick by brick, whether it can be
-built, with what clearance and in how long. Exit codes: 0 every brick buildable, 1 some are
-not (named in the table and on stderr), 2 bad input.
+built, with what clearance and in how long. The verdict is the one ``export`` applies: a
+brick the planner built but the export gate would refuse (see
+:func:`drake_masonry.export.program.task_problems`) is reported failed at step
+``export_check``. Exit codes: 0 every brick buildable, 1 some are not (named in the table and
+on stderr), 2 bad input.
 """
 
 from __future__ import annotations
@@ -10,6 +14,7 @@ from __future__ import annotations
 import sys
 
 from drake_masonry.cli.inputs import add_wall_cell_arguments, load_inputs
+from drake_masonry.plan import BuildPlan, Failure
 
 
 def register(subparsers) -> None:
@@ -18,22 +23,47 @@ def register(subparsers) -> None:
     add_wall_cell_arguments(p)
     p.add_argument("--json", metavar="FILE", help="write the full plan and results as JSON")
     p.add_argument("--trajectories", action="store_true",
-                   help="include every motion's timed samples (t, q, qd) in the JSON")
+                   help="include every motion's checked path and timed samples (t, q, qd) in "
+                        "the JSON (needed by export PLAN.json)")
     p.add_argument("--html", metavar="FILE", help="write a Meshcat animation of the build")
     p.add_argument("--figure", metavar="FILE", help="write the per-brick time breakdown (PNG)")
+    p.add_argument("--report", metavar="FILE",
+                   help="write one self-contained HTML report (table, failures, figures, 3D)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
 
-def run(args) -> int:
+def apply_export_gate(plan: BuildPlan, cell) -> None:
+    """Mark failed every brick the export gate refuses although the planner built it, so
+    ``validate`` and ``export`` name the same bricks (the one verdict)."""
+    from drake_masonry.export.program import task_problems
+
+    q_prev = None
+    for task in plan.tasks:
+        if task.ok:
+            problems = task_problems(task, cell, q_prev)
+            if problems:
+                task.failure = Failure("export_check", "; ".join(problems))
+        motions = task.motions()
+        q_prev = motions[-1].q_end if motions else q_prev
+
+
+def validated_plan(wall, cell, progress: bool = False) -> BuildPlan:
+    """The plan of ``wall`` in ``cell`` with its one verdict (planner + export gate)."""
     from drake_masonry.planner.planner import plan_build
+
+    plan = plan_build(wall, cell, progress=progress)
+    apply_export_gate(plan, cell)
+    return plan
+
+
+def run(args) -> int:
     from drake_masonry.reports.figures import plot_breakdown
-    from drake_masonry.reports.meshcat import write_plan_html
     from drake_masonry.reports.table import format_table
     from drake_masonry.spec.io import atomic_write_text
 
     wall, cell = load_inputs(args.wall, args.cell)
-    plan = plan_build(wall, cell, progress=not args.quiet and sys.stderr.isatty())
+    plan = validated_plan(wall, cell, progress=not args.quiet and sys.stderr.isatty())
     print(format_table(plan))
     if args.json:
         atomic_write_text(args.json, plan.to_json(trajectories=args.trajectories) + "\n")
@@ -42,8 +72,15 @@ def run(args) -> int:
         plot_breakdown(plan, args.figure)
         print(f"wrote {args.figure}")
     if args.html:
+        from drake_masonry.reports.animation import write_plan_html
+
         write_plan_html(plan, wall, cell, args.html)
         print(f"wrote {args.html}")
+    if args.report:
+        from drake_masonry.reports.html_report import write_report
+
+        write_report(plan, wall, cell, args.report)
+        print(f"wrote {args.report}")
     if not plan.ok:
         names = ", ".join(t.brick_id for t in plan.failed())
         print(f"not buildable: {names}", file=sys.stderr)

@@ -1,0 +1,356 @@
+"""The typed steps of a brick cycle and their JSON form (part of the plan schema).
+
+Frames: W world, T TCP, P projector, O brick. Units: metres, radians, seconds, kilograms.
+Joint vectors ``q`` are ``(6,) float`` [rad]; poses are ``RigidTransform`` ``X_W*``.
+
+:mod:`drake_masonry.plan` is the schema of the plan file; this module holds its steps
+(:class:`JointMove`, :class:`LinearMove`, :class:`Scan`, :class:`Project`,
+:class:`WaitForOperator`, :class:`Grip`, :class:`Release`), each motion's :class:`Timing`
+and :class:`CheckResult`, and the encoding shared by every part of the file: arrays rounded
+to 12 decimals (a plan read back writes the same numbers), poses as translation and rotation
+matrix (exact round trip), objects one key per line with numeric arrays inline.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from typing import Any, ClassVar, Literal
+
+import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
+
+StepKind = Literal["JointMove", "LinearMove", "Scan", "Project", "WaitForOperator", "Grip",
+                   "Release"]
+
+
+def json_array(a) -> list:
+    return np.asarray(a, float).round(12).tolist()
+
+
+def json_array_opt(a) -> list | None:
+    return None if a is None else json_array(a)
+
+
+def to_array(v) -> np.ndarray | None:
+    return None if v is None else np.asarray(v, float)
+
+
+def pose_to_json(X: RigidTransform | None) -> dict | None:
+    if X is None:
+        return None
+    return {"xyz": json_array(X.translation()), "R": json_array(X.rotation().matrix())}
+
+
+def pose_from_json(d: dict | None) -> RigidTransform | None:
+    if d is None:
+        return None
+    return RigidTransform(RotationMatrix(np.asarray(d["R"], float)), np.asarray(d["xyz"], float))
+
+
+def finite_or_none(x: float) -> float | None:
+    return float(x) if np.isfinite(x) else None
+
+
+def number_or(v, default: float = float("nan")) -> float:
+    """A JSON number, or ``default`` for null (how non-finite values are written)."""
+    return default if v is None else float(v)
+
+
+def dumps(o: Any, ind: int = 0) -> str:
+    """JSON text: objects one key per line, numeric arrays inline (a 2-D array one row per
+    line); deterministic, so the same plan always gives the same bytes."""
+    pad = " " * (ind + 1)
+    if isinstance(o, dict) and o:
+        items = [f"{pad}{json.dumps(k)}: {dumps(v, ind + 1)}" for k, v in o.items()]
+        return "{\n" + ",\n".join(items) + "\n" + " " * ind + "}"
+    if isinstance(o, list) and o and all(isinstance(v, (dict, list)) for v in o):
+        return "[\n" + ",\n".join(pad + dumps(v, ind + 1) for v in o) + "\n" + " " * ind + "]"
+    return json.dumps(o, allow_nan=False)
+
+
+@dataclass
+class Timing:
+    """The time parameterisation of one motion.
+
+    ``t`` ``(k,)`` [s], ``q`` ``(k, 6)`` [rad], ``qd`` ``(k, 6)`` [rad/s] sampled at ``dt``
+    from the underlying trajectory (``trajectory`` keeps the evaluable object in memory).
+    A plan read from a file written without trajectories has no samples (None).
+    """
+
+    method: str  # "ruckig" | "toppra" | "static"
+    duration: float  # [s]
+    t: np.ndarray | None
+    q: np.ndarray | None
+    qd: np.ndarray | None
+    max_tcp_speed: float  # [m/s], verified by dense sampling
+    max_joint_speed_ratio: float  # max |qd| / limit over the samples
+    verify_dt: float  # [s] sampling period of the verification
+    trajectory: Any = field(default=None, repr=False, compare=False)
+
+    @property
+    def has_samples(self) -> bool:
+        return self.t is not None and self.q is not None and self.qd is not None
+
+    def to_json(self, trajectories: bool = False) -> dict:
+        d = {"method": self.method, "duration": self.duration,
+             "max_tcp_speed": self.max_tcp_speed,
+             "max_joint_speed_ratio": self.max_joint_speed_ratio, "verify_dt": self.verify_dt}
+        if trajectories and self.has_samples:
+            d.update({"t": json_array(self.t), "q": json_array(self.q), "qd": json_array(self.qd)})
+        return d
+
+    @classmethod
+    def from_json(cls, d: dict) -> Timing:
+        return cls(d["method"], float(d["duration"]), to_array(d.get("t")), to_array(d.get("q")),
+                   to_array(d.get("qd")), float(d["max_tcp_speed"]),
+                   float(d["max_joint_speed_ratio"]), float(d["verify_dt"]))
+
+
+@dataclass
+class CheckResult:
+    """Collision/clearance outcome of a motion (or a static pose)."""
+
+    min_clearance: float  # [m] smallest signed distance found (inf if nothing within range)
+    pair: tuple[str, str]  # bodies of the closest pair
+    n_samples: int
+    max_sample_displacement: float  # [m] bound on TCP/link-point travel between samples
+    required: float  # [m] the clearance this motion had to keep
+    ok: bool
+    allowed_contacts: tuple[tuple[str, str], ...] = ()
+
+    def to_json(self) -> dict:
+        return {"min_clearance": finite_or_none(self.min_clearance),
+                "pair": list(self.pair), "n_samples": self.n_samples,
+                "max_sample_displacement": self.max_sample_displacement,
+                "required": self.required, "ok": self.ok,
+                "allowed_contacts": [list(p) for p in self.allowed_contacts]}
+
+    @classmethod
+    def from_json(cls, d: dict) -> CheckResult:
+        return cls(number_or(d["min_clearance"], float("inf")), tuple(d["pair"]),
+                   int(d["n_samples"]), float(d["max_sample_displacement"]),
+                   float(d["required"]), bool(d["ok"]),
+                   tuple(tuple(p) for p in d["allowed_contacts"]))
+
+
+@dataclass
+class Step:
+    """Base of every step. ``label`` names the step within a brick task (e.g. "pregrasp")."""
+
+    label: str
+    kind: ClassVar[str] = "Step"
+
+    @property
+    def duration(self) -> float:
+        return 0.0
+
+    def to_json(self, trajectories: bool = False) -> dict:
+        return {"kind": self.kind, "label": self.label, "duration": self.duration}
+
+    @staticmethod
+    def from_json(d: dict) -> Step:
+        """The typed step of a JSON object (dispatch on ``kind``)."""
+        kinds = {c.kind: c for c in (JointMove, LinearMove, Scan, Project, WaitForOperator,
+                                     Grip, Release)}
+        if d.get("kind") not in kinds:
+            raise ValueError(f"step '{d.get('label')}': unknown kind {d.get('kind')!r}")
+        return kinds[d["kind"]].read(d)
+
+
+@dataclass
+class MotionStep(Step):
+    """A robot motion from ``q_start`` to ``q_end`` along a checked path."""
+
+    q_start: np.ndarray = None
+    q_end: np.ndarray = None
+    X_WT_end: RigidTransform = None
+    path_q: np.ndarray = None  # (k, 6) the checked path samples [rad]
+    timing: Timing | None = None
+    check: CheckResult | None = None
+    holding: bool = False  # a brick is in the gripper during this motion
+    zone: Literal["fine", "transit"] = "fine"  # exact stop at the end, or blend allowed
+    category: str = "traversal"  # time category: "traversal" or "scanning"
+
+    @property
+    def duration(self) -> float:
+        return self.timing.duration if self.timing else 0.0
+
+    def to_json(self, trajectories: bool = False) -> dict:
+        d = super().to_json(trajectories)
+        d.update({"q_start": json_array(self.q_start), "q_end": json_array(self.q_end),
+                  "X_WT_end": pose_to_json(self.X_WT_end), "holding": self.holding,
+                  "zone": self.zone, "category": self.category,
+                  "max_tcp_speed": self.timing.max_tcp_speed if self.timing else None,
+                  "timing": self.timing.to_json(trajectories) if self.timing else None,
+                  "check": self.check.to_json() if self.check else None})
+        if trajectories:
+            d["path_q"] = json_array_opt(self.path_q)
+        return d
+
+    @classmethod
+    def fields_from_json(cls, d: dict) -> dict:
+        return {"label": d["label"], "q_start": to_array(d["q_start"]),
+                "q_end": to_array(d["q_end"]),
+                "X_WT_end": pose_from_json(d["X_WT_end"]), "path_q": to_array(d.get("path_q")),
+                "timing": Timing.from_json(d["timing"]) if d["timing"] else None,
+                "check": CheckResult.from_json(d["check"]) if d["check"] else None,
+                "holding": bool(d["holding"]), "zone": d["zone"], "category": d["category"]}
+
+    @classmethod
+    def read(cls, d: dict) -> MotionStep:
+        return cls(**cls.fields_from_json(d))
+
+
+@dataclass
+class JointMove(MotionStep):
+    """Joint-space linear motion (controller MoveAbsJ / movej)."""
+
+    kind: ClassVar[str] = "JointMove"
+
+
+@dataclass
+class LinearMove(MotionStep):
+    """Straight TCP line from the start pose to ``X_WT_end`` (controller MoveL / movel)."""
+
+    kind: ClassVar[str] = "LinearMove"
+    X_WT_start: RigidTransform = None
+    tcp_speed: float = 0.0  # [m/s] commanded TCP speed on the controller (<= the cap)
+    laser_on: bool = False
+
+    def to_json(self, trajectories: bool = False) -> dict:
+        d = super().to_json(trajectories)
+        d.update({"X_WT_start": pose_to_json(self.X_WT_start), "tcp_speed": self.tcp_speed,
+                  "laser_on": self.laser_on})
+        return d
+
+    @classmethod
+    def read(cls, d: dict) -> LinearMove:
+        return cls(**cls.fields_from_json(d), X_WT_start=pose_from_json(d["X_WT_start"]),
+                   tcp_speed=float(d["tcp_speed"]), laser_on=bool(d["laser_on"]))
+
+
+@dataclass
+class Scan(Step):
+    """A laser scan: straight passes with the laser logging, plus the moves between them.
+
+    ``target``: "brick" (on the pickup platform) or "course" (top of a finished course).
+    ``moves``: the motions in order (passes are :class:`LinearMove` with ``laser_on``).
+    """
+
+    kind: ClassVar[str] = "Scan"
+    target: Literal["brick", "course"] = "brick"
+    course: int = -1
+    moves: list[MotionStep] = field(default_factory=list)
+    data_collection_time: float = 0.0  # [s] processing after the last pass
+
+    @property
+    def duration(self) -> float:
+        return sum(m.duration for m in self.moves) + self.data_collection_time
+
+    def to_json(self, trajectories: bool = False) -> dict:
+        d = super().to_json(trajectories)
+        d.update({"target": self.target, "course": self.course,
+                  "data_collection_time": self.data_collection_time,
+                  "moves": [m.to_json(trajectories) for m in self.moves]})
+        return d
+
+    @classmethod
+    def read(cls, d: dict) -> Scan:
+        return cls(label=d["label"], target=d["target"], course=int(d["course"]),
+                   moves=[Step.from_json(m) for m in d["moves"]],
+                   data_collection_time=float(d["data_collection_time"]))
+
+
+@dataclass
+class Project(Step):
+    """Switch the projector on showing ``image`` (the brick's footprint)."""
+
+    kind: ClassVar[str] = "Project"
+    image: str = ""  # file name of the PNG in the exported folder
+    X_WP: RigidTransform = None
+    footprint_W: np.ndarray = None  # (4, 3) [m]
+    footprint_uv: np.ndarray = None  # (4, 2) normalised image coordinates
+    switch_time: float = 0.0  # [s]
+
+    @property
+    def duration(self) -> float:
+        return self.switch_time
+
+    def to_json(self, trajectories: bool = False) -> dict:
+        d = super().to_json(trajectories)
+        d.update({"image": self.image, "X_WP": pose_to_json(self.X_WP),
+                  "footprint_W": json_array_opt(self.footprint_W),
+                  "footprint_uv": json_array_opt(self.footprint_uv),
+                  "switch_time": self.switch_time})
+        return d
+
+    @classmethod
+    def read(cls, d: dict) -> Project:
+        return cls(label=d["label"], image=d["image"], X_WP=pose_from_json(d["X_WP"]),
+                   footprint_W=to_array(d["footprint_W"]), footprint_uv=to_array(d["footprint_uv"]),
+                   switch_time=float(d["switch_time"]))
+
+
+@dataclass
+class WaitForOperator(Step):
+    """The worker applies adhesive, confirms and returns to the safety zone."""
+
+    kind: ClassVar[str] = "WaitForOperator"
+    adhesive_time: float = 0.0  # [s]
+    confirmation_time: float = 0.0  # [s]
+    message: str = ""
+
+    @property
+    def duration(self) -> float:
+        return self.adhesive_time + self.confirmation_time
+
+    def to_json(self, trajectories: bool = False) -> dict:
+        d = super().to_json(trajectories)
+        d.update({"adhesive_time": self.adhesive_time,
+                  "confirmation_time": self.confirmation_time, "message": self.message})
+        return d
+
+    @classmethod
+    def read(cls, d: dict) -> WaitForOperator:
+        return cls(label=d["label"], adhesive_time=float(d["adhesive_time"]),
+                   confirmation_time=float(d["confirmation_time"]), message=d["message"])
+
+
+@dataclass
+class Grip(Step):
+    """Close the gripper (``time`` [s]) and switch the payload to the brick (``mass`` [kg])."""
+
+    kind: ClassVar[str] = "Grip"
+    time: float = 0.0  # [s]
+    mass: float = 0.0  # [kg] brick mass (payload switch)
+
+    @property
+    def duration(self) -> float:
+        return self.time
+
+    def to_json(self, trajectories: bool = False) -> dict:
+        return {**super().to_json(trajectories), "time": self.time, "mass": self.mass}
+
+    @classmethod
+    def read(cls, d: dict) -> Grip:
+        return cls(label=d["label"], time=float(d["time"]), mass=float(d["mass"]))
+
+
+@dataclass
+class Release(Step):
+    """Open the gripper (``time`` [s]); the payload is the tool alone again."""
+
+    kind: ClassVar[str] = "Release"
+    time: float = 0.0  # [s]
+
+    @property
+    def duration(self) -> float:
+        return self.time
+
+    def to_json(self, trajectories: bool = False) -> dict:
+        return {**super().to_json(trajectories), "time": self.time}
+
+    @classmethod
+    def read(cls, d: dict) -> Release:
+        return cls(label=d["label"], time=float(d["time"]))
