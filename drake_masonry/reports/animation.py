@@ -34,8 +34,8 @@ from drake_masonry.spec.io import atomic_write_text
 from drake_masonry.state import AsBuiltWall, PlacedBrick
 
 FPS = 10.0  #: [1/s] frame grid of the recording (keyframes are quantised to it)
-KEY_DT = 1.0  #: [s] longest time between two keyframes of a motion
-KEY_DQ = 0.15  #: [rad] largest joint change between two keyframes of a motion
+KEY_DT = 1.5  #: [s] longest time between two keyframes of a motion
+KEY_DQ = 0.25  #: [rad] largest joint change between two keyframes of a motion
 FAIL_HOLD = 4.0  #: [s] how long a failure's configuration is shown
 
 
@@ -70,6 +70,7 @@ class _Recorder:
         self.held = {size: f"/drake/cell/display/{b.name()}"
                      for size, b in scene.display_bodies.items()}
         self.X_TO = scene.X_OT.inverse()
+        self.last_holding = "none yet"
 
     def pose(self, t: float, q, holding) -> None:
         """Keyframe at ``t`` [s]: the arm at ``q`` (6,) [rad], the held brick (nominal size
@@ -79,7 +80,15 @@ class _Recorder:
         for body, path in self.links:
             self.meshcat.SetTransform(path, sc.plant.EvalBodyPoseInWorld(sc.plant_context, body),
                                       t)
+        if holding is None and self.last_holding is None:
+            return  # the held-brick twins stay parked: no keyframe needed
         X_WT = sc.X_WT()
+        if holding != self.last_holding and self.last_holding != "none yet":
+            self._held(X_WT, self.last_holding, max(0.0, t - 1.0 / FPS))  # no gliding
+        self._held(X_WT, holding, t)
+        self.last_holding = holding
+
+    def _held(self, X_WT: RigidTransform, holding, t: float) -> None:
         for k, (size, path) in enumerate(self.held.items()):
             X = X_WT @ self.X_TO if size == holding else RigidTransform(
                 [-3.0 * (k + 1), 0.0, PARK_Z])
@@ -170,7 +179,9 @@ def _play_task(rec: _Recorder, task, b, pickup_path, t: float, q, segments):
 def record_build(scene, plan: BuildPlan, wall) -> list:
     """Record the build into ``scene.meshcat`` (built with a Meshcat) and publish it.
 
-    Returns the overlay's segments ``[t_start [s], brick id, step label, failed]``.
+    Returns the overlay's segments ``[t_start [s], brick id, step label, failed, plan time
+    at t_start [s]]``: the animation's time is the plan's except that each failure is shown
+    for ``FAIL_HOLD`` [s] more.
     """
     design = {b.id: b for b in wall.bricks}
     scene.set_holding(None)
@@ -182,6 +193,7 @@ def record_build(scene, plan: BuildPlan, wall) -> list:
     pickup_path = _brick_path(scene, _pickup_names(scene)[0])
     scene.meshcat.StartRecording(frames_per_second=FPS, set_visualizations_while_recording=False)
     segments: list = []
+    holds: list[float] = []  # [s] animation times at which a failure is shown
     as_built = AsBuiltWall()
     t = 0.0
     rec.pose(t, q, None)
@@ -190,12 +202,13 @@ def record_build(scene, plan: BuildPlan, wall) -> list:
         if task.ok:
             t, q = _play_task(rec, task, b, pickup_path, t, q, segments)
         else:
+            holds.append(t)
             t = _show_failure(rec, task, tuple(b.size), as_built, q, t, segments)
         as_built.place(PlacedBrick(b.id, task.X_WOtarget, np.asarray(b.size)))
     rec.pose(t, q, None)
     scene.meshcat.StopRecording()
     scene.meshcat.PublishRecording()
-    return segments
+    return [[*s, s[0] - FAIL_HOLD * sum(h < s[0] for h in holds)] for s in segments]
 
 
 def _pickup_names(scene) -> list[str]:
@@ -205,8 +218,8 @@ def _pickup_names(scene) -> list[str]:
 
 def overlay_script(segments: list, time_scale: float) -> str:
     """JavaScript that names the current brick, step and plan time from the animation clock
-    (``segments``: ``[t_start [s], brick, step, failed]`` in time order) and starts the
-    playback at ``time_scale`` × real time; a page address ending ``#t=SECONDS`` opens
+    (``segments``: ``[t_start [s], brick, step, failed, plan time [s]]`` in time order) and
+    starts the playback at ``time_scale`` × real time; a page address ending ``#t=SECONDS`` opens
     paused at that moment."""
     data = json.dumps(segments)
     return f"""
@@ -223,9 +236,10 @@ setInterval(() => {{
   const t = a.time || 0;
   let lo = 0, hi = dmSeg.length - 1;
   while (lo < hi) {{ const m = (lo + hi + 1) >> 1; if (dmSeg[m][0] <= t) lo = m; else hi = m - 1; }}
-  const s = dmSeg[lo] || [0, "", "", false];
+  const s = dmSeg[lo] || [0, "", "", false, 0];
+  const tp = s[4] + (s[3] ? 0 : Math.max(0, t - s[0]));  // plan time [s]
   const el = document.getElementById("dm-overlay");
-  const mm = Math.floor(t / 60), ss = (t % 60).toFixed(1).padStart(4, "0");
+  const mm = Math.floor(tp / 60), ss = (tp % 60).toFixed(1).padStart(4, "0");
   el.innerHTML = "brick <b>" + s[1] + "</b> &middot; step <b>" + s[2] + "</b>" +
     (s[3] ? " <b style='color:#d00'>FAILED</b>" : "") + " &middot; t = " + mm + ":" + ss +
     " (playback " + a.mixer.timeScale + "&times;)";

@@ -34,6 +34,12 @@ def _min_clear(task, near: bool):
     return m.check.min_clearance, m.check.pair
 
 
+def brick_clearances(task) -> tuple[tuple[float, tuple], tuple[float, tuple]]:
+    """``((transit [m], pair), (place [m], pair))``: the smallest clearance of the motions
+    that keep the margin and of the place descent and retreat (NaN without motions)."""
+    return _min_clear(task, near=False), _min_clear(task, near=True)
+
+
 def format_table(plan: BuildPlan) -> str:
     """One line per brick, then totals and the time breakdown (fits 110 columns).
 
@@ -47,8 +53,7 @@ def format_table(plan: BuildPlan) -> str:
     lines = [f"plan of '{plan.wall}' in '{plan.cell}' ({plan.robot})", head, "-" * len(head)]
     for t in plan.tasks:
         if t.ok:
-            d_far, pair = _min_clear(t, near=False)
-            d_near, _ = _min_clear(t, near=True)
+            (d_far, pair), (d_near, _) = brick_clearances(t)
             pair_s = " <-> ".join(pair)
             lines.append(f"{t.brick_id:<8}{t.course:>6}  {'ok':<7}{_mm(d_far):>13}  "
                          f"{pair_s[:33]:<34}{_mm(d_near):>11}{t.max_tcp_speed * 1e3:>13.1f}"

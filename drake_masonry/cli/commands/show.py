@@ -1,7 +1,11 @@
-"""``drake-masonry show WALL [--cell CELL] [--html FILE]``: the cell with the wall.
+"""``drake-masonry show WALL [--cell CELL] [--html FILE] [--plan PLAN.json --brick ID
+[--step LABEL]]``: the cell with the wall, or one moment of a plan.
 
 Prints a one-screen summary (bricks, courses, robot, reach margin) and writes a standalone
-Meshcat HTML of the cell with the finished wall.
+Meshcat HTML of the cell with the finished wall. With ``--plan`` and ``--brick`` the HTML
+shows that brick's failing step instead (or, with ``--step``, the end of that motion): the
+robot at the step's configuration, the wall as built at that moment and the colliding (or
+closest) bodies in red; without ``--html`` it goes to ``show_<brick>.html``.
 """
 
 from __future__ import annotations
@@ -16,6 +20,10 @@ def register(subparsers) -> None:
                               description=__doc__)
     add_wall_cell_arguments(p)
     p.add_argument("--html", metavar="FILE", help="write a standalone Meshcat HTML here")
+    p.add_argument("--plan", metavar="PLAN.json", help="a plan file (validate --json)")
+    p.add_argument("--brick", metavar="ID", help="with --plan: the brick to show")
+    p.add_argument("--step", metavar="LABEL",
+                   help="with --plan/--brick: a motion step (default: the failing step)")
     p.set_defaults(func=run)
 
 
@@ -49,9 +57,32 @@ def summary(wall, cell) -> str:
     return "\n".join(lines)
 
 
+def show_plan_step(args, wall, cell) -> int:
+    from drake_masonry.plan import content_sha256, load_plan
+    from drake_masonry.reports.meshcat import write_failure_html
+    from drake_masonry.spec.errors import InputError
+
+    if not args.brick:
+        raise InputError("--plan needs --brick ID (the brick to show)")
+    plan = load_plan(args.plan)
+    if plan.provenance is not None and plan.provenance.wall_sha256 != content_sha256(wall):
+        raise InputError(f"{args.plan}: the plan was made for another wall than {args.wall}")
+    path, text = write_failure_html(plan, wall, cell, args.brick,
+                                    args.html or f"show_{args.brick}.html", args.step)
+    print(text)
+    print(f"wrote  {path}")
+    return 0
+
+
 def run(args) -> int:
+    from drake_masonry.spec.errors import InputError
+
     wall, cell = load_inputs(args.wall, args.cell)
     print(summary(wall, cell))
+    if args.plan:
+        return show_plan_step(args, wall, cell)
+    if args.brick or args.step:
+        raise InputError("--brick/--step need --plan PLAN.json")
     if args.html:
         from drake_masonry.reports.meshcat import new_meshcat, write_cell_html
         from drake_masonry.scene.diagram import Scene
