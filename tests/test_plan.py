@@ -82,6 +82,6 @@ def test_documented_keys_exist():
     assert _documented_keys("brick") == set(brick)
     assert _documented_keys("failure") == set(mut.Failure("s", "r").to_json())
     for kind, step in steps.items():
-        assert _documented_keys(kind) == set(step), kind
+        assert _documented_keys(kind) - {kind} == set(step), kind  # the block names its kind
     assert _documented_keys("timing") == set(move["timing"])
     assert _documented_keys("check") == set(move["check"])

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.geometry import Meshcat, MeshcatParams, Rgba
 
-from drake_masonry.plan import BrickTask, BuildPlan
+from drake_masonry.plan import BrickTask, BuildPlan, MotionStep, Release, Scan
 from drake_masonry.spec.io import atomic_write_text
 
 #: Colour of failed bricks and of the colliding/closest bodies of a failure.
@@ -97,45 +97,45 @@ def highlight_bodies(scene, names, q, prefix: str = "/highlight") -> list[str]:
     return paths
 
 
-def step_state(plan: BuildPlan, task: BrickTask, wall, label: str | None):
-    """What the cell looks like at a step of ``task``: ``(q (6,) [rad], as_built, holding,
-    bodies, text)``. ``label`` None: the failing step of a failed brick (else an error)."""
-    from drake_masonry.spec.errors import InputError
+def _wall_before(plan: BuildPlan, task: BrickTask, wall, including: bool):
+    """The as-built wall when ``task`` runs: every earlier brick at its target (``including``:
+    and this one)."""
     from drake_masonry.state import AsBuiltWall, PlacedBrick
 
-    design = {b.id: b for b in wall.bricks}
+    size = {b.id: np.asarray(b.size) for b in wall.bricks}
     as_built = AsBuiltWall()
-    for t in plan.tasks:
-        if t.brick_id == task.brick_id:
-            break
-        as_built.place(PlacedBrick(t.brick_id, t.X_WOtarget, np.asarray(design[t.brick_id].size)))
+    for t in plan.tasks[:plan.tasks.index(task) + (1 if including else 0)]:
+        as_built.place(PlacedBrick(t.brick_id, t.X_WOtarget, size[t.brick_id]))
+    return as_built
+
+
+def step_state(plan: BuildPlan, task: BrickTask, wall, label: str | None):
+    """What the cell looks like at a step of ``task``: ``(q (6,) [rad], as_built, holding,
+    bodies, text)`` — at the failure (``label`` None or the failing step's) or at the end of
+    the motion ``label`` (a Scan's label: its first move), with its closest pair."""
+    from drake_masonry.spec.errors import InputError
+
     f = task.failure
     if label is None or (f is not None and label == f.step):
         if f is None:
             raise InputError(f"brick '{task.brick_id}' did not fail: name a step with --step")
-        if f.placed:
-            as_built.place(PlacedBrick(task.brick_id, task.X_WOtarget,
-                                       np.asarray(design[task.brick_id].size)))
         q = f.q if f.q is not None else plan.q_home
-        return (np.asarray(q, float), as_built, f.holding, set(f.bodies),
-                f"brick {task.brick_id} FAILED at step '{f.step}': {f.reason}")
+        return (np.asarray(q, float), _wall_before(plan, task, wall, f.placed), f.holding,
+                set(f.bodies), f"brick {task.brick_id} FAILED at step '{f.step}': {f.reason}")
     released = False
     for s in task.steps:
-        moves = getattr(s, "moves", None) or ([s] if hasattr(s, "q_end") else [])
-        for m in moves:
-            if m.label == label or s.label == label:
-                if released:
-                    as_built.place(PlacedBrick(task.brick_id, task.X_WOtarget,
-                                               np.asarray(design[task.brick_id].size)))
-                mc = m.check.min_clearance * 1e3 if m.check else float("nan")
-                return (np.asarray(m.q_end, float), as_built, m.holding,
-                        set(m.check.pair) if m.check else set(),
-                        f"brick {task.brick_id}, step '{m.label}' (end): clearance "
-                        f"{mc:.1f} mm, closest {' / '.join(m.check.pair) if m.check else '-'}")
-        released = released or s.kind == "Release"
-    known = [m.label for m in task.motions()]
-    raise InputError(f"brick '{task.brick_id}': no motion step '{label}' (steps: "
-                     f"{', '.join(known) or 'none'})")
+        moves = s.moves if isinstance(s, Scan) else [s] if isinstance(s, MotionStep) else []
+        m = next((m for m in moves if label in (m.label, s.label)), None)
+        if m is not None:
+            c = m.check
+            text = (f"brick {task.brick_id}, step '{m.label}' (end): clearance "
+                    f"{c.min_clearance * 1e3:.1f} mm, closest {' / '.join(c.pair)}" if c else
+                    f"brick {task.brick_id}, step '{m.label}' (end)")
+            return (np.asarray(m.q_end, float), _wall_before(plan, task, wall, released),
+                    m.holding, set(c.pair) if c else set(), text)
+        released = released or isinstance(s, Release)
+    known = ", ".join(m.label for m in task.motions()) or "none"
+    raise InputError(f"brick '{task.brick_id}': no motion step '{label}' (steps: {known})")
 
 
 def write_failure_html(plan: BuildPlan, wall, cell, brick_id: str, path: str | Path,

@@ -18,6 +18,7 @@ def test_show_prints_summary_and_writes_html(tmp_path, capsys):
     assert "robot ur10e" in text and "margin" in text
     html = out.read_text()
     assert html.startswith("<!DOCTYPE html>") or "<html" in html[:500]
+    assert "<title>nonstandard_28 in ur10e_cell</title>" in html and "Drake MeshCat" not in html
     assert out.stat().st_size > 1_000_000  # the viewer is inlined
 
 

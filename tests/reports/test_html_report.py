@@ -114,6 +114,11 @@ def test_show_a_failing_brick_names_and_highlights_its_bodies(validated, tmp_pat
     scene.set_as_built(as_built)
     paths = highlight_bodies(scene, bodies, q)
     assert {p.rsplit("_", 1)[-1] for p in paths} >= {"c0b0"} and len(paths) >= 2
+    # any step: after the release the brick itself is in the wall
+    q, as_built, holding, bodies, _ = step_state(plan, plan.task("c0b0"), w, "retreat")
+    retreat = next(m for m in plan.task("c0b0").motions() if m.label == "retreat")
+    assert [b.id for b in as_built.bricks] == ["c0b0"] and not holding
+    assert bodies == set(retreat.check.pair) and np.array_equal(q, retreat.q_end)
     assert main(["show", wall, "--cell", cell, "--plan", plan_path, "--brick", "c0b0",
                  "--html", str(out)]) == 2
     assert "brick 'c0b0' did not fail: name a step with --step" in capsys.readouterr().err
