@@ -184,8 +184,8 @@ class MotionStep(Step):
                   "max_tcp_speed": self.timing.max_tcp_speed if self.timing else None,
                   "timing": self.timing.to_json(trajectories) if self.timing else None,
                   "check": self.check.to_json() if self.check else None})
-        if trajectories:
-            d["path_q"] = json_array_opt(self.path_q)
+        if trajectories and self.path_q is not None:
+            d["path_q"] = json_array(self.path_q)
         return d
 
     @classmethod
