@@ -2,13 +2,15 @@
 
 import json
 import re
+from pathlib import Path
 
 import pytest
 from conftest import CELLS, WALLS, shipped, shipped_plan
 
 import drake_masonry.plan as mut
-from drake_masonry import REPO_ROOT
 from drake_masonry.spec.errors import InputError
+
+DOCS = Path(__file__).resolve().parents[1] / "docs"
 
 
 @pytest.mark.parametrize("cell", CELLS)
@@ -65,7 +67,7 @@ def test_default_plan_file_is_smaller_than_with_trajectories():
 
 
 def _documented_keys(section: str) -> set[str]:
-    text = (REPO_ROOT / "docs" / "plan_json.md").read_text()
+    text = (DOCS / "plan_json.md").read_text()
     block = text.split(f"<!-- keys:{section} -->")[1].split("<!-- /keys -->")[0]
     return set(re.findall(r"`([a-zA-Z_0-9]+)`", block))
 
