@@ -438,20 +438,28 @@ class Scene(SceneQueries):
         return qo.GetPoseInWorld(geometry_id).translation()[2] > PARK_Z / 2
 
     # ------------------------------------------------------------------ visualisation
+    @property
+    def display_bodies(self) -> dict:
+        """``("held" | "pickup", nominal size (3,) [m])`` → visual-only display twin."""
+        return dict(self._bodies.display)
+
+    def display_twin(self, kind: str, size):
+        """The display twin (``kind`` "held" or "pickup") that draws a brick of ``size`` (3,)
+        [m]: the twin of the nearest nominal size."""
+        nearest = min(self.brick_sizes, key=lambda s: float(np.linalg.norm(np.subtract(
+            s, size))))
+        return self._bodies.display[(kind, nearest)]
+
     def publish(self) -> None:
         """Draw the current state in Meshcat: the held brick under the gripper, or the pickup
-        brick on its platform, as the display twin of the nearest nominal size."""
-        shown = {}  # kind -> (twin's size, X_WO)
+        brick on its platform, as its :meth:`display_twin`."""
+        shown = {}  # twin's body index -> X_WO
         if self._held_size is not None:
-            shown["held"] = (self._held_size, self.X_WT() @ self.X_OT.inverse())
+            shown[self.display_twin("held", self._held_size).index()] = (
+                self.X_WT() @ self.X_OT.inverse())
         elif self._pickup is not None:
-            shown["pickup"] = (tuple(self._pickup.size), self._pickup.X_WO)
-        for kind, (size, X_WO) in shown.items():
-            nearest = min(self.brick_sizes, key=lambda s: float(np.linalg.norm(np.subtract(
-                s, size))))
-            shown[kind] = (nearest, X_WO)
-        for k, ((kind, size), body) in enumerate(self._bodies.display.items()):
-            twin = shown.get(kind)
-            X_WO = twin[1] if twin is not None and twin[0] == size else _display_park(k)
-            self.plant.SetFreeBodyPose(self.plant_context, body, X_WO)
+            shown[self.display_twin("pickup", self._pickup.size).index()] = self._pickup.X_WO
+        for k, body in enumerate(self._bodies.display.values()):
+            self.plant.SetFreeBodyPose(self.plant_context, body,
+                                       shown.get(body.index(), _display_park(k)))
         self.diagram.ForcedPublish(self.context)
