@@ -6,7 +6,9 @@ plan's time (the viewer plays it faster, see :func:`write_plan_html`).
 The scene's geometry is published once (``MeshcatVisualizer``); the recording then holds only
 keyframes of the bodies that move: the arm's links and the tool (every ≤ ``KEY_DT`` [s] of a
 motion and at its ends; the viewer interpolates between them and a hold needs none), the held
-brick under the gripper, and each brick appearing in the wall at its release. A failed brick
+brick under the gripper and the brick waiting on the pickup platform (each drawn by the scene's
+display twin of that brick's size, so walls of several sizes show the right boxes), and each
+brick appearing in the wall at its release. A failed brick
 is drawn red from the moment it would have been laid, and for ``FAIL_HOLD`` [s] the robot
 stands at the failure's configuration with the colliding/closest bodies in red.
 """
@@ -28,6 +30,7 @@ from drake_masonry.reports.meshcat import (
     frame_wall,
     highlight_bodies,
     new_meshcat,
+    set_step_state,
 )
 from drake_masonry.scene.diagram import PARK_Z
 from drake_masonry.spec.io import atomic_write_text
@@ -37,6 +40,7 @@ FPS = 10.0  #: [1/s] frame grid of the recording (keyframes are quantised to it)
 KEY_DT = 1.5  #: [s] longest time between two keyframes of a motion
 KEY_DQ = 0.25  #: [rad] largest joint change between two keyframes of a motion
 FAIL_HOLD = 4.0  #: [s] how long a failure's configuration is shown
+PARKED = RigidTransform([0.0, 0.0, PARK_Z])  #: where hidden display twins wait
 
 
 def _motion_q(m: MotionStep, ts: np.ndarray) -> np.ndarray:
@@ -58,23 +62,29 @@ class _Recorder:
         self.scene = scene
         self.meshcat = scene.meshcat
         plant = scene.plant
-        inspector = scene.scene_graph.model_inspector()
         fixed = {b.index() for b in plant.GetBodiesWeldedTo(plant.world_body())}
-        self.links = []
-        for i in plant.GetBodyIndices(scene.arm):
-            body = plant.get_body(i)
-            path = "/drake/cell/" + inspector.GetName(
-                plant.GetBodyFrameIdOrThrow(i)).replace("::", "/")
-            if i not in fixed and self.meshcat.HasPath(path):
-                self.links.append((body, path))
-        self.held = {size: f"/drake/cell/display/{b.name()}"
-                     for size, b in scene.display_bodies.items()}
+        moving = [plant.get_body(i) for i in plant.GetBodyIndices(scene.arm) if i not in fixed]
+        # bodies with visual geometry (not the collision-only held brick)
+        self.links = [(body, self.path(body)) for body in moving
+                      if self.meshcat.HasPath(self.path(body))]
+        self.twins = {key: self.path(body) for key, body in scene.display_bodies.items()}
         self.X_TO = scene.X_OT.inverse()
         self.last_holding = "none yet"
 
+    def path(self, body) -> str:
+        """The Meshcat path of ``body``'s visual geometry."""
+        name = self.scene.scene_graph.model_inspector().GetName(
+            self.scene.plant.GetBodyFrameIdOrThrow(body.index()))
+        return "/drake/cell/" + name.replace("::", "/")
+
+    def twin_path(self, kind: str, size) -> str:
+        """Meshcat path of the display twin (``kind`` "held" or "pickup") drawing a brick of
+        ``size`` (3,) [m]."""
+        return self.path(self.scene.display_twin(kind, size))
+
     def pose(self, t: float, q, holding) -> None:
-        """Keyframe at ``t`` [s]: the arm at ``q`` (6,) [rad], the held brick (nominal size
-        or None) under the gripper."""
+        """Keyframe at ``t`` [s]: the arm at ``q`` (6,) [rad], the held brick (its size (3,)
+        [m], or None) under the gripper."""
         sc = self.scene
         sc.set_q(np.asarray(q, float))
         for body, path in self.links:
@@ -89,10 +99,12 @@ class _Recorder:
         self.last_holding = holding
 
     def _held(self, X_WT: RigidTransform, holding, t: float) -> None:
-        for k, (size, path) in enumerate(self.held.items()):
-            X = X_WT @ self.X_TO if size == holding else RigidTransform(
-                [-3.0 * (k + 1), 0.0, PARK_Z])
-            self.meshcat.SetTransform(path, X, t)
+        """Keyframe of every held-brick twin: the one drawing ``holding`` under the gripper,
+        the others parked."""
+        shown = None if holding is None else self.twin_path("held", holding)
+        for (kind, _), path in self.twins.items():
+            if kind == "held":
+                self.meshcat.SetTransform(path, X_WT @ self.X_TO if path == shown else PARKED, t)
 
     def switch(self, path: str, X_before: RigidTransform, X_after: RigidTransform,
                t: float) -> None:
@@ -120,8 +132,9 @@ def _play_motion(rec: _Recorder, m: MotionStep, t0: float, holding) -> np.ndarra
     return np.asarray(m.q_end, float)
 
 
-def _brick_path(scene, brick_id: str) -> str:
-    return f"/drake/cell/bricks/{scene.brick_bodies[brick_id].name()}"
+def _brick_path(rec: _Recorder, brick_id: str) -> str:
+    """Meshcat path of the wall brick ``brick_id``'s body."""
+    return rec.path(rec.scene.brick_bodies[brick_id])
 
 
 def _show_failure(rec: _Recorder, task, size, as_built, q, t: float, segments) -> float:
@@ -135,10 +148,16 @@ def _show_failure(rec: _Recorder, task, size, as_built, q, t: float, segments) -
     segments.append([t, task.brick_id, f.step, True])
     if f.q is None:
         return t + FAIL_HOLD
-    scene.set_holding(size if f.holding else None)
-    scene.set_as_built(as_built, None)
+    then = as_built.copy()
+    if f.placed:
+        then.place(PlacedBrick(task.brick_id, X_WO, np.asarray(size)))
+    set_step_state(scene, task, size, then, f.holding)
     for p in highlight_bodies(scene, set(f.bodies), f.q, f"/failure/{task.brick_id}"):
         rec.show(p, t + 1.0 / FPS, t + FAIL_HOLD)
+    if not f.holding and not f.placed:  # the brick still waits on the pickup platform
+        pickup_path = rec.twin_path("pickup", size)
+        rec.switch(pickup_path, PARKED, task.X_WOpickup, t + 1.0 / FPS)
+        rec.switch(pickup_path, task.X_WOpickup, PARKED, t + FAIL_HOLD)
     scene.set_holding(None)
     rec.pose(t, q, None)
     rec.pose(t + 1.0 / FPS, f.q, size if f.holding else None)
@@ -147,11 +166,12 @@ def _show_failure(rec: _Recorder, task, size, as_built, q, t: float, segments) -
     return t + FAIL_HOLD
 
 
-def _play_task(rec: _Recorder, task, b, pickup_path, t: float, q, segments):
+def _play_task(rec: _Recorder, task, b, t: float, q, segments):
     """Keyframes of one built brick's cycle from ``t`` [s]; returns (t_end, q_end)."""
     size = tuple(b.size)
     holding = None
-    rec.switch(pickup_path, RigidTransform([0.0, 0.0, PARK_Z]), task.X_WOpickup, t)
+    pickup_path = rec.twin_path("pickup", size)  # the brick on the pickup platform, its size
+    rec.switch(pickup_path, PARKED, task.X_WOpickup, t)
     for step in task.steps:
         segments.append([t, task.brick_id, step.label, False])
         moves = step.moves if isinstance(step, Scan) else (
@@ -167,11 +187,10 @@ def _play_task(rec: _Recorder, task, b, pickup_path, t: float, q, segments):
             t += step.duration
             if step.kind == "Grip":
                 holding = size
-                rec.switch(pickup_path, task.X_WOpickup, RigidTransform([0.0, 0.0, PARK_Z]), t)
+                rec.switch(pickup_path, task.X_WOpickup, PARKED, t)
             elif step.kind == "Release":
                 holding = None
-                rec.switch(_brick_path(rec.scene, b.id), RigidTransform([0.0, 0.0, PARK_Z]),
-                           task.X_WOtarget, t)
+                rec.switch(_brick_path(rec, b.id), PARKED, task.X_WOtarget, t)
             rec.pose(t, q, holding)
     return t, q
 
@@ -190,7 +209,6 @@ def record_build(scene, plan: BuildPlan, wall) -> list:
     scene.set_q(q)
     scene.publish()  # the geometry, once
     rec = _Recorder(scene)
-    pickup_path = _brick_path(scene, _pickup_names(scene)[0])
     scene.meshcat.StartRecording(frames_per_second=FPS, set_visualizations_while_recording=False)
     segments: list = []
     holds: list[float] = []  # [s] animation times at which a failure is shown
@@ -200,7 +218,7 @@ def record_build(scene, plan: BuildPlan, wall) -> list:
     for task in plan.tasks:
         b = design[task.brick_id]
         if task.ok:
-            t, q = _play_task(rec, task, b, pickup_path, t, q, segments)
+            t, q = _play_task(rec, task, b, t, q, segments)
         else:
             holds.append(t)
             t = _show_failure(rec, task, tuple(b.size), as_built, q, t, segments)
@@ -209,11 +227,6 @@ def record_build(scene, plan: BuildPlan, wall) -> list:
     scene.meshcat.StopRecording()
     scene.meshcat.PublishRecording()
     return [[*s, s[0] - FAIL_HOLD * sum(h < s[0] for h in holds)] for s in segments]
-
-
-def _pickup_names(scene) -> list[str]:
-    """Ids of the scene's pickup-platform brick bodies (one per nominal brick size)."""
-    return [bid for bid in scene.brick_bodies if bid.startswith("pickup_")]
 
 
 def overlay_script(segments: list, time_scale: float) -> str:

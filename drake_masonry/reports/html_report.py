@@ -96,12 +96,11 @@ def failure_figure(scene, plan: BuildPlan, task, wall):
     from matplotlib.patches import Polygon
     from shapely.geometry import MultiPoint
 
-    from drake_masonry.reports.meshcat import step_state
+    from drake_masonry.reports.meshcat import set_step_state, step_state
 
     q, as_built, holding, bodies, text = step_state(plan, task, wall, None)
     size = tuple(next(b.size for b in wall.bricks if b.id == task.brick_id))
-    scene.set_holding(size if holding else None)
-    scene.set_as_built(as_built, None)
+    set_step_state(scene, task, size, as_built, holding)
     meshes = scene.solid_meshes(q)
     fig, axes = plt.subplots(1, 2, figsize=(10.0, 4.2))
     focus = [m for n, m in meshes if n in bodies] or [m for _, m in meshes]

@@ -7,7 +7,8 @@ the written file opens in any browser without a server (≈ 2.3 MB). Every page 
 gets a title naming the wall and cell and a camera that frames the wall from the side away
 from the robot (the pedestal does not hide the wall's middle). :func:`write_failure_html`
 draws the robot at one step's configuration with the wall as built at that moment and the
-colliding/closest bodies in red; :func:`drake_masonry.reports.animation.write_plan_html`
+colliding/closest bodies in red (the held or the waiting brick drawn at its own size by the
+scene's display twins); :func:`drake_masonry.reports.animation.write_plan_html`
 animates the build.
 """
 
@@ -97,6 +98,18 @@ def highlight_bodies(scene, names, q, prefix: str = "/highlight") -> list[str]:
     return paths
 
 
+def set_step_state(scene, task: BrickTask, size, as_built, holding: bool) -> None:
+    """Put ``scene`` in the state of a step of ``task``: the wall ``as_built``, the brick of
+    ``size`` (3,) [m] in the gripper (``holding``) or, while it is neither held nor in the
+    wall, waiting on the pickup platform at its own size (as the planner checked it)."""
+    from drake_masonry.state import PlacedBrick
+
+    waiting = not holding and task.brick_id not in as_built.ids()
+    scene.set_holding(tuple(size) if holding else None)
+    scene.set_as_built(as_built, PlacedBrick(task.brick_id, task.X_WOpickup, np.asarray(size))
+                       if waiting else None)
+
+
 def _wall_before(plan: BuildPlan, task: BrickTask, wall, including: bool):
     """The as-built wall when ``task`` runs: every earlier brick at its target (``including``:
     and this one)."""
@@ -148,8 +161,7 @@ def write_failure_html(plan: BuildPlan, wall, cell, brick_id: str, path: str | P
     q, as_built, holding, bodies, text = step_state(plan, task, wall, step)
     scene = Scene(cell, wall, meshcat=new_meshcat())
     size = tuple(next(b.size for b in wall.bricks if b.id == brick_id))
-    scene.set_holding(size if holding else None)
-    scene.set_as_built(as_built, None)
+    set_step_state(scene, task, size, as_built, holding)
     scene.set_q(q)
     scene.publish()
     highlight_bodies(scene, bodies, q)
