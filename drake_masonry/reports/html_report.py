@@ -112,7 +112,7 @@ def failure_figure(scene, plan: BuildPlan, task, wall):
             if hull.geom_type != "Polygon":
                 continue
             red = n in bodies
-            colour = "#e01010" if red else ("#c0603a" if n.startswith("brick") else "#9aa0a8")
+            colour = "#e01010" if red else ("#c0603a" if "brick" in n else "#9aa0a8")
             ax.add_patch(Polygon(np.asarray(hull.exterior.coords), closed=True, fc=colour,
                                  ec="k", lw=0.3, alpha=0.85 if red else 0.45,
                                  zorder=3 if red else 2))

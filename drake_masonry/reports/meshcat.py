@@ -104,7 +104,7 @@ def set_step_state(scene, task: BrickTask, size, as_built, holding: bool) -> Non
     wall, waiting on the pickup platform at its own size (as the planner checked it)."""
     from drake_masonry.state import PlacedBrick
 
-    waiting = not holding and task.brick_id not in as_built.ids()
+    waiting = not holding and task.brick_id not in as_built.ids
     scene.set_holding(tuple(size) if holding else None)
     scene.set_as_built(as_built, PlacedBrick(task.brick_id, task.X_WOpickup, np.asarray(size))
                        if waiting else None)
