@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from drake_masonry.plan import TIME_CATEGORIES, BuildPlan
-from drake_masonry.reports.table import CATEGORY_LABELS, NEAR_LABELS
+from drake_masonry.reports.table import CATEGORY_LABELS, allowed_closer
 
 
 def plot_breakdown(plan: BuildPlan, path: str | Path | None = None):
@@ -46,9 +46,10 @@ def plot_clearance(plan: BuildPlan, path: str | Path | None = None):
 
     fig, ax = plt.subplots(figsize=(7.0, 3.5))
     ids = [t.brick_id for t in plan.tasks if t.ok]
-    near = NEAR_LABELS
-    for label, pick in (("place / retreat (allowed closer)", lambda m: m.label in near),
-                        ("transit and scans", lambda m: m.label not in near)):
+    margin_m = plan.settings["clearance_margin"]
+    for label, pick in (("place / retreat (allowed closer)",
+                         lambda m: allowed_closer(m, margin_m)),
+                        ("transit and scans", lambda m: not allowed_closer(m, margin_m))):
         vals = []
         for t in plan.tasks:
             if not t.ok:

@@ -71,7 +71,7 @@ def brick_table(plan: BuildPlan) -> str:
              "max TCP speed [mm/s]", "cycle time [s]"]
     rows = []
     for t in plan.tasks:
-        (d_far, pair), (d_near, _) = brick_clearances(t)
+        (d_far, pair), (d_near, _) = brick_clearances(t, plan.settings["clearance_margin"])
         f = t.failure
         rows.append(
             f'<tr class="{"ok" if t.ok else "failed"}"><td>{html.escape(t.brick_id)}</td>'

@@ -22,22 +22,25 @@ def _mm(x: float) -> str:
     return "-" if not np.isfinite(x) else f"{x * 1e3:.1f}"
 
 
-#: Motions allowed closer than the clearance margin (down to ``place_clearance``).
-NEAR_LABELS = frozenset({"place", "retreat"})
+def allowed_closer(motion, margin: float) -> bool:
+    """Whether ``motion`` was checked against less than the clearance ``margin`` [m] (the
+    place descent and retreat, checked at ``place_clearance``): its own check's ``required``."""
+    return motion.check.required < margin - 1e-12
 
 
-def _min_clear(task, near: bool):
-    ms = [m for m in task.motions() if m.check and ((m.label in NEAR_LABELS) == near)]
+def _min_clear(task, near: bool, margin: float):
+    ms = [m for m in task.motions() if m.check and allowed_closer(m, margin) == near]
     if not ms:
         return float("nan"), ("", "")
     m = min(ms, key=lambda m: m.check.min_clearance)
     return m.check.min_clearance, m.check.pair
 
 
-def brick_clearances(task) -> tuple[tuple[float, tuple], tuple[float, tuple]]:
+def brick_clearances(task, margin: float) -> tuple[tuple[float, tuple], tuple[float, tuple]]:
     """``((transit [m], pair), (place [m], pair))``: the smallest clearance of the motions
-    that keep the margin and of the place descent and retreat (NaN without motions)."""
-    return _min_clear(task, near=False), _min_clear(task, near=True)
+    checked at the clearance ``margin`` [m] and of those allowed closer (the place descent and
+    retreat), NaN without motions."""
+    return _min_clear(task, False, margin), _min_clear(task, True, margin)
 
 
 def format_table(plan: BuildPlan) -> str:
@@ -51,9 +54,10 @@ def format_table(plan: BuildPlan) -> str:
             f"{'closest pair (transit)':<34}{'place [mm]':>11}{'v_max [mm/s]':>13}"
             f"{'cycle [s]':>10}")
     lines = [f"plan of '{plan.wall}' in '{plan.cell}' ({plan.robot})", head, "-" * len(head)]
+    margin = plan.settings["clearance_margin"]
     for t in plan.tasks:
         if t.ok:
-            (d_far, pair), (d_near, _) = brick_clearances(t)
+            (d_far, pair), (d_near, _) = brick_clearances(t, margin)
             pair_s = " <-> ".join(pair)
             lines.append(f"{t.brick_id:<8}{t.course:>6}  {'ok':<7}{_mm(d_far):>13}  "
                          f"{pair_s[:33]:<34}{_mm(d_near):>11}{t.max_tcp_speed * 1e3:>13.1f}"

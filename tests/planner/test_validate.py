@@ -40,10 +40,12 @@ def test_shipped_walls_validate_on_shipped_cells(wall, cell):
         # Place descent: allowed closer than the margin, but never touching.
         place = next(m for m in task.motions() if m.label == "place")
         assert place.check.min_clearance >= planner.cell.motion.place_clearance
-        # Every other motion keeps the 5 mm margin (conservative advancement samples).
+        # Every motion keeps its own check's required clearance; only the place descent and
+        # the retreat are checked at less than the 5 mm margin.
+        margin = planner.cell.motion.clearance_margin
         for m in task.motions():
-            if m.label not in ("place", "retreat"):
-                assert m.check.min_clearance >= planner.cell.motion.clearance_margin - 1e-12
+            assert m.check.min_clearance >= m.check.required - 1e-12
+            assert (m.check.required < margin) == (m.label in ("place", "retreat")), m.label
     assert plan.max_tcp_speed <= 0.25
 
 
