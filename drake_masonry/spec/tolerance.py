@@ -94,6 +94,25 @@ class AdhesiveModel(Schema):
                                               "[m]")
 
 
+class ContactModel(Schema):
+    """Pushing a brick onto hard contact: the robot's force limit and the grip's slip.
+
+    The grip slips at ``2 · friction · grip_force`` (two pads); if that is not below
+    ``force_limit`` the robot's protective stop trips first.
+    """
+
+    force_limit: float = Field(150.0, gt=0, description="protective-stop force [N]")
+    grip_force: float = Field(80.0, gt=0, description="gripper closing force [N]")
+    friction: float = Field(0.5, gt=0, description="pad-on-brick friction coefficient [-]")
+    max_slip: float = Field(0.001, ge=0, description="largest slip of the brick in the grip a "
+                                                     "release tolerates [m]")
+
+    @property
+    def slip_force(self) -> float:
+        """Axial force [N] at which the held brick slides in the grip."""
+        return 2.0 * self.friction * self.grip_force
+
+
 class PoseError(Schema):
     """A small rigid error (normal, per brick): translation and yaw."""
 
@@ -133,6 +152,7 @@ class ToleranceConfig(Schema):
     brick_dimensions: BrickDimensions = Field(default_factory=BrickDimensions)
     pickup_scatter: PickupScatter = Field(default_factory=PickupScatter)
     adhesive: AdhesiveModel = Field(default_factory=AdhesiveModel)
+    contact: ContactModel = Field(default_factory=ContactModel)
     grasp_slip: PoseError = Field(default_factory=lambda: PoseError(
         sigma_xy=2e-4, sigma_z=1e-4, sigma_yaw_deg=0.05))
     placement_error: PoseError = Field(default_factory=lambda: PoseError(

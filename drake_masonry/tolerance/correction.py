@@ -8,14 +8,13 @@ The correction of one brick (``X_WOtarget = X_WOdesign · ΔX_z · ΔX_xy``):
 
 * **Grasp** at ``X_WTgrasp = X_WOmeasured · X_OT``.
 * **Vertical**: ``z_target = z_top_measured + h_measured + h_adhesive``. ``z_top_measured``
-  is, by default (``vertical="support"``), the highest *measured* top of the bricks of the
-  course below whose estimated footprints overlap the brick's footprint (the course-top scan
-  gives one mean height per brick, :attr:`CourseTopEstimate.z_top_per_brick`), or the
+  is, by default (``vertical="support"``), the highest *measured* top point of the bricks of
+  the course below over their overlap with the brick's estimated footprint (the course-top
+  scan gives each brick's top as a plane: height and slopes), or the
   platform for course 0. ``vertical="course"`` uses the course mean (one ``ΔX_z`` shared by
-  the whole course): it drives a brick into a neighbour that is
-  taller than the course mean by more than what the adhesive absorbs (``h_adhesive − t_min``,
-  0.5 mm at the defaults), which the within-batch height spread of standard bricks exceeds
-  routinely (see ``docs/tolerance.md``).
+  the whole course): a support taller than the course mean squeezes the bed (down to
+  ``t_min``) and beyond that makes the grip slip (up to ``contact.max_slip``), so the brick
+  sits higher than commanded (:mod:`~drake_masonry.tolerance.contact`).
 * **Lateral** (uniform for straight and rotated bonds; reduces to "faces on the planes" for a
   straight brick): perpendicular to the face plane, the measured footprint's extreme point
   towards the face plane keeps the design's offset from it (0 for a straight brick whose long
@@ -50,6 +49,7 @@ from drake_masonry.spec.wall import BrickSpec, WallDesign, slide_to_gap
 from drake_masonry.tolerance.geometry import (
     BoxSet,
     Rect,
+    overlap_points,
     protrusion,
     rect_distance,
     rect_of,
@@ -157,9 +157,20 @@ class Corrector:
             return float(self.wall.platform_z)
         if self.vertical == "course" and course_mean is not None:
             return float(course_mean)
-        boxes = [estimated.boxes[estimated.index[i]] for i in self.links.supports[brick.id]
-                 if i in estimated.index]
-        under = [b.z_hi for b in boxes if rect_penetration(footprint, b.rect) > 0]
+        return self.highest_support(brick, footprint, estimated, course_mean)
+
+    def highest_support(self, brick: BrickSpec, footprint: Rect, estimated: BoxSet,
+                        course_mean: float | None) -> float:
+        """The highest measured top [m] of the estimated supports under ``footprint`` (every
+        estimated support if none is under it; the platform for course 0)."""
+        if brick.course == 0:
+            return float(self.wall.platform_z)
+        rows = [estimated.index[i] for i in self.links.supports[brick.id]
+                if i in estimated.index]
+        boxes = [estimated.boxes[i] for i in rows]
+        under = [float(estimated.top_at(i, overlap_points(footprint, b.rect)).max())
+                 for i, b in zip(rows, boxes, strict=True)
+                 if rect_penetration(footprint, b.rect) > 0]
         if under:
             return max(under)
         if boxes:  # nothing estimated under it: fall back to every estimated support

@@ -111,6 +111,33 @@ def rect_distance(a: Rect, b: Rect) -> float:
     return float(shapely.distance(a.polygon(), b.polygon()))
 
 
+def overlap_points(a: Rect, b: Rect) -> np.ndarray:
+    """Vertices ``(k, 2)`` [m] of the overlap of two rectangles (k = 0 if apart).
+
+    ``a``'s corners clipped by ``b``'s four edge half-planes (Sutherland–Hodgman; exact for
+    convex polygons), in plain float arithmetic like :func:`rect_penetration`: a call clips
+    four to eight points, where shapely's intersection costs several times more.
+    """
+    ax, ay, bx, by = a.h1 * a.ux, a.h1 * a.uy, -a.h2 * a.uy, a.h2 * a.ux
+    pts = [(a.cx + s * ax + t * bx, a.cy + s * ay + t * by) for s, t in _CORNER_SIGNS]
+    for nx, ny, h in ((b.ux, b.uy, b.h1), (-b.ux, -b.uy, b.h1),
+                      (-b.uy, b.ux, b.h2), (b.uy, -b.ux, b.h2)):
+        lim = b.cx * nx + b.cy * ny + h        # inside: p·n <= lim
+        out, n = [], len(pts)
+        for k in range(n):
+            p, q = pts[k], pts[(k + 1) % n]
+            dp, dq = p[0] * nx + p[1] * ny - lim, q[0] * nx + q[1] * ny - lim
+            if dp <= 0.0:
+                out.append(p)
+            if (dp < 0.0 < dq) or (dq < 0.0 < dp):
+                t = dp / (dp - dq)
+                out.append((p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])))
+        pts = out
+        if not pts:
+            break
+    return np.array(pts, float).reshape(-1, 2)
+
+
 # ---------------------------------------------------------------------------- vertical boxes
 class VerticalBox:
     """A box with vertical sides: plan rectangle ``rect`` × ``[z_lo, z_hi]`` [m]; ``name``.
@@ -170,10 +197,19 @@ class BoxSet:
         # per row: [x_lo, y_lo, z_lo, -course, -x_hi, -y_hi, -z_hi, course]; a row is near a
         # query q iff row <= q elementwise (see `near`).
         self._keys = np.empty((capacity, 8))
+        # per row the top face as a plane: [z at the rect centre, slope x, slope y]
+        self._top = np.zeros((capacity, 3))
 
-    def add(self, box: VerticalBox, course: int) -> int:
-        """Append ``box`` of course ``course``; returns its row."""
+    def add(self, box: VerticalBox, course: int, top: tuple[float, float, float] | None = None,
+            ) -> int:
+        """Append ``box`` of course ``course``; returns its row.
+
+        Args:
+          top: its top face ``(z at the rect centre [m], slope x, slope y)``; default flat at
+            ``box.z_hi``.
+        """
         i = self.n
+        self._top[i] = (box.z_hi, 0.0, 0.0) if top is None else top
         self.boxes.append(box)
         self.index[box.name] = i
         x0, y0, z0, x1, y1, z1 = box.bounds
@@ -181,12 +217,30 @@ class BoxSet:
         self.n += 1
         return i
 
-    def set_top(self, i: int, z_top: float) -> None:
-        """Move brick ``i`` vertically so its top is at ``z_top`` [m] (height kept)."""
+    def set_top(self, i: int, z_top: float, gx: float = 0.0, gy: float = 0.0) -> None:
+        """Move brick ``i`` vertically so its top is at ``z_top`` [m] at its rect centre, with
+        the top's slopes ``gx, gy`` (its box encloses the sloped top; height kept)."""
         b = self.boxes[i]
         h = b.z_hi - b.z_lo
-        self.boxes[i] = VerticalBox(b.name, b.rect, z_top - h, z_top)
-        self._keys[i, 2], self._keys[i, 6] = z_top - h, -z_top
+        r = b.rect
+        rise = max(abs(gx * (x - r.cx) + gy * (y - r.cy)) for x, y in r.corners())
+        self.boxes[i] = VerticalBox(b.name, r, z_top - rise - h, z_top + rise)
+        self._keys[i, 2], self._keys[i, 6] = z_top - rise - h, -(z_top + rise)
+        self._top[i] = (z_top, gx, gy)
+
+    def course(self, i: int) -> int:
+        """The course of brick ``i``."""
+        return int(self._keys[i, 7])
+
+    def top_slope(self, i: int) -> tuple[float, float]:
+        """Slopes (x, y) of brick ``i``'s top face."""
+        return float(self._top[i, 1]), float(self._top[i, 2])
+
+    def top_at(self, i: int, xy: np.ndarray) -> np.ndarray:
+        """Heights [m] of brick ``i``'s top face at the plan points ``xy`` (k, 2) [m]."""
+        z, gx, gy = self._top[i]
+        r = self.boxes[i].rect
+        return z + gx * (xy[:, 0] - r.cx) + gy * (xy[:, 1] - r.cy)
 
     def near(self, bounds, margin: float = 0.0, min_course: int | None = None,
              max_course: int | None = None) -> list[int]:

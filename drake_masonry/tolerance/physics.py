@@ -1,5 +1,6 @@
 """Physics of execution: the swept boxes of a place descent, the re-check of a corrected
-descent and where a released brick comes to rest (descent contact, then the adhesive bed).
+descent and where a released brick comes to rest (descent contact, the push onto hard
+contact, then the compliant adhesive bed; :mod:`~drake_masonry.tolerance.contact`).
 
 Frames: W world (+z up), O brick (top-face centre), T TCP. Units: metres [m].
 
@@ -14,18 +15,21 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.math import RigidTransform
+from pydrake.common.eigen_geometry import AngleAxis
+from pydrake.math import RigidTransform, RotationMatrix
 
 from drake_masonry.scene.tool import finger_boxes
 from drake_masonry.spec.cell import Workcell
-from drake_masonry.spec.tolerance import AdhesiveModel
+from drake_masonry.spec.tolerance import AdhesiveModel, ContactModel
 from drake_masonry.spec.wall import BrickSpec
 from drake_masonry.state import AsBuiltWall
+from drake_masonry.tolerance.contact import RestPlane, push, rest_plane
 from drake_masonry.tolerance.geometry import (
     BoxSet,
     Rect,
     VerticalBox,
     brick_box,
+    overlap_points,
     rect_penetration,
     union_bounds,
 )
@@ -90,16 +94,30 @@ class ToolSweep:
                                               fy / 2), z_c - fz / 2, z_c + fz / 2 + rise))
         return out
 
-    def recheck(self, X_WOtarget: RigidTransform, size, estimated: BoxSet) -> SweepResult:
+    def recheck(self, X_WOtarget: RigidTransform, size, estimated: BoxSet,
+                course: int | None = None, z_floor: float | None = None) -> SweepResult:
         """Re-check a corrected place descent against the *estimated* as-built wall.
 
         The descent is the validator's ``place`` LinearMove: from ``size[2] +
         approach_distance`` above the release straight down, with the measured ``size``
         (3,) [m]. Its ``ok`` must be called with the cell's ``place_clearance``.
+
+        Args:
+          course: the brick's course; given, the held brick is tested against that course
+            and above only (its supports are the bed's business, ``z_floor``), the fingers
+            against every brick.
+          z_floor: predicted hard-contact bottom [m]: a held brick commanded lower rests
+            there (the grip slips), so it is tested there.
         """
         held = brick_box("held_brick", X_WOtarget, size)
         moving = self.boxes(held, X_WOtarget @ self.X_OT, float(size[2]) + self.approach)
-        return sweep_test(moving, estimated, self.clearance)
+        if course is None:
+            return sweep_test(moving, estimated, self.clearance)
+        if z_floor is not None and z_floor > held.z_lo:
+            rise = float(size[2]) + self.approach
+            moving[0] = VerticalBox("held_brick", held.rect, z_floor,
+                                    z_floor + float(size[2]) + rise)
+        return sweep_test(moving, estimated, self.clearance, held_min_course=course)
 
 
 @dataclass
@@ -118,8 +136,11 @@ class SweepResult:
         return self.min_distance >= clearance
 
 
-def sweep_test(moving: list[VerticalBox], fixed: BoxSet, clearance: float) -> SweepResult:
-    """Closest approach between moving (swept) boxes and the fixed bricks (exact).
+def sweep_test(moving: list[VerticalBox], fixed: BoxSet, clearance: float,
+               held_min_course: int | None = None) -> SweepResult:
+    """Closest approach between moving (swept) boxes and the fixed bricks (exact). Given
+    ``held_min_course``, the first moving box (the held brick) is tested only against bricks
+    of that course and above.
 
     Pairs whose bounds are more than ``clearance`` (+ 1 µm) apart are skipped (they cannot be
     closer than ``clearance``; the result is then ``inf``). A penetrating pair reports
@@ -128,8 +149,10 @@ def sweep_test(moving: list[VerticalBox], fixed: BoxSet, clearance: float) -> Sw
     best = SweepResult(math.inf, ("", ""))
     margin = clearance + 1e-6  # pairs at the boundary are measured, not skipped
     rows = fixed.near(union_bounds(moving), margin)
-    for m in moving:
+    for k, m in enumerate(moving):
         for i in rows:
+            if k == 0 and held_min_course is not None and fixed.course(i) < held_min_course:
+                continue
             f = fixed.boxes[i]
             if m.within(f, margin):
                 d = m.distance(f)
@@ -175,36 +198,72 @@ class Landing:
 
     Attributes:
       collision: the first collision of the release, or None.
-      rect: its footprint (where it was released; bricks land flat, straight down).
-      z_bottom: the brick's resting bottom [m] (jammed on the squeezed bed after a collision
-        that drove it in).
+      rect: its footprint (where it was released; the tilt's plan shortening is neglected).
+      plane: its bottom plane at rest (bottom height under the footprint centre, slopes).
       drop: height [m] it fell onto the bed when released above it by more than the drop
         tolerance, else 0.
+      slip: how far it slid up in the grip when pushed onto hard contact [m].
     """
 
     collision: Collision | None
     rect: Rect
-    z_bottom: float
+    plane: RestPlane
     drop: float = 0.0
+    slip: float = 0.0
+
+    @property
+    def z_bottom(self) -> float:
+        """Bottom height [m] under the footprint centre."""
+        return self.plane.z0
+
+    def pose(self, yaw: float, height: float) -> RigidTransform:
+        """``X_WO`` at rest of a brick of yaw ``yaw`` [rad] and true ``height`` [m]."""
+        g = self.plane
+        n = np.array([-g.gx, -g.gy, 1.0]) / math.sqrt(1.0 + g.gx ** 2 + g.gy ** 2)
+        R = _tilt_of(n) if g.gx or g.gy else RotationMatrix()
+        p = np.array([self.rect.cx, self.rect.cy, g.z0]) + height * n
+        return RigidTransform(R @ RotationMatrix.MakeZRotation(yaw), p)
+
+    def box(self, name: str, height: float) -> tuple[VerticalBox, tuple[float, float, float]]:
+        """The brick's enclosing vertical box and its top plane (z at the rect centre [m],
+        slopes) for a brick of true ``height`` [m]."""
+        g, r = self.plane, self.rect
+        dz = [g.gx * (x - r.cx) + g.gy * (y - r.cy) for x, y in r.corners()]
+        h_n = height * math.sqrt(1.0 + g.gx ** 2 + g.gy ** 2)  # vertical height of the slab
+        z0 = g.z0
+        box = VerticalBox(name, r, z0 + min(dz), z0 + h_n + max(dz))
+        return box, (z0 + h_n, g.gx, g.gy)
+
+
+def _tilt_of(n: np.ndarray) -> RotationMatrix:
+    """The smallest rotation taking +z to the unit vector ``n``."""
+    axis = np.array([-n[1], n[0], 0.0])
+    s = float(np.linalg.norm(axis))
+    return RotationMatrix(AngleAxis(math.atan2(s, float(n[2])), axis / s))
 
 
 class Execution:
-    """Releasing a brick on the true wall: the descent sweep, then the adhesive bed.
+    """Releasing a brick on the true wall: the descent sweep, the push and the adhesive bed
+    (:mod:`~drake_masonry.tolerance.contact`).
 
     Args:
       cell: the work cell (tool geometry, approach distance).
       platform_z: top of the construction platform [m].
       adhesive: the true adhesive model (minimum squeezed thickness, drop tolerance).
+      contact: force limit and grip slip.
     """
 
-    def __init__(self, cell: Workcell, platform_z: float, adhesive: AdhesiveModel):
+    def __init__(self, cell: Workcell, platform_z: float, adhesive: AdhesiveModel,
+                 contact: ContactModel | None = None):
         self.sweep = ToolSweep(cell)
         self.platform_z = float(platform_z)
         self.adhesive = adhesive
+        self.contact = contact or ContactModel()
 
     def land(self, brick: BrickSpec, X_WOrel: RigidTransform, s_true: np.ndarray,
              X_WTact: RigidTransform, t_adhesive: float, true: BoxSet) -> Landing:
-        """The outcome of releasing ``brick`` (true size ``s_true`` [m]) at ``X_WOrel``.
+        """The outcome of releasing ``brick`` (true size ``s_true`` [m]) held flat at
+        ``X_WOrel``.
 
         Args:
           X_WTact: the TCP at the release (fingers).
@@ -212,32 +271,48 @@ class Execution:
           true: the true bricks placed so far.
         """
         box = brick_box(brick.id, X_WOrel, s_true)
-        collision = self._descent(brick, box, X_WTact, true)
-        z_s, support = self._support(box, brick.course, true)
-        t_min = min(self.adhesive.min_thickness, t_adhesive)
-        z_cmd = box.z_lo
-        if collision is None and z_cmd < z_s + t_min - DRIVEN_IN_TOL:
-            collision = Collision(brick.id, brick.course, "driven into the wall",
-                                  z_s + t_min - z_cmd, support)
-        if z_cmd < z_s + t_min:
-            return Landing(collision, box.rect, z_s + t_min)  # jammed on the squeezed bed
-        if z_cmd > z_s + t_adhesive:
-            drop = z_cmd - (z_s + t_adhesive)
-            return Landing(collision, box.rect, z_s + t_adhesive,
-                           drop if drop > self.adhesive.drop_tolerance else 0.0)
-        return Landing(collision, box.rect, z_cmd)
+        pts, z_sup, names = self._supports(box.rect, brick.course, true)
+        k = int(np.argmax(z_sup))
+        z_hard = float(z_sup[k]) + min(self.adhesive.min_thickness, t_adhesive)
+        c = self.contact
+        pushed = push(z_hard - box.z_lo, c.slip_force, c.force_limit, c.max_slip)
+        held = box if pushed.overtravel <= 0.0 else \
+            VerticalBox(box.name, box.rect, z_hard, z_hard + float(s_true[2]))
+        collision = self._descent(brick, held, X_WTact, true)
+        if collision is None and pushed.excess > DRIVEN_IN_TOL:
+            kind = "protective stop" if pushed.stop else "driven into the wall"
+            collision = Collision(brick.id, brick.course, kind, pushed.excess, names[k])
+        z_b = held.z_lo
+        bed = np.minimum(z_sup + t_adhesive, z_b)
+        if bed.min() >= z_b:  # the bed reaches the brick everywhere: it stays level
+            plane = RestPlane(z_b)
+        else:  # a centre beyond the supports (an overhanging design brick, held by the
+            # bond) stays level too
+            plane = rest_plane(pts - (box.rect.cx, box.rect.cy), bed) or \
+                RestPlane(float(bed.max()))
+        drop = z_b - plane.z0
+        return Landing(collision, box.rect, plane,
+                       drop if drop > self.adhesive.drop_tolerance else 0.0, pushed.slip)
 
-    def _support(self, box: VerticalBox, course: int, true: BoxSet) -> tuple[float, str]:
-        """Highest true top [m] under the footprint (or the platform) and whose it is."""
-        x0, y0, _, x1, y1, _ = box.bounds
-        best = None
-        for i in true.near((x0, y0, -math.inf, x1, y1, math.inf), max_course=course - 1):
+    def _supports(self, rect: Rect, course: int, true: BoxSet,
+                  ) -> tuple[np.ndarray, np.ndarray, list[str]]:
+        """Bed points under the footprint: (m, 2) plan points [m] (the corners of its overlap
+        with each true brick of the course below, or its corners on the platform), their
+        support heights (m,) [m], and per point the support's name."""
+        x0, y0, x1, y1 = rect.bounds()
+        pts, z, names = [], [], []
+        for i in true.near((x0, y0, -math.inf, x1, y1, math.inf), min_course=course - 1,
+                           max_course=course - 1):
             b = true.boxes[i]
-            if rect_penetration(box.rect, b.rect) > 0 and (best is None or b.z_hi > best.z_hi):
-                best = b
-        if best is None:
-            return self.platform_z, "platform"
-        return max(self.platform_z, best.z_hi), best.name
+            if rect_penetration(rect, b.rect) <= 0:
+                continue
+            xy = overlap_points(rect, b.rect)
+            pts.append(xy)
+            z.append(np.maximum(true.top_at(i, xy), self.platform_z))
+            names += [b.name] * len(xy)
+        if not pts:
+            return rect.corners(), np.full(4, self.platform_z), ["platform"] * 4
+        return np.vstack(pts), np.concatenate(z), names
 
     def _descent(self, brick: BrickSpec, box: VerticalBox, X_WTact: RigidTransform,
                  true: BoxSet) -> Collision | None:

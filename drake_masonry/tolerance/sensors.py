@@ -19,6 +19,7 @@ from drake_masonry.spec.cell import Workcell
 from drake_masonry.spec.tolerance import ToleranceConfig
 from drake_masonry.spec.wall import BrickSpec
 from drake_masonry.state import PlacedBrick
+from drake_masonry.tolerance.geometry import BoxSet
 
 
 class TrialSensor:
@@ -77,19 +78,31 @@ class TrialSensor:
         est = estimate_brick(scan, self.pickup_top, X_nom, brick.size, label=brick.id)
         return est.X_WO, np.asarray(est.size, float)
 
-    def measure_course(self, course: int, ids: list[str], true_bricks: dict[str, PlacedBrick],
-                       est_bricks: dict[str, PlacedBrick], rng: np.random.Generator,
-                       ) -> np.ndarray:
-        """Measured tops ``(k,)`` [m] of the bricks ``ids`` of a finished ``course``.
+    def measure_course(self, course: int, ids: list[str], true: BoxSet,
+                       true_bricks: dict[str, PlacedBrick], est_bricks: dict[str, PlacedBrick],
+                       rng: np.random.Generator) -> np.ndarray:
+        """Measured top planes ``(k, 3)`` of the bricks ``ids`` of a finished ``course``: per
+        brick the top height [m] at its estimated footprint centre and the slopes x, y.
 
         Args:
-          true_bricks: every true brick placed so far (what the laser sees).
+          true: the true bricks as boxes with their top planes.
+          true_bricks: every true brick placed so far (what the laser sees; ``raycast``).
           est_bricks: the estimated bricks (where the scan is aimed).
+
+        ``model``: the true top plane at the estimated centre, its height + N(0, σ²)
+        (``course_top_sigma``), its slopes exact (a plane fit over a whole top face; their
+        error ≈ σ_laser / length ≈ 3e-4 is neglected). ``raycast``: the mean of the scan
+        points on each footprint, slopes 0.
         """
         if self.cfg.sensor == "model":
             s = self.cfg.measurement.course_top_sigma
-            tops = np.array([true_bricks[i].X_WO.translation()[2] for i in ids])
-            return tops + rng.normal(0.0, 1.0, len(tops)) * s
+            out = np.empty((len(ids), 3))
+            for k, i in enumerate(ids):
+                row = true.index[i]
+                xy = est_bricks[i].X_WO.translation()[None, :2]
+                out[k] = (float(true.top_at(row, xy)[0]), *true.top_slope(row))
+            out[:, 0] += rng.normal(0.0, 1.0, len(ids)) * s
+            return out
         import trimesh
 
         from drake_masonry.sensing.course_top import estimate_course_top
@@ -106,5 +119,6 @@ class TrialSensor:
         # One estimate per footprint: estimate_course_top rejects outliers around the course
         # median, which discards a whole brick whose top differs from its neighbours' by more
         # than 4 robust sigmas (≈ 0.2 mm at σ 0.05 mm) — normal for bricks of varying height.
-        return np.array([estimate_course_top(scan, [fp], label=f"course {course} brick {i}"
-                                             ).z_top_mean for i, fp in zip(ids, fps, strict=True)])
+        z = [estimate_course_top(scan, [fp], label=f"course {course} brick {i}").z_top_mean
+             for i, fp in zip(ids, fps, strict=True)]
+        return np.column_stack([z, np.zeros(len(z)), np.zeros(len(z))])

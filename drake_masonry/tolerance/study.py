@@ -22,7 +22,9 @@ One trial (:meth:`Simulator.run_trial`):
 3. The **physical outcome** on the true geometry: the held brick's true pose at the release is
    ``X_WTactual · X_TOtrue`` (``X_TOtrue`` from the true pickup pose, the grasp and the slip);
    :meth:`~drake_masonry.tolerance.physics.Execution.land` decides the descent contact
-   (exact vertical-box sweep) and the bed (squeezed, dropped onto, or driven into).
+   (exact vertical-box sweep), the push onto hard contact (the grip slips, or the force
+   limit stops the robot) and the rest on the compliant bed, tilted where the supports
+   differ by more than the bed reaches (:mod:`~drake_masonry.tolerance.contact`).
 4. A trial stops at the first collision (``stop_at_first_collision``; as a real build would) or
    at a brick rejected by the re-check (a safe stop, not a collision). With
    ``stop_at_first_collision: false`` a colliding brick is left where it jams and the build
@@ -47,14 +49,14 @@ from pydrake.math import RigidTransform, RotationMatrix
 
 from drake_masonry.spec.cell import Workcell
 from drake_masonry.spec.errors import InputError
-from drake_masonry.spec.poses import yaw_transform
+from drake_masonry.spec.poses import yaw_of, yaw_transform
 from drake_masonry.spec.tolerance import MODES, ToleranceConfig
 from drake_masonry.spec.wall import BrickSpec, WallDesign
 from drake_masonry.state import AsBuiltWall, PlacedBrick
-from drake_masonry.tolerance.correction import Corrector
+from drake_masonry.tolerance.correction import Correction, Corrector
 from drake_masonry.tolerance.geometry import (
     BoxSet,
-    VerticalBox,
+    Rect,
     brick_box,
     protrusion,
     rect_of,
@@ -185,7 +187,7 @@ class Simulator:
         self.bricks = wall.in_build_order()
         self.corrector = Corrector(wall, vertical=cfg.vertical)
         self.sensor = TrialSensor(cell, cfg)
-        self.execution = Execution(cell, wall.platform_z, cfg.adhesive)
+        self.execution = Execution(cell, wall.platform_z, cfg.adhesive, cfg.contact)
         self.X_OT = cell.tool.X_OT.to_rigid_transform()
         self._planner = planner
         al = wall.alignment
@@ -265,7 +267,7 @@ class Simulator:
         t1 = time.process_time()
         corr = self.corrector.correct(brick, s_meas, b.est, b.course_mean.get(brick.course - 1))
         t2 = time.process_time()
-        check = self._recheck(b, brick, corr.X_WOtarget, s_meas, X_WOmeas)
+        check = self._recheck(b, brick, corr, s_meas, X_WOmeas)
         b.timing["sense"] += t1 - t0
         b.timing["correct"] += t2 - t1
         b.timing["recheck"] += time.process_time() - t2
@@ -291,11 +293,11 @@ class Simulator:
     def _record(self, b: _Build, brick: BrickSpec, X_WOrel: RigidTransform,
                 s_true: np.ndarray, landing: Landing, cmd: _Command) -> None:
         """Add the brick where it came to rest, its errors, and (adaptive) its estimate."""
-        p = X_WOrel.translation().copy()
-        p[2] = landing.z_bottom + s_true[2]
-        placed = PlacedBrick(brick.id, RigidTransform(X_WOrel.rotation(), p), s_true.copy())
-        box = VerticalBox(brick.id, landing.rect, landing.z_bottom, p[2])
-        b.true.add(box, brick.course)
+        X_WOtrue = landing.pose(yaw_of(X_WOrel.rotation()), float(s_true[2]))
+        p = X_WOtrue.translation()
+        placed = PlacedBrick(brick.id, X_WOtrue, s_true.copy())
+        box, top = landing.box(brick.id, float(s_true[2]))
+        b.true.add(box, brick.course, top)
         b.true_bricks[brick.id] = placed
         r = b.res
         r.placed.append(placed)
@@ -316,24 +318,31 @@ class Simulator:
         t0 = time.process_time()
         c = brick.course
         ids = b.course_ids[c]
-        tops = self.sensor.measure_course(c, ids, b.true_bricks, b.est_bricks, b.rng)
-        for i, z in zip(ids, tops, strict=True):
+        tops = self.sensor.measure_course(c, ids, b.true, b.true_bricks, b.est_bricks, b.rng)
+        for i, (z, gx, gy) in zip(ids, tops, strict=True):
             e = b.est_bricks[i]
             p = e.X_WO.translation().copy()
             p[2] = z
             b.est_bricks[i] = PlacedBrick(i, RigidTransform(e.X_WO.rotation(), p), e.size)
-            b.est.set_top(b.est.index[i], float(z))
-        b.course_mean[c] = float(np.mean(tops))
+            b.est.set_top(b.est.index[i], float(z), float(gx), float(gy))
+        b.course_mean[c] = float(np.mean(tops[:, 0]))
         b.timing["sense"] += time.process_time() - t0
 
-    def _recheck(self, b: _Build, brick: BrickSpec, X_WOcmd: RigidTransform,
+    def _recheck(self, b: _Build, brick: BrickSpec, corr: Correction,
                  s_meas: np.ndarray, X_WOmeas: RigidTransform) -> RecheckResult:
         """The configured re-check of the corrected cycle (``cfg.recheck``)."""
         mode = self.cfg.recheck
+        X_WOcmd = corr.X_WOtarget
         if mode == "none":
             return RecheckResult(True)
         if mode == "descent":
-            r = self.execution.sweep.recheck(X_WOcmd, s_meas, b.est)
+            over = self._predicted_overtravel(b, brick, corr, s_meas)
+            ct = self.cfg.contact
+            if over > 0 and (ct.slip_force >= ct.force_limit or over > ct.max_slip):
+                return RecheckResult(False, f"predicted push {over * 1e3:.2f} mm onto hard "
+                                            "contact exceeds what the grip absorbs")
+            z_floor = float(X_WOcmd.translation()[2]) - float(s_meas[2]) + max(over, 0.0)
+            r = self.execution.sweep.recheck(X_WOcmd, s_meas, b.est, brick.course, z_floor)
             c = self.execution.sweep.clearance
             if r.ok(c):
                 return RecheckResult(True)
@@ -346,6 +355,19 @@ class Simulator:
         if not task.ok:
             return RecheckResult(False, f"validator: {task.failure.step}: {task.failure.reason}")
         return RecheckResult(True, q_end=task.motions()[-1].q_end, prefer=task.combo)
+
+    def _predicted_overtravel(self, b: _Build, brick: BrickSpec, corr: Correction,
+                              s_meas: np.ndarray) -> float:
+        """How far [m] the commanded bottom lies below the estimated hard contact (highest
+        estimated support + the bed's minimum thickness)."""
+        p = corr.X_WOtarget.translation()
+        if self.cfg.vertical == "support":  # the correction used the highest support
+            z_sup = corr.z_support
+        else:
+            fp = Rect.at(p[0], p[1], brick.yaw, s_meas[0], s_meas[1])
+            z_sup = self.corrector.highest_support(brick, fp, b.est,
+                                                   b.course_mean.get(brick.course - 1))
+        return z_sup + self.cfg.adhesive.min_thickness - (float(p[2]) - float(s_meas[2]))
 
     # ---------------------------------------------------------------- Monte Carlo
     def run_modes(self, trial: int, modes: list[str]) -> list[TrialResult]:

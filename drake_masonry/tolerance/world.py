@@ -125,5 +125,6 @@ def sample_world(wall: WallDesign, cfg: ToleranceConfig, rng: np.random.Generato
 
 
 def flat_pose(X: RigidTransform) -> RigidTransform:
-    """The same position with the rotation reduced to its yaw (bricks are laid flat)."""
+    """The same position with the rotation reduced to its yaw (the gripper holds bricks
+    flat; they tilt only at rest, :mod:`~drake_masonry.tolerance.contact`)."""
     return yaw_transform(yaw_of(X.rotation()), X.translation())

@@ -152,3 +152,13 @@ def test_brick_box_and_protrusion():
     class Plane:  # x = 1.02, outward +x
         point, normal = [1.02, 0.0, 0.0], [1.0, 0.0, 0.0]
     assert mut.protrusion(box.rect, Plane) == pytest.approx(0.03, abs=1e-12)
+
+
+@pytest.mark.parametrize("yaw", [0.0, 0.3, math.pi / 2])
+def test_overlap_points_match_shapely(yaw):
+    a = mut.Rect.at(0.0, 0.0, 0.0, 0.194, 0.092)
+    b = mut.Rect.at(0.08, 0.02, yaw, 0.194, 0.092)
+    pts = mut.overlap_points(a, b)
+    ref = shapely.intersection(a.polygon(), b.polygon())
+    assert shapely.Polygon(pts).area == pytest.approx(ref.area, rel=1e-12)
+    assert len(mut.overlap_points(a, mut.Rect.at(0.5, 0.0, yaw, 0.194, 0.092))) == 0

@@ -1,0 +1,139 @@
+"""Tests of drake_masonry.tolerance.contact and Execution.land: the compliant bed, the push
+onto hard contact (grip slip, protective stop) and bricks tilting on supports of different
+height, against hand-computed numbers.
+
+Frames: W world (+z up). Units: metres, newtons (mm only in comments).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from drake_masonry.spec.cell import shipped_ur10e_cell
+from drake_masonry.spec.poses import yaw_transform
+from drake_masonry.spec.tolerance import AdhesiveModel, ContactModel
+from drake_masonry.spec.wall import BrickSpec
+from drake_masonry.tolerance.contact import push, rest_plane
+from drake_masonry.tolerance.geometry import BoxSet, Rect, VerticalBox
+from drake_masonry.tolerance.physics import Execution
+
+CELL = shipped_ur10e_cell()
+L, W, H = 0.194, 0.092, 0.057
+Z0 = 0.4  # platform top [m]
+
+
+def _square(x0, x1, y0=-0.046, y1=0.046):
+    return np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
+
+
+def test_flat_support_gives_a_flat_rest():
+    r = rest_plane(_square(-0.1, 0.1), np.full(4, 0.5))
+    assert (r.z0, r.gx, r.gy) == pytest.approx((0.5, 0.0, 0.0), abs=1e-12)
+
+
+def test_two_supports_of_different_height_tilt_about_the_taller_edge():
+    # left support up to x = -1.5 mm at 0.5 m, right one from +1.5 mm, 1 mm lower
+    p = np.vstack([_square(-0.097, -0.0015), _square(0.0015, 0.097)])
+    z = np.r_[np.full(4, 0.5), np.full(4, 0.499)]
+    r = rest_plane(p, z)
+    g = -0.001 / (0.097 + 0.0015)  # from the inner edge of the taller to the far edge
+    assert r.gx == pytest.approx(g, abs=1e-9) and r.gy == pytest.approx(0.0, abs=1e-12)
+    assert r.z0 == pytest.approx(0.5 + g * 0.0015, abs=1e-9)
+    assert r.tilt == pytest.approx(math.atan(-g), abs=1e-9)
+
+
+def test_centre_beyond_the_supports_has_no_rest():
+    assert rest_plane(_square(0.001, 0.1), np.full(4, 0.5)) is None
+
+
+@pytest.mark.parametrize("over, slip_force, expect", [
+    (0.0004, 80.0, (0.0004, False, 0.0)),    # grip slips 0.4 mm: absorbed
+    (0.0015, 80.0, (0.001, False, 0.0005)),  # 1 mm max slip: 0.5 mm hard contact left
+    (0.0004, 160.0, (0.0, True, 0.0004)),    # 160 N grip ≥ 150 N limit: protective stop
+    (-0.001, 80.0, (0.0, False, 0.0)),       # above the hard surface: no push
+])
+def test_push_slips_or_stops(over, slip_force, expect):
+    r = push(over, slip_force, force_limit=150.0, max_slip=0.001)
+    assert (r.slip, r.stop, r.excess) == pytest.approx(expect, abs=1e-12)
+
+
+def test_slip_force_is_two_pads_of_friction():
+    assert ContactModel(grip_force=80.0, friction=0.5).slip_force == pytest.approx(80.0)
+
+
+def _brick(course: int, x: float, z_top: float) -> BrickSpec:
+    return BrickSpec(id=f"c{course}", course=course, order=course,
+                     X_WO={"xyz": [x, 0.05, z_top]}, size=[L, W, H])
+
+
+def _land(brick, z_bottom_cmd, true, contact=None, t=0.0008):
+    X = yaw_transform(0.0, [brick.X_WO.xyz[0], 0.05, z_bottom_cmd + H])
+    ex = Execution(CELL, Z0, AdhesiveModel(mean=0.0008, min_thickness=0.0003), contact)
+    X_WT = X @ CELL.tool.X_OT.to_rigid_transform()
+    return ex.land(brick, X, np.array([L, W, H]), X_WT, t, true)
+
+
+@pytest.mark.parametrize("cmd_mm, bottom_mm, slip_mm, drop_mm", [
+    (0.8, 0.8, 0.0, 0.0),   # on the bed as applied
+    (0.5, 0.5, 0.0, 0.0),   # squeezed to 0.5 mm: the bed absorbs it
+    (0.1, 0.3, 0.2, 0.0),   # 0.2 mm below the 0.3 mm minimum: the grip slips 0.2 mm
+    (1.3, 0.8, 0.0, 0.5),   # released 0.5 mm above the bed: falls onto it
+])
+def test_brick_on_the_platform(cmd_mm, bottom_mm, slip_mm, drop_mm):
+    r = _land(_brick(0, 0.3, 0.5), Z0 + cmd_mm * 1e-3, BoxSet(1))
+    assert r.collision is None
+    assert r.z_bottom == pytest.approx(Z0 + bottom_mm * 1e-3, abs=1e-12)
+    assert r.slip == pytest.approx(slip_mm * 1e-3, abs=1e-12)
+    assert r.drop == pytest.approx(drop_mm * 1e-3, abs=1e-12)
+    assert (r.plane.gx, r.plane.gy) == (0.0, 0.0)
+
+
+def test_push_beyond_the_slip_and_protective_stop_collide():
+    r = _land(_brick(0, 0.3, 0.5), Z0 - 0.0012, BoxSet(1))  # 1.5 mm below the hard bed
+    assert r.collision.type == "driven into the wall"
+    assert r.collision.depth == pytest.approx(0.0005, abs=1e-12)   # 1.5 − 1.0 mm slip
+    r = _land(_brick(0, 0.3, 0.5), Z0 + 0.0002, BoxSet(1), ContactModel(grip_force=200.0))
+    assert r.collision.type == "protective stop"                   # 200 N > 150 N
+    assert r.collision.depth == pytest.approx(0.0001, abs=1e-12)
+
+
+def _two_supports(dz: float) -> BoxSet:
+    """Two course-0 bricks, 3 mm apart, the second ``dz`` [m] lower (tops 0.4578 m, ...)."""
+    true = BoxSet(3)
+    top = Z0 + 0.0008 + H
+    for k, (x, d) in enumerate([(0.2, 0.0), (0.2 + L + 0.003, dz)]):
+        true.add(VerticalBox(f"s{k}", Rect.at(x, 0.05, 0.0, L, W), Z0 + 0.0008 - d, top - d), 0)
+    return true
+
+
+def test_sub_millimetre_support_difference_is_absorbed_by_the_bed():
+    """Commanded on the course mean of supports 0.4 mm apart: the taller one squeezes its bed
+    from 0.8 to 0.6 mm, no hard contact; the lower bed (surface 0.2 mm under the brick) is
+    not reached, so the brick tilts onto it about the taller support's inner edge."""
+    true = _two_supports(0.0004)
+    top = Z0 + 0.0008 + H
+    x_mid = 0.2 + L / 2 + 0.0015          # the head joint's centre, under the brick centre
+    r = _land(_brick(1, x_mid, 0.0), top - 0.0002 + 0.0008, true)
+    assert r.collision is None and r.slip == 0.0
+    g = -0.0002 / (L / 2 + 0.0015)       # 0.2 mm over the edge-to-far-end distance
+    assert r.plane.gx == pytest.approx(g, abs=1e-9)
+    assert r.plane.z0 == pytest.approx(top + 0.0006 + g * 0.0015, abs=1e-9)
+
+
+def test_tall_support_under_a_low_command_makes_the_grip_slip():
+    """Commanded 0.9 mm above the lower support while the other is 1.2 mm taller: 1.2 + 0.3 −
+    0.9 = 0.6 mm under the hard surface, the grip slips 0.6 mm and the brick sits higher."""
+    true = _two_supports(0.0012)
+    top = Z0 + 0.0008 + H
+    x_mid = 0.2 + L / 2 + 0.0015
+    r = _land(_brick(1, x_mid, 0.0), top - 0.0012 + 0.0009, true)
+    assert r.collision is None
+    assert r.slip == pytest.approx(0.0006, abs=1e-12)
+    z_b = top + 0.0003
+    # the lower bed's surface is 1.2 − 0.8 + 0.3 = 0.7 mm under the brick: it tilts
+    g = -0.0007 / (L / 2 + 0.0015)
+    assert r.plane.gx == pytest.approx(g, abs=1e-9)
+    assert r.plane.z0 == pytest.approx(z_b + g * 0.0015, abs=1e-9)
