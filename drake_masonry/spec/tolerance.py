@@ -28,6 +28,19 @@ EN771_T = {"T1": (0.40, 3.0), "T2": (0.25, 2.0)}
 EN771_R = {"R1": 0.6, "R2": 0.3}
 
 
+#: ASTM C216 permissible variation from the specified dimension [in] by grade: (upper bound
+#: of the specified dimension [in], ± variation [in]) rows (Table "Tolerances on
+#: dimensions"; check the edition in force).
+ASTM_C216 = {"FBX": ((3, 1 / 16), (4, 3 / 32), (6, 1 / 8), (8, 5 / 32), (12, 7 / 32),
+                     (16, 9 / 32)),
+             "FBS": ((3, 3 / 32), (4, 1 / 8), (6, 3 / 16), (8, 1 / 4), (12, 5 / 16),
+                     (16, 3 / 8))}
+
+
+#: The permissible variation read as this many σ of a brick's size (assumed).
+ASTM_SIGMAS = 3.0
+
+
 #: Expected range of a sample of 10 normal draws in units of σ (EN 771-1 samples 10 bricks).
 RANGE_10_SIGMAS = 3.078
 
@@ -46,6 +59,9 @@ class BrickDimensions(Schema):
       nominal dimension in mm); per brick a normal spread around it with σ = R·√d / 3.08 mm of
       ``spread`` (the range category read as the expected range of a 10-brick sample; R1 0.6,
       R2 0.3; ``none`` = no spread).
+    * ``astm_c216``: per brick a normal deviation per dimension with σ = V / 3, clipped at
+      ±V, V the ASTM C216 permissible variation of ``grade`` (FBX, FBS) for that specified
+      dimension (US modular 7⅝ × 3⅝ × 2¼ in, FBS: ±1/4, ±1/8, ±3/32 in).
     * ``normal``: per brick ``nominal + mean_mm + σ_mm · N(0, 1)`` per dimension.
     * ``measured``: per brick one row drawn with replacement from ``measured_mm`` (or the CSV
       ``measured_file`` with columns ``length,width,height`` in mm); absolute sizes, each brick
@@ -53,7 +69,8 @@ class BrickDimensions(Schema):
       several sizes).
     """
 
-    source: Literal["en771", "normal", "measured"] = "en771"
+    source: Literal["en771", "astm_c216", "normal", "measured"] = "en771"
+    grade: Literal["FBS", "FBX"] = Field("FBS", description="ASTM C216 grade")
     category: Literal["T1", "T2"] = Field("T2", description="EN 771-1 mean tolerance category")
     spread: Literal["R1", "R2", "none"] = Field("R2", description="EN 771-1 range category")
     mean_mm: Vector3 = Field(default_factory=lambda: [0.0, 0.0, 0.0],
@@ -226,6 +243,23 @@ class SweepSpec(Schema):
                     raise InputError(f"{path}: field '{name}[{i}]': no such file {f}")
             setattr(spec, name, [str(f) for f in files])
         return spec
+
+
+def astm_c216_tolerance(d: np.ndarray, grade: str) -> np.ndarray:
+    """Permissible variation ±V [m] of specified dimensions ``d`` [m] for an ASTM C216 grade.
+
+    Raises:
+      InputError: a dimension beyond the table (16 in).
+    """
+    d_in = np.asarray(d, float).ravel() / 0.0254
+    out = np.empty_like(d_in)
+    for k, x in enumerate(d_in):
+        row = next((v for top, v in ASTM_C216[grade] if x <= top + 1e-9), None)
+        if row is None:
+            raise InputError(f"brick_dimensions: ASTM C216 has no tolerance for a {x:.2f} in "
+                             "dimension (table up to 16 in)")
+        out[k] = row * 0.0254
+    return out.reshape(np.shape(d))
 
 
 def en771_tolerance(d: np.ndarray, category: str) -> np.ndarray:

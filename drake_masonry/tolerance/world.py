@@ -14,11 +14,13 @@ from pydrake.math import RigidTransform
 from drake_masonry.spec.errors import InputError
 from drake_masonry.spec.poses import yaw_of, yaw_transform
 from drake_masonry.spec.tolerance import (
+    ASTM_SIGMAS,
     EN771_R,
     MODES,
     RANGE_10_SIGMAS,
     PoseError,
     ToleranceConfig,
+    astm_c216_tolerance,
     en771_tolerance,
 )
 from drake_masonry.spec.wall import WallDesign
@@ -109,6 +111,9 @@ def sample_world(wall: WallDesign, cfg: ToleranceConfig, rng: np.random.Generato
         sig = (0.0 if bd.spread == "none" else EN771_R[bd.spread]) * np.sqrt(nom * 1e3) \
             * 1e-3 / RANGE_10_SIGMAS
         size = nom + u * T + z * sig
+    elif bd.source == "astm_c216":
+        V = astm_c216_tolerance(nom, bd.grade)
+        size = nom + np.clip(z * V / ASTM_SIGMAS, -V, V)
     elif bd.source == "normal":
         size = nom + np.asarray(bd.mean_mm) * 1e-3 + z * np.asarray(bd.sigma_mm) * 1e-3
     else:

@@ -58,7 +58,7 @@ def test_zero_noise_adaptive_build_of_the_mixed_wall_meets_its_targets(sensor):
     placement lands on target: heights equal to the targets, every brick laid."""
     cfg = load_config().model_copy(update={"seed": 3, "sensor": sensor}).zero_noise()
     # one size per trial and nominal size: bricks lie level (a within-batch spread tilts them)
-    cfg.brick_dimensions.spread = "none"
+    cfg.brick_dimensions.source, cfg.brick_dimensions.spread = "en771", "none"
     r = Simulator(WALL, CELL, cfg).run_trial("adaptive", 0)
     assert r.status == "completed", r.message()
     assert len(r.placed) == len(WALL.bricks)

@@ -14,7 +14,12 @@ import pytest
 from drake_masonry.cli.main import main
 from drake_masonry.spec.cell import shipped_ur10e_cell
 from drake_masonry.spec.errors import InputError
-from drake_masonry.spec.tolerance import ToleranceConfig, en771_tolerance, load_config
+from drake_masonry.spec.tolerance import (
+    ToleranceConfig,
+    astm_c216_tolerance,
+    en771_tolerance,
+    load_config,
+)
 from drake_masonry.spec.wall import running_bond, shipped_walls
 from drake_masonry.tolerance.study import Simulator
 from drake_masonry.tolerance.summary import summarize
@@ -25,7 +30,12 @@ WALLS = shipped_walls()
 
 
 def _cfg(**kw) -> ToleranceConfig:
-    return load_config().model_copy(update=kw)
+    """The default study with EN 771-1 T2/R2 bricks (the figures in these tests' docstrings;
+    the default config's ASTM C216 FBS has no batch mean deviation)."""
+    cfg = load_config().model_copy(update=kw)
+    if "brick_dimensions" not in kw:
+        cfg.brick_dimensions = cfg.brick_dimensions.model_copy(update={"source": "en771"})
+    return cfg
 
 
 def _level(cfg: ToleranceConfig) -> ToleranceConfig:
@@ -322,3 +332,19 @@ def test_cli_tolerance_workers(tmp_path, capsys):
     assert docs[0] == docs[1]
     assert main(["tolerance", "planning/walls/running_bond_21.yaml", "--workers", "0"]) == 2
     assert "--workers must be >= 1, got 0" in capsys.readouterr().err
+
+
+def test_astm_c216_tolerances_of_the_us_modular_brick():
+    """7⅝ × 3⅝ × 2¼ in: FBS ±1/4, ±1/8, ±3/32 in; FBX ±5/32, ±3/32, ±1/16 in."""
+    d = np.array([7.625, 3.625, 2.25]) * 0.0254
+    np.testing.assert_allclose(astm_c216_tolerance(d, "FBS") / 0.0254, [1 / 4, 1 / 8, 3 / 32])
+    np.testing.assert_allclose(astm_c216_tolerance(d, "FBX") / 0.0254, [5 / 32, 3 / 32, 1 / 16])
+    with pytest.raises(InputError, match="no tolerance for a 20.00 in dimension"):
+        astm_c216_tolerance(np.array([20 * 0.0254]), "FBS")
+    cfg = _cfg()
+    cfg.brick_dimensions = cfg.brick_dimensions.model_copy(
+        update={"source": "astm_c216", "grade": "FBX"})
+    w = sample_world(WALLS["running_bond_21"], cfg, np.random.default_rng(0))
+    nom = np.array([b.size for b in WALLS["running_bond_21"].in_build_order()])
+    assert np.all(np.abs(w.size - nom) <= astm_c216_tolerance(nom, "FBX") + 1e-12)
+    assert np.std(w.size[:, 2] - nom[:, 2]) > 1e-4
