@@ -165,6 +165,9 @@ class ToleranceConfig(Schema):
         "descent", description="re-check of each corrected cycle before it runs")
     vertical: Literal["support", "course"] = Field(
         "support", description="z_top_measured: highest top under the brick, or course mean")
+    lateral: Literal["start", "edges"] = Field(
+        "start", description="along the course: design gaps from the start plane, or both "
+                             "ends aligned with the gaps distributed")
     stop_at_first_collision: bool = True
     brick_dimensions: BrickDimensions = Field(default_factory=BrickDimensions)
     pickup_scatter: PickupScatter = Field(default_factory=PickupScatter)

@@ -21,13 +21,14 @@ The correction of one brick (``X_WOtarget = X_WOdesign · ΔX_z · ΔX_xy``):
   face lies in the face plane); then along the course (the wall axis ``alignment.axis``) the
   brick is shifted until its measured footprint is ``gap`` from the previous brick's *estimated*
   footprint (closest points, :func:`~drake_masonry.spec.wall.slide_to_gap`, the rule and the
-  code the design generators space bricks with), or, for the
-  first brick of a course, until its extreme point towards the start plane keeps the design's
-  offset from the start plane. Shifting along the wall axis (not the rotated brick's own axis)
+  code the design generators space bricks with; ``lateral="edges"`` widens or narrows that gap
+  so the course's last brick ends where the design's does, :meth:`Corrector.gap_of`), or, for
+  the first brick of a course, until its extreme point towards the start plane keeps the
+  design's offset from the start plane. Shifting along the wall axis (not the rotated brick's own axis)
   keeps rotated bricks on the design's centre line, as :func:`~drake_masonry.spec.wall.rotated_bond`
-  builds them. The last brick of a course is not stretched to the end plane (one cannot keep
-  both the gaps and both planes); the resulting end-plane deviation is reported by the
-  simulator.
+  builds them. With ``lateral="start"`` the last brick of a course is not stretched to the end
+  plane (one cannot keep both the gaps and both planes); the resulting end-plane deviation is
+  reported by the simulator.
 * **Re-check** before execution (:meth:`~drake_masonry.tolerance.physics.ToolSweep.recheck`):
   the corrected place descent (a vertical ``LinearMove`` of the held brick and the open
   fingers from the pre-place height to the release) is swept against the *estimated*
@@ -122,14 +123,21 @@ class Corrector:
       vertical: ``"support"`` (highest measured top under the footprint, default) or
         ``"course"`` (the course mean, shared by the course).
       adhesive: nominal adhesive thickness [m] planned into ``z_target``; default the wall's.
+      lateral: ``"start"`` (every gap the design's, the course aligned to the start plane) or
+        ``"edges"`` (both ends aligned: each brick's gap is the design's plus the deviation
+        still to be absorbed, shared among the gaps left to the course end; see
+        :meth:`gap_of`).
     """
 
     def __init__(self, wall: WallDesign, vertical: str = "support",
-                 adhesive: float | None = None):
+                 adhesive: float | None = None, lateral: str = "start"):
         if vertical not in ("support", "course"):
             raise ValueError(f"vertical must be 'support' or 'course', got {vertical!r}")
+        if lateral not in ("start", "edges"):
+            raise ValueError(f"lateral must be 'start' or 'edges', got {lateral!r}")
         self.wall = wall
         self.vertical = vertical
+        self.lateral = lateral
         self.adhesive = wall.adhesive if adhesive is None else float(adhesive)
         self.links = course_links(wall)
         al = wall.alignment
@@ -139,10 +147,43 @@ class Corrector:
         self._p_design = {b.id: np.asarray(b.X_WO.xyz, float) for b in wall.bricks}
         self._design_face_offset = {}
         self._design_start_offset = {}
+        ax, ay = float(self.axis[0]), float(self.axis[1])
+        self._design_front, self._design_extent = {}, {}
         for b in wall.bricks:
             R = rect_of(b.X_WOdesign, b.size)
             self._design_face_offset[b.id] = protrusion(R, al.face)
             self._design_start_offset[b.id] = protrusion(R, al.start)
+            self._design_front[b.id] = R.support(ax, ay)
+            self._design_extent[b.id] = R.support(ax, ay) + R.support(-ax, -ay)
+        # bricks from each one to its course's end along the axis (itself included)
+        nxt = {p: i for i, p in self.links.previous.items() if p is not None}
+        self._remaining = {}
+        for b in wall.bricks:
+            n, i = 1, b.id
+            while i in nxt:
+                n, i = n + 1, nxt[i]
+            self._remaining[b.id] = n
+
+    def gap_of(self, brick: BrickSpec, footprint: Rect, previous: Rect) -> float:
+        """The gap [m] to leave after the previous brick's estimated footprint ``previous``.
+
+        ``start``: the design gap. ``edges``: the design gap plus ``slack / c``, where
+        ``slack = −(a − a_design) − (e − e_design)`` is how much the previous brick's front
+        ``a`` (its extreme point along the wall axis) and this brick's measured extent ``e``
+        along the axis (``footprint``) overrun their design values, and ``c`` the number of
+        gaps left to the course end (this brick's and every later one's, later bricks taken at
+        their design size): the last brick's gap brings its front to the design's, so both
+        course ends lie on the design's planes. Clipped at 0 (bricks longer than the course
+        leaves room for; the re-check then stops the cycle).
+        """
+        if self.lateral == "start":
+            return self.wall.gap
+        ax, ay = float(self.axis[0]), float(self.axis[1])
+        prev_id = self.links.previous[brick.id]
+        slack = -(previous.support(ax, ay) - self._design_front[prev_id]) - (
+            footprint.support(ax, ay) + footprint.support(-ax, -ay)
+            - self._design_extent[brick.id])
+        return max(self.wall.gap + slack / self._remaining[brick.id], 0.0)
 
     def support_height(self, brick: BrickSpec, footprint: Rect, estimated: BoxSet,
                        course_mean: float | None) -> float:
@@ -198,7 +239,8 @@ class Corrector:
         prev_id = self.links.previous[brick.id]
         if prev_id is not None and prev_id in estimated.index:
             Q = estimated.boxes[estimated.index[prev_id]].rect
-            p = p + slide_to_gap(P.corners(), Q.corners(), self.axis, self.wall.gap) * self.axis
+            p = p + slide_to_gap(P.corners(), Q.corners(), self.axis,
+                                 self.gap_of(brick, P, Q)) * self.axis
         else:
             off = protrusion(P, self.start)
             # the start normal points against the axis: moving +axis lowers the offset

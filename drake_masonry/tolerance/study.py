@@ -185,7 +185,7 @@ class Simulator:
         self.cell = cell
         self.cfg = cfg
         self.bricks = wall.in_build_order()
-        self.corrector = Corrector(wall, vertical=cfg.vertical)
+        self.corrector = Corrector(wall, vertical=cfg.vertical, lateral=cfg.lateral)
         self.sensor = TrialSensor(cell, cfg)
         self.execution = Execution(cell, wall.platform_z, cfg.adhesive, cfg.contact)
         self.X_OT = cell.tool.X_OT.to_rigid_transform()

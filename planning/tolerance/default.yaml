@@ -10,6 +10,7 @@ modes: [open-loop, adaptive]
 sensor: model                # model (calibrated Gaussian estimate errors, fast) | raycast
 recheck: descent             # descent (sweep of the corrected place + predicted push) | full | none
 vertical: support            # z_top_measured: highest measured top point under the brick | course mean
+lateral: start               # along the course: start (design gaps from the start plane) | edges (both ends aligned, gaps distributed)
 stop_at_first_collision: true
 brick_dimensions:
   # The shipped walls use the US modular clay brick (7 5/8 x 3 5/8 x 2 1/4 in): ASTM C216

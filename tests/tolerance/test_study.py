@@ -348,3 +348,25 @@ def test_astm_c216_tolerances_of_the_us_modular_brick():
     nom = np.array([b.size for b in WALLS["running_bond_21"].in_build_order()])
     assert np.all(np.abs(w.size - nom) <= astm_c216_tolerance(nom, "FBX") + 1e-12)
     assert np.std(w.size[:, 2] - nom[:, 2]) > 1e-4
+
+
+@pytest.mark.parametrize("lateral", ["start", "edges"])
+def test_lateral_rules_on_long_bricks(lateral):
+    """One course of three bricks, each 1 mm longer than nominal. ``start``: 3 mm gaps from the
+    start plane, so the course end overruns by 3 mm. ``edges`` (later bricks expected at their
+    design size): brick 2 absorbs (1 + 1) mm over its and one later gap, 3 − 2/2 = 2 mm; brick 3
+    the remaining (1 + 1) mm overrun alone, 3 − 2 = 1 mm; the course end lies on the design's."""
+    wall = running_bond(1, 3)
+    cfg = _cfg(lateral=lateral).zero_noise()
+    world = _nominal_world(wall, cfg)
+    world.size[:, 0] += 0.001
+    r = Simulator(wall, CELL, cfg).run_trial("adaptive", 0, world)
+    assert r.status == "completed", r.message()
+    x = [p.X_WO.translation()[0] for p in r.placed]
+    gaps = np.diff(x) - (wall.bricks[0].size[0] + 0.001)
+    if lateral == "start":
+        np.testing.assert_allclose(gaps, [wall.gap, wall.gap], atol=1e-9)
+        assert r.end_deviation[0] == pytest.approx(0.003, abs=1e-9)
+    else:
+        np.testing.assert_allclose(gaps, [wall.gap - 0.001, wall.gap - 0.002], atol=1e-9)
+        assert r.end_deviation[0] == pytest.approx(0.0, abs=1e-9)
