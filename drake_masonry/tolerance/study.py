@@ -71,6 +71,11 @@ from drake_masonry.tolerance.sensors import TrialSensor
 from drake_masonry.tolerance.world import TrialSeeds, TrueWorld, flat_pose, sample_world
 
 
+#: Scan-metric points on a top face: fractions (along the length, along the width) of the
+#: half sizes (a 5 × 3 grid kept 10 % inside the edges).
+_SCAN_GRID = [(s, t) for s in (-0.9, -0.45, 0.0, 0.45, 0.9) for t in (-0.8, 0.0, 0.8)]
+
+
 # --------------------------------------------------------------------------------- results
 @dataclass
 class TrialResult:
@@ -85,6 +90,9 @@ class TrialResult:
         offset from the face plane [m] (positive = out of the face).
       end_deviation: course → protrusion of the course's last brick beyond the design
         position towards the end plane [m].
+      scan_error: brick id → mean |deviation| [m] of the points of a simulated course-top scan
+        of its true top face (with the laser's noise) from its target top height.
+      scan_course_mae: course → the same over every scanned point of the course.
       collisions, drops (brick id, drop height [m]), rejected (brick id, reason).
       timing: CPU seconds spent per stage (``sense``, ``correct``, ``recheck``,
         ``physics``).
@@ -98,6 +106,8 @@ class TrialResult:
     design_error: dict[str, float] = field(default_factory=dict)
     face_deviation: dict[str, float] = field(default_factory=dict)
     end_deviation: dict[int, float] = field(default_factory=dict)
+    scan_error: dict[str, float] = field(default_factory=dict)
+    scan_course_mae: dict[int, float] = field(default_factory=dict)
     collisions: list[Collision] = field(default_factory=list)
     drops: list[tuple[str, float]] = field(default_factory=list)
     rejected: tuple[str, str] | None = None
@@ -162,6 +172,8 @@ class _Build:
     est_bricks: dict[str, PlacedBrick] = field(default_factory=dict)
     course_ids: dict[int, list[str]] = field(default_factory=dict)
     course_mean: dict[int, float] = field(default_factory=dict)
+    scan_rng: np.random.Generator | None = None
+    target_z: dict[str, float] = field(default_factory=dict)
     timing: dict[str, float] = field(default_factory=lambda: dict.fromkeys(
         ("sense", "correct", "recheck", "physics"), 0.0))
 
@@ -222,7 +234,8 @@ class Simulator:
             world = sample_world(self.wall, self.cfg, np.random.default_rng(seeds.world))
         n = len(self.bricks)
         b = _Build(TrialResult(mode=mode, trial=trial), np.random.default_rng(seeds.modes[mode]),
-                   BoxSet(n), BoxSet(n), self.cell.robot.q_home.copy())
+                   BoxSet(n), BoxSet(n), self.cell.robot.q_home.copy(),
+                   scan_rng=np.random.default_rng(seeds.scans[mode]))
         for k, brick in enumerate(self.bricks):
             if not self._lay(b, k, brick, world):
                 break
@@ -256,6 +269,7 @@ class Simulator:
                 return False
         self._record(b, brick, X_WOrel, s_true, landing, cmd)
         if self.last_in_course[brick.id]:
+            self._scan_metric(b, brick.course)
             self._finish_course(b, brick)
         return True
 
@@ -301,6 +315,7 @@ class Simulator:
         b.true_bricks[brick.id] = placed
         r = b.res
         r.placed.append(placed)
+        b.target_z[brick.id] = float(cmd.X_WOcmd.translation()[2])
         r.height_error[brick.id] = float(p[2] - cmd.X_WOcmd.translation()[2])
         r.design_error[brick.id] = float(p[2] - brick.X_WO.xyz[2])
         r.face_deviation[brick.id] = protrusion(box.rect, self.face) - self.face0[brick.id]
@@ -310,6 +325,24 @@ class Simulator:
         if b.adaptive:
             b.est_bricks[brick.id] = PlacedBrick(brick.id, cmd.X_WOcmd, cmd.s_meas.copy())
             b.est.add(brick_box(brick.id, cmd.X_WOcmd, cmd.s_meas), brick.course)
+
+    def _scan_metric(self, b: _Build, course: int) -> None:
+        """Evaluate the finished ``course`` like a course-top scan: a 5 × 3 grid of points on
+        each brick's true top face (its top plane, tilt included) plus the laser's noise,
+        against the brick's target top height (:attr:`TrialResult.scan_error`)."""
+        r = b.res
+        sigma = float(self.sensor.laser.noise_sigma)
+        dev_all = []
+        for i in b.course_ids[course]:
+            row = b.true.index[i]
+            rc = b.true.boxes[row].rect
+            xy = np.array([[rc.cx + s * rc.h1 * rc.ux - t * rc.h2 * rc.uy,
+                            rc.cy + s * rc.h1 * rc.uy + t * rc.h2 * rc.ux] for s, t in _SCAN_GRID])
+            z = b.true.top_at(row, xy) + b.scan_rng.normal(0.0, sigma, len(xy))
+            dev = np.abs(z - b.target_z[i])
+            r.scan_error[i] = float(dev.mean())
+            dev_all.append(dev)
+        r.scan_course_mae[course] = float(np.concatenate(dev_all).mean())
 
     def _finish_course(self, b: _Build, brick: BrickSpec) -> None:
         """Adaptive: scan the finished course top; its tops replace the estimated heights."""

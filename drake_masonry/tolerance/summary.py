@@ -35,6 +35,8 @@ def _summarize_mode(wall: WallDesign, trials: list[TrialResult]) -> dict:
         "first_failure_types": types,
         "collision_rate_by_course": [float(x / n) for x in collided_by],
         "course_height_mae_m": _stats(mae),
+        "course_scan_mae_m": _stats(_course_scan(wall, trials)),
+        "brick_scan_mae_m": _brick_scan(trials),
         "course_height_max_m": _stats(mx),
         "course_design_height_mae_m": _stats(dmae),
         "course_face_deviation_max_m": _stats(face),
@@ -65,6 +67,24 @@ def _course_errors(wall: WallDesign, trials: list[TrialResult]) -> tuple[np.ndar
                 dmae[i, c] = np.mean(np.abs([tr.design_error[b] for b in ids]))
                 face[i, c] = np.max(np.abs([tr.face_deviation[b] for b in ids]))
     return out
+
+
+def _course_scan(wall: WallDesign, trials: list[TrialResult]) -> np.ndarray:
+    """Per trial and course ``(n, courses)`` [m]: the scan metric's MAE, NaN where unbuilt."""
+    out = np.full((len(trials), wall.n_courses), np.nan)
+    for i, tr in enumerate(trials):
+        for c, v in tr.scan_course_mae.items():
+            out[i, c] = v
+    return out
+
+
+def _brick_scan(trials: list[TrialResult]) -> dict[str, float]:
+    """Brick id → mean over the trials that built it of its scan-metric MAE [m]."""
+    acc: dict[str, list[float]] = {}
+    for tr in trials:
+        for b, v in tr.scan_error.items():
+            acc.setdefault(b, []).append(v)
+    return {b: float(np.mean(v)) for b, v in acc.items()}
 
 
 def _failures(wall: WallDesign, trials: list[TrialResult]):
@@ -116,22 +136,33 @@ def format_table(wall: WallDesign, summary: dict) -> str:
     for c in range(wall.n_courses):
         lines.append(f"  course {c:<19d}" + "".join(
             f"{summary[m]['first_failure_course'][c]:22d}" for m in modes))
-    lines.append("course height |error| vs target, mean ± std over trials [mm] (n trials):")
-    for c in range(wall.n_courses):
-        cells = []
-        for m in modes:
-            s = summary[m]["course_height_mae_m"]
-            if s["mean"][c] is None:
-                cells.append(f"{'-':>22s}")
-            else:
-                cells.append(f"{s['mean'][c] * 1e3:9.3f} ± {s['std'][c] * 1e3:6.3f} "
-                             f"({s['n'][c]:3d})")
-        lines.append(f"  course {c:<19d}" + "".join(f"{x:>22s}" for x in cells))
+    for key, title in (("course_height_mae_m", "course height |error| vs target (top centre "
+                        "per brick)"),
+                       ("course_scan_mae_m", "course-top scan |error| vs target (every "
+                        "scanned top point, laser noise)")):
+        lines.append(f"{title}, mean ± std over trials [mm] (n trials):")
+        lines += _course_rows(wall, summary, modes, key)
     lines.append("per-brick collision probability [%]:")
     for b in wall.in_build_order():
         lines.append(f"  {b.id:26s}" + "".join(
             f"{summary[m]['brick_collision_probability'][b.id] * 100:22.1f}" for m in modes))
     return "\n".join(lines)
+
+
+def _course_rows(wall: WallDesign, summary: dict, modes: list[str], key: str) -> list[str]:
+    """One table row per course of the statistic ``key`` (mm)."""
+    rows = []
+    for c in range(wall.n_courses):
+        cells = []
+        for m in modes:
+            s = summary[m][key]
+            if s["mean"][c] is None:
+                cells.append(f"{'-':>22s}")
+            else:
+                cells.append(f"{s['mean'][c] * 1e3:9.3f} ± {s['std'][c] * 1e3:6.3f} "
+                             f"({s['n'][c]:3d})")
+        rows.append(f"  course {c:<19d}" + "".join(f"{x:>22s}" for x in cells))
+    return rows
 
 
 def plot_summary(wall: WallDesign, summary: dict, directory: str | Path) -> list[Path]:

@@ -34,10 +34,13 @@ class TrialSeeds:
     Attributes:
       world: seeds :func:`sample_world`.
       modes: mode → seeds that mode's measurements.
+      scans: mode → seeds the evaluation scans of that mode's course tops (the scan metric,
+        which never feeds back into the build).
     """
 
     world: np.random.SeedSequence
     modes: dict[str, np.random.SeedSequence]
+    scans: dict[str, np.random.SeedSequence]
 
     @classmethod
     def of(cls, seed: int, trial: int) -> TrialSeeds:
@@ -46,12 +49,14 @@ class TrialSeeds:
         The trial's sequence is child ``trial`` of ``np.random.SeedSequence(seed).spawn(n)``
         (for any ``n > trial``; built directly from its spawn key, so no trial needs the
         others); its own ``spawn`` gives the world and one stream per mode of
-        :data:`~drake_masonry.spec.tolerance.MODES`. A trial's draws therefore depend on
-        nothing but ``(seed, trial)``: not on the modes run, the number of trials or workers.
+        :data:`~drake_masonry.spec.tolerance.MODES`, then one per mode for the evaluation
+        scans. A trial's draws therefore depend on nothing but ``(seed, trial)``: not on the
+        modes run, the number of trials or workers.
         """
         child = np.random.SeedSequence(seed, spawn_key=(trial,))
-        world, *modes = child.spawn(1 + len(MODES))
-        return cls(world, dict(zip(MODES, modes, strict=True)))
+        world, *rest = child.spawn(1 + 2 * len(MODES))
+        return cls(world, dict(zip(MODES, rest[:len(MODES)], strict=True)),
+                   dict(zip(MODES, rest[len(MODES):], strict=True)))
 
 
 # ----------------------------------------------------------------------------- true world

@@ -370,3 +370,26 @@ def test_lateral_rules_on_long_bricks(lateral):
     else:
         np.testing.assert_allclose(gaps, [wall.gap - 0.001, wall.gap - 0.002], atol=1e-9)
         assert r.end_deviation[0] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_scan_metric_sees_tilt_and_laser_noise():
+    """Level nominal bricks on target: the scan metric is the laser noise alone, the mean of
+    |N(0, σ²)| = σ·√(2/π) (σ 0.05 mm → 0.040 mm; 315 points, ±10 %). A tilted brick adds its
+    slope: the 4 mm-too-tall c0b0 tilts c1b0, whose scan MAE then exceeds its top-centre
+    error."""
+    wall = WALLS["running_bond_21"]
+    cfg = _cfg().zero_noise()
+    world = _nominal_world(wall, cfg)
+    sim = Simulator(wall, CELL, cfg.model_copy(update={"laser_noise_sigma": 5e-5}))
+    r = sim.run_trial("open-loop", 0, world)
+    pts = np.mean(list(r.scan_course_mae.values()))
+    assert pts == pytest.approx(5e-5 * np.sqrt(2 / np.pi), rel=0.1)
+    s = summarize(wall, {"open-loop": [r]})["open-loop"]
+    assert len(s["course_scan_mae_m"]["mean"]) == wall.n_courses
+    assert set(s["brick_scan_mae_m"]) == {b.id for b in wall.bricks}
+    wall = running_bond(2, 2)
+    world = _nominal_world(wall, cfg)
+    world.size[0, 2] += 0.004
+    r = Simulator(wall, CELL, cfg.model_copy(update={"laser_noise_sigma": 0.0})).run_trial(
+        "adaptive", 0, world)
+    assert r.scan_error["c1b0"] > abs(r.height_error["c1b0"]) + 1e-5
