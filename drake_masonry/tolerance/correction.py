@@ -24,9 +24,9 @@ The correction of one brick (``X_WOtarget = X_WOdesign · ΔX_z · ΔX_xy``):
   code the design generators space bricks with; ``lateral="edges"`` widens or narrows that gap
   so the course's last brick ends where the design's does, :meth:`Corrector.gap_of`), or, for
   the first brick of a course, until its extreme point towards the start plane keeps the
-  design's offset from the start plane. Shifting along the wall axis (not the rotated brick's own axis)
-  keeps rotated bricks on the design's centre line, as :func:`~drake_masonry.spec.wall.rotated_bond`
-  builds them. With ``lateral="start"`` the last brick of a course is not stretched to the end
+  design's offset from the start plane. Shifting along the wall axis (not the rotated
+  brick's own axis) keeps rotated bricks on the design's centre line, as
+  :func:`~drake_masonry.spec.wall.rotated_bond` builds them. With ``lateral="start"`` the last brick of a course is not stretched to the end
   plane (one cannot keep both the gaps and both planes); the resulting end-plane deviation is
   reported by the simulator.
 * **Re-check** before execution (:meth:`~drake_masonry.tolerance.physics.ToolSweep.recheck`):

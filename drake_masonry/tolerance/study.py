@@ -70,7 +70,6 @@ from drake_masonry.tolerance.physics import (
 from drake_masonry.tolerance.sensors import TrialSensor
 from drake_masonry.tolerance.world import TrialSeeds, TrueWorld, flat_pose, sample_world
 
-
 #: Scan-metric points on a top face: fractions (along the length, along the width) of the
 #: half sizes (a 5 × 3 grid kept 10 % inside the edges).
 _SCAN_GRID = [(s, t) for s in (-0.9, -0.45, 0.0, 0.45, 0.9) for t in (-0.8, 0.0, 0.8)]
