@@ -26,9 +26,9 @@ The correction of one brick (``X_WOtarget = X_WOdesign · ΔX_z · ΔX_xy``):
   the first brick of a course, until its extreme point towards the start plane keeps the
   design's offset from the start plane. Shifting along the wall axis (not the rotated
   brick's own axis) keeps rotated bricks on the design's centre line, as
-  :func:`~drake_masonry.spec.wall.rotated_bond` builds them. With ``lateral="start"`` the last brick of a course is not stretched to the end
-  plane (one cannot keep both the gaps and both planes); the resulting end-plane deviation is
-  reported by the simulator.
+  :func:`~drake_masonry.spec.wall.rotated_bond` builds them. With ``lateral="start"`` the
+  last brick of a course is not stretched to the end plane (one cannot keep both the gaps and
+  both planes); the resulting end-plane deviation is reported by the simulator.
 * **Re-check** before execution (:meth:`~drake_masonry.tolerance.physics.ToolSweep.recheck`):
   the corrected place descent (a vertical ``LinearMove`` of the held brick and the open
   fingers from the pre-place height to the release) is swept against the *estimated*
