@@ -232,6 +232,10 @@ class BoxSet:
         """The course of brick ``i``."""
         return int(self._keys[i, 7])
 
+    def tops(self, rows: list[int]) -> np.ndarray:
+        """Top planes ``(k, 3)`` of bricks ``rows``: [z at the rect centre [m], slope x, y]."""
+        return self._top[rows]
+
     def top_slope(self, i: int) -> tuple[float, float]:
         """Slopes (x, y) of brick ``i``'s top face."""
         return float(self._top[i, 1]), float(self._top[i, 2])

@@ -72,7 +72,7 @@ from drake_masonry.tolerance.world import TrialSeeds, TrueWorld, flat_pose, samp
 
 #: Scan-metric points on a top face: fractions (along the length, along the width) of the
 #: half sizes (a 5 × 3 grid kept 10 % inside the edges).
-_SCAN_GRID = [(s, t) for s in (-0.9, -0.45, 0.0, 0.45, 0.9) for t in (-0.8, 0.0, 0.8)]
+_SCAN_GRID = np.array([(s, t) for s in (-0.9, -0.45, 0.0, 0.45, 0.9) for t in (-0.8, 0.0, 0.8)])
 
 
 # --------------------------------------------------------------------------------- results
@@ -329,19 +329,19 @@ class Simulator:
         """Evaluate the finished ``course`` like a course-top scan: a 5 × 3 grid of points on
         each brick's true top face (its top plane, tilt included) plus the laser's noise,
         against the brick's target top height (:attr:`TrialResult.scan_error`)."""
-        r = b.res
-        sigma = float(self.sensor.laser.noise_sigma)
-        dev_all = []
-        for i in b.course_ids[course]:
-            row = b.true.index[i]
-            rc = b.true.boxes[row].rect
-            xy = np.array([[rc.cx + s * rc.h1 * rc.ux - t * rc.h2 * rc.uy,
-                            rc.cy + s * rc.h1 * rc.uy + t * rc.h2 * rc.ux] for s, t in _SCAN_GRID])
-            z = b.true.top_at(row, xy) + b.scan_rng.normal(0.0, sigma, len(xy))
-            dev = np.abs(z - b.target_z[i])
-            r.scan_error[i] = float(dev.mean())
-            dev_all.append(dev)
-        r.scan_course_mae[course] = float(np.concatenate(dev_all).mean())
+        ids = b.course_ids[course]
+        rows = [b.true.index[i] for i in ids]
+        g = np.array([(r.h1 * r.ux, r.h1 * r.uy, r.h2 * r.ux, r.h2 * r.uy)
+                      for r in (b.true.boxes[k].rect for k in rows)])     # (k, 4)
+        top = b.true.tops(rows)                                           # (k, 3)
+        s, t = _SCAN_GRID[:, 0], _SCAN_GRID[:, 1]
+        dx = s * g[:, :1] - t * g[:, 3:4]                                 # (k, points)
+        dy = s * g[:, 1:2] + t * g[:, 2:3]
+        z = top[:, :1] + top[:, 1:2] * dx + top[:, 2:3] * dy
+        z += b.scan_rng.normal(0.0, float(self.sensor.laser.noise_sigma), z.shape)
+        dev = np.abs(z - np.array([b.target_z[i] for i in ids])[:, None])
+        b.res.scan_error.update(zip(ids, dev.mean(axis=1).tolist(), strict=True))
+        b.res.scan_course_mae[course] = float(dev.mean())
 
     def _finish_course(self, b: _Build, brick: BrickSpec) -> None:
         """Adaptive: scan the finished course top; its tops replace the estimated heights."""
