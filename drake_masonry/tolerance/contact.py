@@ -39,8 +39,10 @@ _TIE = 1e-12
 
 
 @lru_cache(maxsize=64)
-def _triples(m: int) -> np.ndarray:
-    return np.array(list(itertools.combinations(range(m), 3)), dtype=int).reshape(-1, 3)
+def _triples(m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Index arrays (i, j, k) of every triple of ``m`` points."""
+    t = np.array(list(itertools.combinations(range(m), 3)), dtype=int).reshape(-1, 3)
+    return t[:, 0].copy(), t[:, 1].copy(), t[:, 2].copy()
 
 
 @dataclass(frozen=True)
@@ -72,23 +74,24 @@ def rest_plane(p_rel: np.ndarray, z: np.ndarray) -> RestPlane | None:
     Returns None if the centre lies outside the points' convex hull (the brick would topple).
     Among planes of equal height at the centre (a brick on a ridge) the flattest is chosen.
     """
-    T = _triples(len(z))
-    P, Z = p_rel[T], z[T]                                 # (n, 3, 2), (n, 3)
-    A, e = P[:, 0], P[:, 1:] - P[:, :1]                   # (n, 2), (n, 2 edges, 2)
-    det = e[:, 0, 0] * e[:, 1, 1] - e[:, 0, 1] * e[:, 1, 0]
+    i, j, k = _triples(len(z))
+    x, y = p_rel[:, 0], p_rel[:, 1]
+    ax, ay, za = x[i], y[i], z[i]
+    e1x, e1y, e2x, e2y = x[j] - ax, y[j] - ay, x[k] - ax, y[k] - ay
+    dz1, dz2 = z[j] - za, z[k] - za
+    det = e1x * e2y - e1y * e2x
     good = np.abs(det) > 1e-14
-    det = np.where(good, det, 1.0)
-    l1 = (A[:, 1] * e[:, 1, 0] - A[:, 0] * e[:, 1, 1]) / det
-    l2 = (A[:, 0] * e[:, 0, 1] - A[:, 1] * e[:, 0, 0]) / det
+    det[~good] = 1.0
+    l1 = (ay * e2x - ax * e2y) / det
+    l2 = (ax * e1y - ay * e1x) / det
     inside = good & (l1 >= -_BARY_TOL) & (l2 >= -_BARY_TOL) & (l1 + l2 <= 1.0 + _BARY_TOL)
     if not inside.any():
         return None
-    dZ = Z[:, 1:] - Z[:, :1]                              # (n, 2)
-    val = np.where(inside, Z[:, 0] + l1 * dZ[:, 0] + l2 * dZ[:, 1], -np.inf)
+    val = np.where(inside, za + l1 * dz1 + l2 * dz2, -np.inf)
     top = np.flatnonzero(val >= val.max() - _TIE)
-    et, d, dz = e[top], det[top], dZ[top]
-    gx = (dz[:, 0] * et[:, 1, 1] - dz[:, 1] * et[:, 0, 1]) / d
-    gy = (dz[:, 1] * et[:, 0, 0] - dz[:, 0] * et[:, 1, 0]) / d
+    d = det[top]
+    gx = (dz1[top] * e2y[top] - dz2[top] * e1y[top]) / d
+    gy = (dz2[top] * e1x[top] - dz1[top] * e2x[top]) / d
     z0 = val[top]
     if len(top) == 1:
         return RestPlane(float(z0[0]), float(gx[0]), float(gy[0]))
