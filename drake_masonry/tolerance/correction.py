@@ -209,7 +209,7 @@ class Corrector:
         rows = [estimated.index[i] for i in self.links.supports[brick.id]
                 if i in estimated.index]
         boxes = [estimated.boxes[i] for i in rows]
-        under = [float(estimated.top_at(i, overlap_points(footprint, b.rect)).max())
+        under = [max(estimated.top_at(i, overlap_points(footprint, b.rect)))
                  for i, b in zip(rows, boxes, strict=True)
                  if rect_penetration(footprint, b.rect) > 0]
         if under:

@@ -111,8 +111,8 @@ def rect_distance(a: Rect, b: Rect) -> float:
     return float(shapely.distance(a.polygon(), b.polygon()))
 
 
-def overlap_points(a: Rect, b: Rect) -> np.ndarray:
-    """Vertices ``(k, 2)`` [m] of the overlap of two rectangles (k = 0 if apart).
+def overlap_points(a: Rect, b: Rect) -> list[tuple[float, float]]:
+    """Vertices ``(x, y)`` [m] of the overlap of two rectangles (none if apart).
 
     ``a``'s corners clipped by ``b``'s four edge half-planes (Sutherland–Hodgman; exact for
     convex polygons), in plain float arithmetic like :func:`rect_penetration`: a call clips
@@ -135,7 +135,7 @@ def overlap_points(a: Rect, b: Rect) -> np.ndarray:
         pts = out
         if not pts:
             break
-    return np.array(pts, float).reshape(-1, 2)
+    return pts
 
 
 # ---------------------------------------------------------------------------- vertical boxes
@@ -240,11 +240,12 @@ class BoxSet:
         """Slopes (x, y) of brick ``i``'s top face."""
         return float(self._top[i, 1]), float(self._top[i, 2])
 
-    def top_at(self, i: int, xy: np.ndarray) -> np.ndarray:
-        """Heights [m] of brick ``i``'s top face at the plan points ``xy`` (k, 2) [m]."""
-        z, gx, gy = self._top[i]
+    def top_at(self, i: int, xy) -> list[float]:
+        """Heights [m] of brick ``i``'s top face at the plan points ``xy`` (pairs [m]; plain
+        floats: a call evaluates a handful of points)."""
+        z, gx, gy = self._top[i].tolist()
         r = self.boxes[i].rect
-        return z + gx * (xy[:, 0] - r.cx) + gy * (xy[:, 1] - r.cy)
+        return [z + gx * (x - r.cx) + gy * (y - r.cy) for x, y in xy]
 
     def near(self, bounds, margin: float = 0.0, min_course: int | None = None,
              max_course: int | None = None) -> list[int]:

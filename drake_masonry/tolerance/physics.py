@@ -307,12 +307,12 @@ class Execution:
             if rect_penetration(rect, b.rect) <= 0:
                 continue
             xy = overlap_points(rect, b.rect)
-            pts.append(xy)
-            z.append(np.maximum(true.top_at(i, xy), self.platform_z))
+            pts += xy
+            z += [max(h, self.platform_z) for h in true.top_at(i, xy)]
             names += [b.name] * len(xy)
         if not pts:
             return rect.corners(), np.full(4, self.platform_z), ["platform"] * 4
-        return np.vstack(pts), np.concatenate(z), names
+        return np.array(pts), np.array(z), names
 
     def _descent(self, brick: BrickSpec, box: VerticalBox, X_WTact: RigidTransform,
                  true: BoxSet) -> Collision | None:
