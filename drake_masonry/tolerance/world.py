@@ -14,11 +14,13 @@ from pydrake.math import RigidTransform
 from drake_masonry.spec.errors import InputError
 from drake_masonry.spec.poses import yaw_of, yaw_transform
 from drake_masonry.spec.tolerance import (
+    ASTM_SIGMAS,
     EN771_R,
     MODES,
     RANGE_10_SIGMAS,
     PoseError,
     ToleranceConfig,
+    astm_c216_tolerance,
     en771_tolerance,
 )
 from drake_masonry.spec.wall import WallDesign
@@ -32,10 +34,13 @@ class TrialSeeds:
     Attributes:
       world: seeds :func:`sample_world`.
       modes: mode → seeds that mode's measurements.
+      scans: mode → seeds the evaluation scans of that mode's course tops (the scan metric,
+        which never feeds back into the build).
     """
 
     world: np.random.SeedSequence
     modes: dict[str, np.random.SeedSequence]
+    scans: dict[str, np.random.SeedSequence]
 
     @classmethod
     def of(cls, seed: int, trial: int) -> TrialSeeds:
@@ -44,12 +49,14 @@ class TrialSeeds:
         The trial's sequence is child ``trial`` of ``np.random.SeedSequence(seed).spawn(n)``
         (for any ``n > trial``; built directly from its spawn key, so no trial needs the
         others); its own ``spawn`` gives the world and one stream per mode of
-        :data:`~drake_masonry.spec.tolerance.MODES`. A trial's draws therefore depend on
-        nothing but ``(seed, trial)``: not on the modes run, the number of trials or workers.
+        :data:`~drake_masonry.spec.tolerance.MODES`, then one per mode for the evaluation
+        scans. A trial's draws therefore depend on nothing but ``(seed, trial)``: not on the
+        modes run, the number of trials or workers.
         """
         child = np.random.SeedSequence(seed, spawn_key=(trial,))
-        world, *modes = child.spawn(1 + len(MODES))
-        return cls(world, dict(zip(MODES, modes, strict=True)))
+        world, *rest = child.spawn(1 + 2 * len(MODES))
+        return cls(world, dict(zip(MODES, rest[:len(MODES)], strict=True)),
+                   dict(zip(MODES, rest[len(MODES):], strict=True)))
 
 
 # ----------------------------------------------------------------------------- true world
@@ -109,6 +116,9 @@ def sample_world(wall: WallDesign, cfg: ToleranceConfig, rng: np.random.Generato
         sig = (0.0 if bd.spread == "none" else EN771_R[bd.spread]) * np.sqrt(nom * 1e3) \
             * 1e-3 / RANGE_10_SIGMAS
         size = nom + u * T + z * sig
+    elif bd.source == "astm_c216":
+        V = astm_c216_tolerance(nom, bd.grade)
+        size = nom + np.clip(z * V / ASTM_SIGMAS, -V, V)
     elif bd.source == "normal":
         size = nom + np.asarray(bd.mean_mm) * 1e-3 + z * np.asarray(bd.sigma_mm) * 1e-3
     else:
@@ -125,5 +135,6 @@ def sample_world(wall: WallDesign, cfg: ToleranceConfig, rng: np.random.Generato
 
 
 def flat_pose(X: RigidTransform) -> RigidTransform:
-    """The same position with the rotation reduced to its yaw (bricks are laid flat)."""
+    """The same position with the rotation reduced to its yaw (the gripper holds bricks
+    flat; they tilt only at rest, :mod:`~drake_masonry.tolerance.contact`)."""
     return yaw_transform(yaw_of(X.rotation()), X.translation())
