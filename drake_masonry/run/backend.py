@@ -44,11 +44,13 @@ from drake_masonry.plan import (
 from drake_masonry.run.state import brick_from_json, brick_to_json
 from drake_masonry.sensing.raster import brick_scan_raster
 from drake_masonry.spec.cell import Workcell
-from drake_masonry.spec.poses import yaw_transform
+from drake_masonry.spec.poses import yaw_of, yaw_transform
 from drake_masonry.spec.tolerance import ToleranceConfig
 from drake_masonry.spec.wall import BrickSpec, WallDesign
 from drake_masonry.state import PlacedBrick
-from drake_masonry.tolerance.geometry import box_set
+from drake_masonry.tolerance.contact import RestPlane
+from drake_masonry.tolerance.geometry import BoxSet, Rect
+from drake_masonry.tolerance.physics import Landing
 from drake_masonry.tolerance.world import flat_pose, sample_world
 
 
@@ -99,7 +101,8 @@ class Backend(ABC):
     @abstractmethod
     def scan_course(self, k: int, course_ids: list[str],
                     estimated: dict[str, PlacedBrick]) -> np.ndarray:
-        """Measured tops ``(len(course_ids),)`` [m] of a finished course."""
+        """Measured top planes ``(len(course_ids), 3)`` of a finished course: per brick the top
+        height [m] at its estimated centre and the slopes x, y (or ``(k,)`` heights: level)."""
 
     def snapshot(self) -> dict:
         """The backend's record for the run state (JSON-ready)."""
@@ -165,6 +168,9 @@ class SimBackend(Backend):
         self.simulator = Simulator(wall, cell, self.cfg)
         self.X_OT = cell.tool.X_OT.to_rigid_transform()
         self.true: dict[str, PlacedBrick] = {}
+        # how each true brick came to rest: footprint (cx, cy, ux, uy, h1, h2), bottom plane
+        # (z0, gx, gy) and height [m] — the tolerance study's Landing, so tilts carry over
+        self.rest: dict[str, tuple] = {}
 
     def true_pickup(self, k: int) -> RigidTransform:
         """True pose of the ``k``-th brick on the pickup platform (its scatter applied)."""
@@ -186,18 +192,17 @@ class SimBackend(Backend):
                 images: dict[str, bytes], measured: Measurement) -> Execution:
         X_WOrel, X_WTact = self._release_pose(k, measured.X_WO, task.X_WOtarget)
         s_true = np.asarray(self.world.size[k], float)
-        courses = {b.id: b.course for b in self.bricks}
         landing = self.simulator.execution.land(brick, X_WOrel, s_true, X_WTact,
-                                                float(self.world.adhesive[k]),
-                                                box_set(self.true.values(), courses))
+                                                float(self.world.adhesive[k]), self._true_boxes())
         hit = landing.collision
         collision = None if hit is None else (f"{hit.type} with {hit.other}, depth "
                                               f"{hit.depth * 1e3:.2f} mm")
         if collision is None:
-            p = X_WOrel.translation().copy()
-            p[2] = landing.z_bottom + s_true[2]
-            self.true[brick.id] = PlacedBrick(brick.id, RigidTransform(X_WOrel.rotation(), p),
-                                              s_true.copy())
+            X_WOtrue = landing.pose(yaw_of(X_WOrel.rotation()), float(s_true[2]))
+            self.true[brick.id] = PlacedBrick(brick.id, X_WOtrue, s_true.copy())
+            r, g = landing.rect, landing.plane
+            self.rest[brick.id] = ((r.cx, r.cy, r.ux, r.uy, r.h1, r.h2), (g.z0, g.gx, g.gy),
+                                   float(s_true[2]))
         return Execution(task_phases(task), collision)
 
     def _release_pose(self, k: int, X_WOmeasured: RigidTransform, X_WOtarget: RigidTransform
@@ -216,11 +221,26 @@ class SimBackend(Backend):
                     estimated: dict[str, PlacedBrick]) -> np.ndarray:
         rng = np.random.default_rng([self.seed, k, 2])
         course = self.bricks[self.index[course_ids[0]]].course
-        tops = self.simulator.sensor.measure_course(course, course_ids, self.true, estimated, rng)
+        tops = self.simulator.sensor.measure_course(course, course_ids, self._true_boxes(),
+                                                    self.true, estimated, rng)
         return np.asarray(tops, float)
 
+    def _true_boxes(self) -> BoxSet:
+        """The true bricks as the tolerance study holds them (boxes with their top planes)."""
+        out = BoxSet(max(len(self.bricks), 1))
+        for b in self.bricks:
+            if b.id in self.rest:
+                rect, plane, height = self.rest[b.id]
+                box, top = Landing(None, Rect(*rect), RestPlane(*plane)).box(b.id, height)
+                out.add(box, b.course, top)
+        return out
+
     def snapshot(self) -> dict:
-        return {"true": [brick_to_json(b) for b in self.true.values()]}
+        return {"true": [brick_to_json(b) for b in self.true.values()],
+                "rest": {i: [list(rect), list(plane), h] for i, (rect, plane, h) in
+                         self.rest.items()}}
 
     def restore(self, record: dict) -> None:
         self.true = {d["id"]: brick_from_json(d) for d in record.get("true", [])}
+        self.rest = {i: (tuple(rect), tuple(plane), float(h))
+                     for i, (rect, plane, h) in record.get("rest", {}).items()}

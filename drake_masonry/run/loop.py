@@ -208,7 +208,7 @@ class OnlineRun:
         c0 = time.perf_counter()
         courses = {b.id: b.course for b in self.bricks}
         estimated = box_set((state.estimated[b.id] for b in self.bricks
-                             if b.id in state.estimated), courses)
+                             if b.id in state.estimated), courses, state.tops)
         corr = self.corrector.correct(brick, meas.size, estimated,
                                       state.course_mean.get(brick.course - 1))
         c1 = time.perf_counter()
@@ -249,13 +249,16 @@ class OnlineRun:
     def _course_top(self, k: int, brick: BrickSpec, state: RunState) -> None:
         """Replace the estimated tops of the finished course by the measured ones."""
         ids = [b.id for b in self.bricks[: k + 1] if b.course == brick.course]
-        tops = self.backend.scan_course(k, ids, state.estimated)
-        for i, z in zip(ids, tops):
+        tops = np.asarray(self.backend.scan_course(k, ids, state.estimated), float)
+        if tops.ndim == 1:  # heights only: level tops
+            tops = np.column_stack([tops, np.zeros((len(tops), 2))])
+        for i, (z, gx, gy) in zip(ids, tops, strict=True):
             e = state.estimated[i]
             p = e.X_WO.translation().copy()
             p[2] = float(z)
             state.estimated[i] = PlacedBrick(i, RigidTransform(e.X_WO.rotation(), p), e.size)
-        state.course_mean[brick.course] = float(np.mean(tops))
+            state.tops[i] = (float(z), float(gx), float(gy))
+        state.course_mean[brick.course] = float(np.mean(tops[:, 0]))
 
     # ------------------------------------------------------------------ terminal
     def _show(self, k: int, brick: BrickSpec, what: str) -> None:

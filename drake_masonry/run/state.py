@@ -52,6 +52,8 @@ class RunState:
       q: (6,) joint values [rad] where the robot stands.
       prefer: the planner's (branch, flipped grasp) of the last brick, or None.
       estimated: the loop's as-built wall by brick id (targets, measured course tops).
+      tops: measured top plane per brick of a finished course: (z [m] at its estimated
+        centre, slope x, slope y), as the course-top scan gives it.
       course_mean: measured mean top [m] per finished course.
       clock: simulated time [s] at the end of the last brick.
       backend_state: the backend's own record (JSON-ready).
@@ -66,6 +68,7 @@ class RunState:
     next_index: int = 0
     prefer: tuple[str, bool] | None = None
     estimated: dict[str, PlacedBrick] = field(default_factory=dict)
+    tops: dict[str, tuple] = field(default_factory=dict)
     course_mean: dict[int, float] = field(default_factory=dict)
     clock: float = 0.0
     backend_state: dict = field(default_factory=dict)
@@ -81,6 +84,7 @@ class RunState:
                 "q": [float(v) for v in self.q],
                 "prefer": None if self.prefer is None else list(self.prefer),
                 "estimated": [brick_to_json(b) for b in self.estimated.values()],
+                "tops": {i: [float(v) for v in t] for i, t in self.tops.items()},
                 "course_mean": {str(k): v for k, v in self.course_mean.items()},
                 "clock": self.clock, "backend_state": self.backend_state,
                 "status": self.status}
@@ -100,6 +104,7 @@ class RunState:
                        prefer=None if d["prefer"] is None else (str(d["prefer"][0]),
                                                                 bool(d["prefer"][1])),
                        estimated={b["id"]: brick_from_json(b) for b in d["estimated"]},
+                       tops={i: tuple(float(v) for v in t) for i, t in d["tops"].items()},
                        course_mean={int(k): float(v) for k, v in d["course_mean"].items()},
                        clock=float(d["clock"]), backend_state=d["backend_state"],
                        status=str(d["status"]))

@@ -271,11 +271,13 @@ def union_bounds(boxes: list[VerticalBox]) -> tuple[float, ...]:
         tuple(max(b[k] for b in bs) for k in range(3, 6))
 
 
-def box_set(bricks, courses: dict[str, int]) -> BoxSet:
+def box_set(bricks, courses: dict[str, int], tops: dict | None = None) -> BoxSet:
     """A :class:`BoxSet` of placed bricks (``PlacedBrick``: id, ``X_WO``, size [m]) of the given
-    ``courses`` (brick id → course index), in the order given."""
+    ``courses`` (brick id → course index), in the order given; ``tops``: measured top planes
+    (z [m] at the centre, slope x, slope y) by id where known (else flat at the pose)."""
     bricks = list(bricks)
+    tops = tops or {}
     out = BoxSet(max(len(bricks), 1))
     for b in bricks:
-        out.add(brick_box(b.id, b.X_WO, b.size), courses[b.id])
+        out.add(brick_box(b.id, b.X_WO, b.size), courses[b.id], tops.get(b.id))
     return out
