@@ -91,8 +91,9 @@ class TrialSensor:
 
         ``model``: the true top plane at the estimated centre, its height + N(0, σ²)
         (``course_top_sigma``), its slopes exact (a plane fit over a whole top face; their
-        error ≈ σ_laser / length ≈ 3e-4 is neglected). ``raycast``: the mean of the scan
-        points on each footprint, slopes 0.
+        error ≈ σ_laser / length ≈ 3e-4 is neglected). ``raycast``: per footprint the course-top
+        estimate's height and a least-squares plane through its top-face points
+        (:func:`top_plane`).
         """
         if self.cfg.sensor == "model":
             s = self.cfg.measurement.course_top_sigma
@@ -121,4 +122,32 @@ class TrialSensor:
         # than 4 robust sigmas (≈ 0.2 mm at σ 0.05 mm) — normal for bricks of varying height.
         z = [estimate_course_top(scan, [fp], label=f"course {course} brick {i}").z_top_mean
              for i, fp in zip(ids, fps, strict=True)]
-        return np.column_stack([z, np.zeros(len(z)), np.zeros(len(z))])
+        return np.array([top_plane(scan, X_WO, size, z_i)
+                         for (X_WO, size), z_i in zip(fps, z, strict=True)])
+
+
+TOP_PLANE_INSET = 0.005  # [m] points this far inside a footprint's edges fit its top plane
+TOP_PLANE_BAND = 0.002  # [m] and within this of the footprint's estimated height
+
+
+def top_plane(scan, X_WO: RigidTransform, size, z_top: float) -> tuple[float, float, float]:
+    """(z [m] at the footprint centre, slope x, slope y) of a brick's top from the scan points
+    inside its footprint ``X_WO`` / ``size`` (inset by :data:`TOP_PLANE_INSET`, within
+    :data:`TOP_PLANE_BAND` of ``z_top``): least squares ``z = z0 + gx·dx + gy·dy``. Fewer than
+    3 such points, or points that do not span the face, give a level top at ``z_top``."""
+    ok = np.isfinite(scan.distance)
+    p_W = scan.p_WS[ok] + scan.distance[ok, None] * scan.beam_W[ok]
+    c = X_WO.translation()
+    R = X_WO.rotation().matrix()[:2, :2]
+    d_O = (p_W[:, :2] - c[:2]) @ R                     # (n, 2) in the brick's axes
+    inside = (np.abs(d_O[:, 0]) <= size[0] / 2 - TOP_PLANE_INSET) & \
+             (np.abs(d_O[:, 1]) <= size[1] / 2 - TOP_PLANE_INSET) & \
+             (np.abs(p_W[:, 2] - z_top) <= TOP_PLANE_BAND)
+    if inside.sum() < 3:
+        return float(z_top), 0.0, 0.0
+    dxy = p_W[inside, :2] - c[:2]
+    A = np.column_stack([np.ones(len(dxy)), dxy])
+    if np.linalg.matrix_rank(A) < 3:
+        return float(z_top), 0.0, 0.0
+    (z0, gx, gy), *_ = np.linalg.lstsq(A, p_W[inside, 2], rcond=None)
+    return float(z0), float(gx), float(gy)

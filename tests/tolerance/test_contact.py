@@ -137,3 +137,29 @@ def test_tall_support_under_a_low_command_makes_the_grip_slip():
     g = -0.0007 / (L / 2 + 0.0015)
     assert r.plane.gx == pytest.approx(g, abs=1e-9)
     assert r.plane.z0 == pytest.approx(z_b + g * 0.0015, abs=1e-9)
+
+
+def test_raycast_course_top_fits_the_tilt_of_a_top_face():
+    """The ray-cast course-top scan measures a tilted brick's top plane: slope 1/98.5 about y
+    (1 mm over 98.5 mm) read back to 2 % with the laser's noise, height to 0.05 mm."""
+    import math
+
+    import trimesh
+    from pydrake.math import RigidTransform, RotationMatrix
+
+    from drake_masonry.sensing.raster import course_top_raster
+    from drake_masonry.sensing.scan_sim import brick_mesh, simulate_scan
+    from drake_masonry.spec.cell import shipped_ur10e_cell
+    from drake_masonry.tolerance.sensors import top_plane
+
+    laser = shipped_ur10e_cell().tool.laser
+    size = (0.194, 0.092, 0.057)
+    g = 1.0 / 98.5
+    X_tilt = RigidTransform(RotationMatrix.MakeYRotation(-math.atan(g)), [0.3, 0.05, 0.4578])
+    passes = course_top_raster([(RigidTransform([0.3, 0.05, 0.4578]), size)],
+                               laser.working_distance, n_passes=2, margin=0.01)
+    scan = simulate_scan(passes, trimesh.util.concatenate([brick_mesh(X_tilt, size)]), laser,
+                         np.random.default_rng(0))
+    z0, gx, gy = top_plane(scan, RigidTransform([0.3, 0.05, 0.4578]), size, 0.4578)
+    assert gx == pytest.approx(g, rel=0.02) and abs(gy) < 1e-3
+    assert z0 == pytest.approx(0.4578, abs=5e-5)
