@@ -142,14 +142,11 @@ def test_tall_support_under_a_low_command_makes_the_grip_slip():
 def test_raycast_course_top_fits_the_tilt_of_a_top_face():
     """The ray-cast course-top scan measures a tilted brick's top plane: slope 1/98.5 about y
     (1 mm over 98.5 mm) read back to 2 % with the laser's noise, height to 0.05 mm."""
-    import math
-
     import trimesh
     from pydrake.math import RigidTransform, RotationMatrix
 
     from drake_masonry.sensing.raster import course_top_raster
     from drake_masonry.sensing.scan_sim import brick_mesh, simulate_scan
-    from drake_masonry.spec.cell import shipped_ur10e_cell
     from drake_masonry.tolerance.sensors import top_plane
 
     laser = shipped_ur10e_cell().tool.laser
