@@ -1,32 +1,145 @@
-"""Loading the user's inputs (wall + cell) once, with the cross-checks between them.
+"""Loading the user's inputs (wall + cell) once, with the cross-checks between them, and the
+argument types that mark which command-line values are inputs.
 
-Frames: W world. Units: as in :mod:`drake_masonry.design` and :mod:`drake_masonry.workcell`.
-Used by every command that takes ``WALL [--cell CELL]``.
+Frames: W world, B robot base. Units: as in :mod:`drake_masonry.spec.wall` and
+:mod:`drake_masonry.spec.cell` (metres). Used by every command that takes ``WALL [--cell CELL]``.
+
+Every input path argument is typed :class:`InputFile` (or :class:`InputImage`,
+:class:`InputImageOrFolder`); :func:`check_inputs` checks them all before a command starts:
+regular files only (no folder, device, FIFO), at most ``MAX_INPUT_BYTES``, images no larger
+than ``MAX_IMAGE_PIXELS``. Numeric options use :func:`number`: finite and in range.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
+import numpy as np
+
 from drake_masonry.spec.cell import Workcell, default_cell_path
+from drake_masonry.spec.errors import InputError
+from drake_masonry.spec.io import check_input_file, load_yaml_model
 from drake_masonry.spec.wall import WallDesign
+
+MAX_IMAGE_PIXELS = 50_000_000
+"""Largest input image accepted [px] (width x height; a 50-megapixel photo)."""
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
+
+
+class InputFile(str):
+    """A command-line value that names an input file (checked by :func:`check_inputs`)."""
+
+
+class InputImage(InputFile):
+    """An input image (PNG/JPEG/...): its header must declare at most MAX_IMAGE_PIXELS."""
+
+
+class InputImageOrFolder(InputFile):
+    """An input image, or a folder whose images are each checked like :class:`InputImage`."""
+
+
+def check_image(path: Path) -> None:
+    """Refuse a file that is not a readable image or declares more than MAX_IMAGE_PIXELS.
+
+    Only the header is read (a PNG claiming 100000 x 100000 px is refused, never decoded).
+    """
+    from PIL import Image, UnidentifiedImageError
+
+    check_input_file(path)
+    try:
+        with Image.open(path) as im:
+            w, h = im.size
+    except (Image.DecompressionBombError, UnidentifiedImageError, OSError, ValueError) as e:
+        raise InputError(f"{path}: not a readable image ({str(e).splitlines()[0][:120]})"
+                         ) from None
+    if w * h > MAX_IMAGE_PIXELS:
+        raise InputError(f"{path}: image of {w} x {h} px is larger than the "
+                         f"{MAX_IMAGE_PIXELS}-pixel limit")
+
+
+def check_inputs(args: argparse.Namespace) -> list[Path]:
+    """Check every input-typed value of ``args`` (InputError naming the option and file).
+
+    Returns the input files (for :func:`drake_masonry.cli.outputs.check_outputs`).
+    """
+    files = []
+    for value in vars(args).values():
+        for v in value if isinstance(value, list) else [value]:
+            if not isinstance(v, InputFile):
+                continue
+            p = Path(v)
+            if isinstance(v, InputImageOrFolder) and p.is_dir():
+                for f in sorted(p.iterdir()):
+                    if f.suffix.lower() in IMAGE_SUFFIXES:
+                        check_image(f)
+                        files.append(f)
+                continue
+            if isinstance(v, InputImage):
+                check_image(p)
+            else:
+                check_input_file(p)
+            files.append(p)
+    return files
+
+
+def number(lo: float, hi: float, integer: bool = False):
+    """An argparse ``type``: a finite number in ``[lo, hi]`` (an int if ``integer``).
+
+    A NaN, an infinity or a value out of range is a usage error (exit 2, one line).
+    """
+    def parse(text: str) -> float | int:
+        try:
+            v = int(text) if integer else float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"{text!r} is not {'an integer' if integer else 'a number'}") from None
+        if not math.isfinite(v) or not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"{text!r} is not in [{lo:g}, {hi:g}]")
+        return v
+    parse.__name__ = "integer" if integer else "number"
+    return parse
+
+
+def check_reach(wall: WallDesign, cell: Workcell, source: str) -> None:
+    """O(N) reach pre-check before any planning: every brick's top-face centre must lie within
+    the arm's reach [m] of the shoulder plus the tool's length (flange to TCP plus brick grasp
+    offset). InputError naming the first brick out of reach.
+    """
+    from drake_masonry.kinematics.arm import arm_kinematics
+
+    arm = arm_kinematics(cell.robot.model)
+    X_BW = cell.robot.X_WBase.inverse()
+    tool = (np.linalg.norm(cell.tool.X_FT.xyz) + np.linalg.norm(cell.tool.X_OT.xyz))
+    p_BO = X_BW.multiply(np.array([b.X_WO.xyz for b in wall.bricks], float).T).T
+    d = np.linalg.norm(p_BO - arm.p_B_shoulder, axis=1)
+    far = np.flatnonzero(d > arm.reach + tool)
+    if far.size:
+        b = wall.bricks[int(far[0])]
+        raise InputError(f"{source}: brick '{b.id}' is {d[far[0]]:.3f} m from the shoulder, "
+                         f"beyond the {arm.reach:.3f} m reach (+{tool:.3f} m tool) of the "
+                         f"{cell.robot.model} ({far.size} bricks out of reach)")
 
 
 def load_inputs(wall_path: str | Path, cell_path: str | Path | None = None,
                 ) -> tuple[WallDesign, Workcell]:
     """Load and validate a wall design and a workcell (default: the UR10e cell).
 
-    Raises :class:`~drake_masonry.errors.InputError` with one line naming file and field.
+    The cheap checks (platform, reach) run before the wall's pairwise validation.
+    Raises :class:`~drake_masonry.spec.errors.InputError` with one line naming file and field.
     """
-    wall = WallDesign.load(wall_path)
+    wall = load_yaml_model(wall_path, WallDesign)
     cell_file = Path(cell_path) if cell_path else default_cell_path("ur10e")
     cell = Workcell.load(cell_file)
     cell.check_wall(wall, str(wall_path))
+    check_reach(wall, cell, str(wall_path))
+    wall.validate(str(wall_path))
     return wall, cell
 
 
 def add_wall_cell_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("wall", metavar="WALL", help="wall design YAML (planning/walls/...)")
-    parser.add_argument("--cell", metavar="CELL", default=None,
+    parser.add_argument("wall", metavar="WALL", type=InputFile,
+                        help="wall design YAML (planning/walls/...)")
+    parser.add_argument("--cell", metavar="CELL", default=None, type=InputFile,
                         help="workcell YAML (default: planning/cells/ur10e_cell.yaml)")

@@ -3,7 +3,12 @@
 Each sub-command lives in its own module in :mod:`drake_masonry.cli.commands` and exposes
 ``register(subparsers)``, which adds its parser and sets ``func`` (called with the parsed
 arguments, returning the exit code). Exit codes: 0 ok, 1 a plan/check failed (named),
-2 bad input (one line naming the file and field).
+2 bad input or usage (one line naming the file and field or option).
+
+Before a command runs, every input path is checked (:func:`~drake_masonry.cli.inputs.check_inputs`)
+and every output path (:func:`~drake_masonry.cli.outputs.check_outputs`). Text printed to
+standard output, and every error line, has control characters escaped (``\\x1b``, ``\\r``,
+``\\x00`` ...), so a brick id or file name cannot drive the terminal.
 """
 
 from __future__ import annotations
@@ -11,14 +16,49 @@ from __future__ import annotations
 import argparse
 import importlib
 import pkgutil
+import re
 import sys
 
 from drake_masonry import __version__
+from drake_masonry.cli.inputs import check_inputs
+from drake_masonry.cli.outputs import check_outputs
 from drake_masonry.spec.errors import InputError
+
+_CONTROL = re.compile(r"[\x00-\x08\x0b-\x1f\x7f-\x9f\u2028\u2029\u202a-\u202e\u2066-\u2069]")
+
+
+def terminal_text(text: str) -> str:
+    """``text`` with control characters (except newline and tab) as ``\\xNN`` / ``\\uNNNN``."""
+    return _CONTROL.sub(lambda m: repr(m.group())[1:-1], text)
+
+
+class _EscapingStream:
+    """A text stream that escapes control characters before writing to ``raw``."""
+
+    def __init__(self, raw) -> None:
+        self._raw = raw
+
+    def write(self, text: str) -> int:
+        self._raw.write(terminal_text(text))
+        return len(text)
+
+    def __getattr__(self, name):
+        return getattr(self._raw, name)
+
+
+class UsageError(Exception):
+    """A bad command line (unknown option, a value out of range): exit 2, one line."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (raised, so :func:`main` returns 2 instead of exiting)."""
+
+    def error(self, message: str):
+        raise UsageError(f"{self.prog}: {message}")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="drake-masonry",
         description="Plan and verify adaptive human-robot brickwork on Drake.",
     )
@@ -32,29 +72,41 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-class _ArgumentParserExit(Exception):
-    pass
+def _run(args: argparse.Namespace) -> int:
+    check_outputs(args, check_inputs(args))  # before any work
+    return int(args.func(args) or 0)
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    err = sys.stderr
+    try:
+        args = parser.parse_args(argv)
+    except UsageError as e:
+        print(f"error: {terminal_text(str(e))}", file=err)
+        return 2
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    stdout, sys.stdout = sys.stdout, _EscapingStream(sys.stdout)
     try:
-        return int(args.func(args) or 0)
+        return _run(args)
     except InputError as e:
-        print(f"error: {e}", file=sys.stderr)
+        print(f"error: {terminal_text(str(e))}", file=err)
         return 2
     except KeyboardInterrupt:
-        print("error: interrupted", file=sys.stderr)
+        print("error: interrupted", file=err)
         return 130
     except BrokenPipeError:  # e.g. `drake-masonry validate ... | head`: the reader left
         import os
 
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        os.dup2(os.open(os.devnull, os.O_WRONLY), stdout.fileno())
         return 141
+    except OSError as e:  # e.g. the disk filled up while writing: one line, no traceback
+        print(f"error: {terminal_text(str(e))}", file=err)
+        return 1
+    finally:
+        sys.stdout = stdout
 
 
 if __name__ == "__main__":

@@ -17,12 +17,23 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, model_validator
 from pydrake.math import RigidTransform
+from shapely.geometry import Polygon
 
 from drake_masonry.spec.errors import InputError
 from drake_masonry.spec.io import load_yaml_model, save_yaml_model
 from drake_masonry.spec.poses import PoseSpec, Schema, Vector3
 
 RobotModel = Literal["ur10e", "irb4600"]
+
+TCP_SPEED_CAP = 0.25
+"""Ceiling of every TCP speed a cell may set [m/s]: the collaborative reduced speed (ISO 10218).
+A cell may ask for less (``motion.tcp_speed_max``), never for more."""
+
+SAFETY_ZONE_MIN_SIZE = (0.8, 0.8, 2.0)
+"""Smallest human safety zone a cell may declare [m] (x, y, z): a standing worker's space."""
+SAFETY_ZONE_MAX_GAP = 0.5
+"""Largest horizontal gap between the safety zone and the construction platform [m]: the
+worker stands at the wall to apply adhesive, so the keep-out must be where the worker is."""
 
 
 class BoxSpec(Schema):
@@ -142,25 +153,48 @@ class ToolSpec(Schema):
 
 
 class ZoneSpec(BoxSpec):
-    """The human safety zone: a keep-out box the robot (and held brick) must never enter."""
+    """The human safety zone: a keep-out box the robot (and held brick) must never enter.
+
+    Required in every cell, axis-aligned about z, standing on the floor (bottom at z <= 0),
+    at least :data:`SAFETY_ZONE_MIN_SIZE` [m]; a file cannot remove or shrink it below that.
+    """
 
     name: str = "safety_zone"
 
+    @model_validator(mode="after")
+    def _person_sized(self) -> ZoneSpec:
+        small = [f"{s} < {m}" for s, m in zip(self.size, SAFETY_ZONE_MIN_SIZE, strict=True) if s < m]
+        if small:
+            raise ValueError(f"safety zone size {self.size} m is below the minimum "
+                             f"{list(SAFETY_ZONE_MIN_SIZE)} m ({', '.join(small)})")
+        roll, pitch, _ = self.X_WC.rpy_deg
+        if abs(roll) > 1e-6 or abs(pitch) > 1e-6:
+            raise ValueError("safety zone must be upright (roll = pitch = 0)")
+        bottom = self.X_WC.xyz[2] - 0.5 * self.size[2]
+        if bottom > 1e-9:
+            raise ValueError(f"safety zone must reach the floor: its bottom is at {bottom} m")
+        return self
+
 
 class MotionSpec(Schema):
-    """Motion rules for planning and checking."""
+    """Motion rules for planning and checking (ranges: the ``Field`` bounds, SI units)."""
 
-    tcp_speed_max: float = Field(0.25, gt=0, description="TCP translational speed cap [m/s]")
+    tcp_speed_max: float = Field(0.25, gt=0, le=TCP_SPEED_CAP,
+                                 description="TCP translational speed cap [m/s], <= 0.25")
     tcp_speed_target: float = Field(
-        0.24, gt=0, description="speed the planner aims for (below the cap, verified) [m/s]")
-    clearance_margin: float = Field(0.005, ge=0, description="required clearance [m]")
+        0.24, gt=0, le=TCP_SPEED_CAP,
+        description="speed the planner aims for (below the cap, verified) [m/s]")
+    clearance_margin: float = Field(0.005, ge=0, le=0.1, description="required clearance [m]")
     place_clearance: float = Field(
-        0.0005, ge=0, description="required clearance in the place descent/release [m]")
-    approach_distance: float = Field(0.05, gt=0, description="pre-grasp/pre-place offset [m]")
+        0.0005, ge=0, le=0.01,
+        description="required clearance in the place descent/release [m]")
+    approach_distance: float = Field(0.05, gt=0, le=0.5,
+                                     description="pre-grasp/pre-place offset [m]")
     transit_clearance: float = Field(
-        0.10, gt=0, description="safe plane height above the highest obstacle [m]")
+        0.10, gt=0, le=1.0, description="safe plane height above the highest obstacle [m]")
     max_sample_displacement: float = Field(
-        0.002, gt=0, description="max TCP/link-point travel between collision samples [m]")
+        0.002, ge=1e-4, le=0.01,
+        description="max TCP/link-point travel between collision samples [m]")
 
     @model_validator(mode="after")
     def _target_below_cap(self) -> MotionSpec:
@@ -170,13 +204,15 @@ class MotionSpec(Schema):
 
 
 class ProcessSpec(Schema):
-    """Durations of what the robot does not control [s]."""
+    """Durations of what the robot does not control [s] (each at most an hour or a minute)."""
 
-    adhesive_application: float = Field(25.0, ge=0, description="worker applies adhesive [s]")
-    operator_confirmation: float = Field(3.0, ge=0, description="confirm + return to zone [s]")
-    grip_time: float = Field(0.5, ge=0, description="gripper close [s]")
-    release_time: float = Field(0.5, ge=0, description="gripper open [s]")
-    projector_switch_time: float = Field(0.2, ge=0, description="projector on/off [s]")
+    adhesive_application: float = Field(25.0, ge=0, le=3600,
+                                        description="worker applies adhesive [s]")
+    operator_confirmation: float = Field(3.0, ge=0, le=3600,
+                                         description="confirm + return to zone [s]")
+    grip_time: float = Field(0.5, ge=0, le=60, description="gripper close [s]")
+    release_time: float = Field(0.5, ge=0, le=60, description="gripper open [s]")
+    projector_switch_time: float = Field(0.2, ge=0, le=60, description="projector on/off [s]")
 
 
 class IOSpec(Schema):
@@ -214,6 +250,14 @@ class Workcell(Schema):
                 f"{self.pickup_platform.top_z} m (it is the brick's top-face centre)")
         return self
 
+    @model_validator(mode="after")
+    def _zone_beside_the_wall(self) -> Workcell:
+        gap = _footprint(self.safety_zone).distance(_footprint(self.construction_platform))
+        if gap > SAFETY_ZONE_MAX_GAP:
+            raise ValueError(f"safety_zone is {gap:.3f} m from the construction platform; the "
+                             f"worker's keep-out must be within {SAFETY_ZONE_MAX_GAP} m of it")
+        return self
+
     @classmethod
     def load(cls, path: str | Path) -> Workcell:
         return load_yaml_model(path, cls)
@@ -242,6 +286,15 @@ class Workcell(Schema):
                 if not self.construction_platform.contains_xy(p):
                     raise InputError(f"{source}: brick '{b.id}' is not on the construction "
                                      "platform of the cell")
+
+
+def _footprint(box: BoxSpec) -> Polygon:
+    """The box's outline in the W x-y plane (a shapely polygon) [m]."""
+    X_WC = box.X_WC.to_rigid_transform()
+    hx, hy = 0.5 * box.size[0], 0.5 * box.size[1]
+    corners = [X_WC @ np.array([sx * hx, sy * hy, 0.0])
+               for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+    return Polygon([(p[0], p[1]) for p in corners])
 
 
 def default_cell_path(model: RobotModel = "ur10e") -> Path:
@@ -329,28 +382,39 @@ def regenerate_cells(directory: str | Path) -> list[Path]:
 # --------------------------------------------------------------------------------------------
 # Laser specification
 # --------------------------------------------------------------------------------------------
+MIN_SAMPLE_SPACING = 5e-5
+"""Finest laser sample spacing along a pass, ``scan_speed / rate_hz`` [m]: with the pass
+spacing >= 2 mm it bounds a brick scan to under a million samples."""
+
+
 class LaserSpec(Schema):
-    """The 1D laser distance sensor on the tool and its scan settings (``laser:`` in a workcell)."""
+    """The 1D laser distance sensor on the tool and its scan settings (``laser:`` in a workcell).
+
+    Every field has a physical range (the ``Field`` bounds, SI units).
+    """
 
     X_TS: PoseSpec = Field(
         default_factory=PoseSpec,
         description="pose of the sensor frame S (beam along +z) in the TCP frame T")
-    range_min: float = Field(0.05, gt=0, allow_inf_nan=False, description="shortest distance [m]")
-    range_max: float = Field(0.35, gt=0, allow_inf_nan=False, description="longest distance [m]")
-    noise_sigma: float = Field(5e-5, ge=0, allow_inf_nan=False,
+    range_min: float = Field(0.05, gt=0, le=2.0, allow_inf_nan=False,
+                             description="shortest distance [m]")
+    range_max: float = Field(0.35, gt=0, le=5.0, allow_inf_nan=False,
+                             description="longest distance [m]")
+    noise_sigma: float = Field(5e-5, ge=0, le=0.01, allow_inf_nan=False,
                                description="standard deviation of the distance noise [m]")
-    rate_hz: float = Field(1000.0, gt=0, allow_inf_nan=False, description="sample rate [Hz]")
-    dropout_prob: float = Field(0.0, ge=0, lt=1, allow_inf_nan=False,
+    rate_hz: float = Field(1000.0, ge=1.0, le=100_000.0, allow_inf_nan=False,
+                           description="sample rate [Hz]")
+    dropout_prob: float = Field(0.0, ge=0, le=0.9, allow_inf_nan=False,
                                 description="probability that a sample returns nothing [-]")
-    working_distance: float = Field(0.15, gt=0, allow_inf_nan=False,
+    working_distance: float = Field(0.15, gt=0, le=2.0, allow_inf_nan=False,
                                     description="sensor standoff above the scanned top face [m]")
-    scan_speed: float = Field(0.1, gt=0, allow_inf_nan=False,
-                              description="sensor speed along a pass [m/s]")
-    pass_spacing: float = Field(0.01, gt=0, allow_inf_nan=False,
+    scan_speed: float = Field(0.1, ge=0.001, le=TCP_SPEED_CAP, allow_inf_nan=False,
+                              description="sensor speed along a pass [m/s], <= 0.25")
+    pass_spacing: float = Field(0.01, ge=0.002, le=0.1, allow_inf_nan=False,
                                 description="distance between neighbouring passes [m]")
-    scan_margin: float = Field(0.03, ge=0, allow_inf_nan=False,
+    scan_margin: float = Field(0.03, ge=0, le=0.2, allow_inf_nan=False,
                                description="coverage beyond the nominal brick (pickup scatter) [m]")
-    data_collection_time: float = Field(0.5, ge=0, allow_inf_nan=False,
+    data_collection_time: float = Field(0.5, ge=0, le=60.0, allow_inf_nan=False,
                                         description="processing time after a scan [s]")
 
     @model_validator(mode="after")
@@ -358,6 +422,9 @@ class LaserSpec(Schema):
         if self.range_max <= self.range_min:
             raise ValueError(f"range_max ({self.range_max}) must exceed "
                              f"range_min ({self.range_min})")
+        if self.sample_spacing < MIN_SAMPLE_SPACING:
+            raise ValueError(f"scan_speed / rate_hz = {self.sample_spacing} m is below the "
+                             f"{MIN_SAMPLE_SPACING} m minimum sample spacing")
         if not self.range_min <= self.working_distance <= self.range_max:
             raise ValueError(f"working_distance ({self.working_distance}) must lie in "
                              f"[range_min, range_max] = [{self.range_min}, {self.range_max}]")

@@ -27,6 +27,21 @@ def _finite3(v: list[float]) -> list[float]:
 
 Vector3 = Annotated[list[float], AfterValidator(_finite3)]
 
+#: Largest position coordinate [m] and angle [deg] a pose in a file may hold.
+POSE_LIMITS = (1000.0, 360.0)
+
+
+def _within(limit: float, unit: str):
+    def check(v: list[float]) -> list[float]:
+        if any(abs(x) > limit for x in v):
+            raise ValueError(f"each value must lie in [-{limit}, {limit}] {unit}, got {v}")
+        return v
+    return AfterValidator(check)
+
+
+Position3 = Annotated[Vector3, _within(POSE_LIMITS[0], "m")]
+Angles3 = Annotated[Vector3, _within(POSE_LIMITS[1], "deg")]
+
 
 class Schema(BaseModel):
     """Base of every YAML schema: unknown fields are errors, values are validated on assignment."""
@@ -37,8 +52,8 @@ class Schema(BaseModel):
 class PoseSpec(Schema):
     """A pose ``X_AB`` as written in YAML: translation [m] and roll-pitch-yaw [deg]."""
 
-    xyz: Vector3 = Field(default_factory=lambda: [0.0, 0.0, 0.0], description="p_AB [m]")
-    rpy_deg: Vector3 = Field(
+    xyz: Position3 = Field(default_factory=lambda: [0.0, 0.0, 0.0], description="p_AB [m]")
+    rpy_deg: Angles3 = Field(
         default_factory=lambda: [0.0, 0.0, 0.0], description="RollPitchYaw of R_AB [deg]"
     )
 

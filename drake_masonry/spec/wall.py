@@ -42,9 +42,19 @@ DEFAULT_ADHESIVE = 0.0008  # [m] adhesive bed thickness
 GEOMETRY_TOL = 1e-7
 
 
+#: Range of each brick dimension [m] (a brick, not a building).
+BRICK_SIZE_RANGE = (0.01, 1.0)
+
+#: Most bricks in one wall design.
+MAX_BRICKS = 10_000
+
+
 def _positive3(v: list[float]) -> list[float]:
     if any(x <= 0 for x in v):
         raise ValueError(f"every dimension must be > 0, got {v}")
+    lo, hi = BRICK_SIZE_RANGE
+    if any(not lo <= x <= hi for x in v):
+        raise ValueError(f"every dimension must lie in [{lo}, {hi}] m, got {v}")
     return v
 
 
@@ -92,8 +102,8 @@ class BrickSpec(Schema):
     """One brick of the design."""
 
     id: str = Field(min_length=1, description="unique brick identifier")
-    course: int = Field(ge=0, description="course index, 0 = on the platform")
-    order: int = Field(ge=0, description="build order (unique)")
+    course: int = Field(ge=0, le=MAX_BRICKS, description="course index, 0 = on the platform")
+    order: int = Field(ge=0, le=10**9, description="build order (unique)")
     X_WO: PoseSpec = Field(description="nominal pose X_WOdesign of the top-face centre")
     size: Size3 = Field(description="nominal [length, width, height] [m]")
 
@@ -117,11 +127,12 @@ class WallDesign(Schema):
 
     name: str = "wall"
     description: str = ""
-    platform_z: float = Field(description="top of the construction platform in W [m]")
-    gap: float = Field(DEFAULT_GAP, ge=0, description="design lateral gap [m]")
-    adhesive: float = Field(DEFAULT_ADHESIVE, ge=0, description="adhesive bed [m]")
+    platform_z: float = Field(ge=-10.0, le=10.0,
+                              description="top of the construction platform in W [m]")
+    gap: float = Field(DEFAULT_GAP, ge=0, le=0.05, description="design lateral gap [m]")
+    adhesive: float = Field(DEFAULT_ADHESIVE, ge=0, le=0.05, description="adhesive bed [m]")
     alignment: AlignmentPlanes
-    bricks: list[BrickSpec] = Field(min_length=1)
+    bricks: list[BrickSpec] = Field(min_length=1, max_length=MAX_BRICKS)
 
     # ----------------------------------------------------------------------------- queries
     def in_build_order(self) -> list[BrickSpec]:

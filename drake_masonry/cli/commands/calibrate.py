@@ -13,20 +13,26 @@ import math
 import yaml
 
 import drake_masonry.sensing.calibration as calibration
+from drake_masonry.cli.inputs import InputFile, number
+from drake_masonry.cli.outputs import OutputFile
 from drake_masonry.spec.io import atomic_write_text, load_yaml_model, model_to_yaml
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("calibrate", help="calibrate the projector pose X_TP and its FOV",
                               description=__doc__.splitlines()[0])
-    p.add_argument("data", nargs="?", help="calibration data YAML (poses + probed corners)")
-    p.add_argument("-o", "--out", help="write the result YAML (projector snippet + residuals)")
-    p.add_argument("--bootstrap", type=int, default=200,
-                   help="parametric bootstrap resamples for the uncertainty (0: none)")
-    p.add_argument("--seed", type=int, default=0, help="bootstrap seed")
-    p.add_argument("--make-synthetic", metavar="OUT.yaml",
+    p.add_argument("data", nargs="?", type=InputFile,
+                   help="calibration data YAML (poses + probed corners)")
+    p.add_argument("-o", "--out", type=OutputFile,
+                   help="write the result YAML (projector snippet + residuals)")
+    p.add_argument("--bootstrap", type=number(0, 100_000, integer=True), default=200,
+                   help="parametric bootstrap resamples for the uncertainty, 0..100000 (0: none)")
+    p.add_argument("--seed", type=number(0, 2**32 - 1, integer=True), default=0,
+                   help="bootstrap seed, 0..2^32-1")
+    p.add_argument("--make-synthetic", metavar="OUT.yaml", type=OutputFile,
                    help="write synthetic calibration data (truth from --spec) and exit")
-    p.add_argument("--spec", help="SyntheticSpec YAML for --make-synthetic (default spec)")
+    p.add_argument("--spec", type=InputFile,
+                   help="SyntheticSpec YAML for --make-synthetic (default spec)")
     p.set_defaults(func=run)
 
 

@@ -11,6 +11,8 @@ import json
 from pathlib import Path
 
 import drake_masonry.reports.coverage as coverage
+from drake_masonry.cli.inputs import InputFile, InputImage, InputImageOrFolder, number
+from drake_masonry.cli.outputs import OutputFolder
 from drake_masonry.spec.errors import InputError
 from drake_masonry.spec.io import atomic_write_text, load_yaml_model
 
@@ -18,14 +20,18 @@ from drake_masonry.spec.io import atomic_write_text, load_yaml_model
 def register(subparsers) -> None:
     p = subparsers.add_parser("coverage", help="adhesive coverage metrics from photos",
                               description=__doc__.splitlines()[0])
-    p.add_argument("input", help="an image (PNG/JPEG) or a folder of images (with --labels)")
-    p.add_argument("--config", help="CoverageConfig YAML (colour rule, target polygon)")
-    p.add_argument("--labels", help="batch: CSV with image, condition[, application_time_s, "
+    p.add_argument("input", type=InputImageOrFolder,
+                   help="an image (PNG/JPEG) or a folder of images (with --labels)")
+    p.add_argument("--config", type=InputFile,
+                   help="CoverageConfig YAML (colour rule, target polygon)")
+    p.add_argument("--labels", type=InputFile,
+                   help="batch: CSV with image, condition[, application_time_s, "
                                     "corners_px, mask]")
-    p.add_argument("--corners", nargs=8, type=float, metavar="PX",
+    p.add_argument("--corners", nargs=8, type=number(-1e5, 1e5), metavar="PX",
                    help="single image: four marked corners x y x y x y x y [px]")
-    p.add_argument("--mask", help="single image: adhesive mask PNG (non-zero = adhesive)")
-    p.add_argument("-o", "--out", default="coverage_out", help="output folder")
+    p.add_argument("--mask", type=InputImage,
+                   help="single image: adhesive mask PNG (non-zero = adhesive)")
+    p.add_argument("-o", "--out", default="coverage_out", type=OutputFolder, help="output folder")
     p.set_defaults(func=run)
 
 

@@ -10,15 +10,18 @@ import json
 from pathlib import Path
 
 import drake_masonry.reports.cyclelog as cyclelog
+from drake_masonry.cli.inputs import InputFile
+from drake_masonry.cli.outputs import OutputFolder
 from drake_masonry.spec.io import atomic_write_text
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("cycle", help="cycle-time breakdown from a process log",
                               description=__doc__.splitlines()[0])
-    p.add_argument("log", help="CSV: brick_id, event, start, end")
-    p.add_argument("--plan", help="predicted breakdown JSON {bricks: [{id, breakdown}]}")
-    p.add_argument("-o", "--out", default="cycle_out", help="output folder")
+    p.add_argument("log", type=InputFile, help="CSV: brick_id, event, start, end")
+    p.add_argument("--plan", type=InputFile,
+                   help="predicted breakdown JSON {bricks: [{id, breakdown}]}")
+    p.add_argument("-o", "--out", default="cycle_out", type=OutputFolder, help="output folder")
     p.set_defaults(func=run)
 
 

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import sys
 
-from drake_masonry.cli.inputs import add_wall_cell_arguments, load_inputs
+from drake_masonry.cli.inputs import add_wall_cell_arguments, load_inputs, number
+from drake_masonry.cli.outputs import OutputFolder
 from drake_masonry.export import FORMATS, ExportRefused, check_format, export_plan
 
 
@@ -20,9 +21,10 @@ def register(subparsers) -> None:
         description=__doc__.splitlines()[0])
     add_wall_cell_arguments(p)
     p.add_argument("--format", required=True, choices=FORMATS, help="output format")
-    p.add_argument("-o", "--out", required=True, metavar="DIR", help="output folder")
-    p.add_argument("--rate", type=float, default=None, metavar="HZ",
-                   help="trajectory sampling rate [Hz] (CSV default 250, JSON default 50)")
+    p.add_argument("-o", "--out", required=True, metavar="DIR", type=OutputFolder,
+                   help="output folder")
+    p.add_argument("--rate", type=number(1.0, 1000.0), default=None, metavar="HZ",
+                   help="trajectory sampling rate [Hz], 1..1000 (CSV default 250, JSON 50)")
     p.set_defaults(func=run)
 
 

@@ -9,13 +9,15 @@ from __future__ import annotations
 import numpy as np
 
 from drake_masonry.cli.inputs import add_wall_cell_arguments, load_inputs
+from drake_masonry.cli.outputs import OutputFile
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("show", help="summarise a wall in a cell and draw it (HTML)",
                               description=__doc__)
     add_wall_cell_arguments(p)
-    p.add_argument("--html", metavar="FILE", help="write a standalone Meshcat HTML here")
+    p.add_argument("--html", metavar="FILE", type=OutputFile,
+                   help="write a standalone Meshcat HTML here")
     p.set_defaults(func=run)
 
 

@@ -12,7 +12,8 @@ from __future__ import annotations
 import json
 import sys
 
-from drake_masonry.cli.inputs import add_wall_cell_arguments, load_inputs
+from drake_masonry.cli.inputs import InputFile, add_wall_cell_arguments, load_inputs, number
+from drake_masonry.cli.outputs import OutputFile, OutputFolder
 from drake_masonry.spec.errors import InputError
 from drake_masonry.spec.io import atomic_write_text
 from drake_masonry.spec.tolerance import MODES, load_config
@@ -25,21 +26,26 @@ def register(subparsers) -> None:
         "tolerance", help="Monte Carlo of brick tolerances: open-loop vs adaptive",
         description=__doc__.splitlines()[0])
     add_wall_cell_arguments(p)
-    p.add_argument("--config", default=None,
+    p.add_argument("--config", default=None, type=InputFile,
                    help="tolerance study YAML (default planning/tolerance/default.yaml)")
-    p.add_argument("--trials", type=int, default=None, help="trials (default: the config's)")
-    p.add_argument("--seed", type=int, default=None, help="seed (default: the config's)")
+    p.add_argument("--trials", type=number(1, 100_000, integer=True), default=None,
+                   help="trials, 1..100000 (default: the config's)")
+    p.add_argument("--seed", type=number(0, 2**32 - 1, integer=True), default=None,
+                   help="seed, 0..2^32-1 (default: the config's)")
     p.add_argument("--modes", default=None,
                    help="comma-separated modes: open-loop,adaptive (default: the config's)")
     p.add_argument("--sensor", choices=["model", "raycast"], default=None,
                    help="measurement simulation (default: the config's)")
     p.add_argument("--recheck", choices=["descent", "full", "none"], default=None,
                    help="re-check of corrected cycles (full = validator, ~0.7 s per brick)")
-    p.add_argument("--json", nargs="?", const="-", default=None, metavar="PATH",
+    p.add_argument("--json", nargs="?", const=OutputFile("-"), default=None, metavar="PATH",
+                   type=OutputFile,
                    help="write the summary JSON to PATH (stdout without PATH)")
-    p.add_argument("--plots", default=None, metavar="DIR", help="write PNG plots into DIR")
-    p.add_argument("--max-adaptive-collision-rate", type=float, default=None, metavar="RATE",
-                   help="exit 1 if the adaptive collision rate exceeds RATE (fraction)")
+    p.add_argument("--plots", default=None, metavar="DIR", type=OutputFolder,
+                   help="write PNG plots into DIR")
+    p.add_argument("--max-adaptive-collision-rate", type=number(0.0, 1.0), default=None,
+                   metavar="RATE",
+                   help="exit 1 if the adaptive collision rate exceeds RATE (fraction, 0..1)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 

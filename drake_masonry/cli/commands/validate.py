@@ -10,17 +10,21 @@ from __future__ import annotations
 import sys
 
 from drake_masonry.cli.inputs import add_wall_cell_arguments, load_inputs
+from drake_masonry.cli.outputs import OutputFile
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("validate", help="plan and check a whole build (the main job)",
                               description=__doc__)
     add_wall_cell_arguments(p)
-    p.add_argument("--json", metavar="FILE", help="write the full plan and results as JSON")
+    p.add_argument("--json", metavar="FILE", type=OutputFile,
+                   help="write the full plan and results as JSON")
     p.add_argument("--trajectories", action="store_true",
                    help="include every motion's timed samples (t, q, qd) in the JSON")
-    p.add_argument("--html", metavar="FILE", help="write a Meshcat animation of the build")
-    p.add_argument("--figure", metavar="FILE", help="write the per-brick time breakdown (PNG)")
+    p.add_argument("--html", metavar="FILE", type=OutputFile,
+                   help="write a Meshcat animation of the build")
+    p.add_argument("--figure", metavar="FILE", type=OutputFile,
+                   help="write the per-brick time breakdown (PNG)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
