@@ -9,7 +9,9 @@ Public API:
   (:func:`~drake_masonry.export.program.check_exportable`; raises
   :class:`~drake_masonry.export.program.ExportRefused` naming the failing bricks), render every
   file in memory, then write them all at once (a fresh folder is filled under a temporary name
-  and renamed; into an existing folder each file is written atomically, the manifest last).
+  and renamed; into an existing folder each file is written atomically, the manifest last;
+  one export per folder at a time, and the files of an earlier export that the new manifest
+  does not list are removed).
 - :func:`export_brick_task` ``(task, cell, fmt, ...) -> str`` — the text of one brick cycle for
   an online executor (the adaptive run re-plans each brick after its scan): a self-contained
   RAPID module or URScript program, or the brick's JSON.
@@ -31,8 +33,9 @@ import json
 import os
 import shutil
 import tempfile
+import time
 from pathlib import Path
-from typing import Literal
+from typing import Iterator, Literal
 
 from drake_masonry.export import names, neutral, rapid, urscript
 from drake_masonry.export.neutral import (
@@ -53,7 +56,12 @@ from drake_masonry.plan import BrickTask, BuildPlan
 from drake_masonry.sensing.projector import Projector
 from drake_masonry.spec.cell import Workcell
 from drake_masonry.spec.errors import InputError
-from drake_masonry.spec.io import atomic_write_bytes
+from drake_masonry.spec.io import (
+    atomic_write_bytes,
+    clean_stale_temporaries,
+    lock_path,
+    temporary_name_args,
+)
 
 __all__ = ["FORMATS", "ExportRefused", "check_exportable", "check_format", "export_brick_task",
            "export_plan", "plan_export_dict", "render_brick_images", "render_plan",
@@ -63,6 +71,8 @@ Format = Literal["rapid", "urscript", "json", "csv"]
 FORMATS: tuple[str, ...] = ("rapid", "urscript", "json", "csv")
 _ROBOT_OF = {"rapid": "irb4600", "urscript": "ur10e"}
 MANIFEST = "export_manifest.json"
+LOCK_WAIT_S = 60.0
+"""How long an export waits for another export into the same folder to finish [s]."""
 
 
 def check_format(fmt: str, cell: Workcell) -> None:
@@ -121,34 +131,92 @@ def render_plan(plan: BuildPlan, cell: Workcell, fmt: Format, rate_hz: float | N
     return files
 
 
+@contextlib.contextmanager
+def _folder_lock(out_dir: Path, wait_s: float = LOCK_WAIT_S) -> Iterator[None]:
+    """Hold an flock on the folder that holds ``out_dir``: one export there at a time.
+
+    (Locking the parent leaves no lock file behind and also covers a folder not yet made.)
+    Waits up to ``wait_s`` [s] for another export to finish, then refuses (InputError).
+    """
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    fd = os.open(out_dir.parent, os.O_RDONLY)
+    try:
+        deadline = time.monotonic() + wait_s
+        while True:
+            try:
+                lock_path(out_dir.parent, fd)
+                break
+            except BlockingIOError:
+                if time.monotonic() > deadline:
+                    raise InputError(f"{out_dir}: another export into this folder is still "
+                                     f"running (waited {wait_s:g} s)") from None
+                time.sleep(0.05)
+        yield
+    finally:
+        os.close(fd)
+
+
+def _previous_files(out_dir: Path) -> set[str]:
+    """File names the folder's existing manifest lists (plain names only; {} if none)."""
+    try:
+        listed = json.loads((out_dir / MANIFEST).read_text())["files"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return set()
+    return {k for k in listed if isinstance(k, str) and k == Path(k).name
+            and k not in (".", "..")} if isinstance(listed, dict) else set()
+
+
+def _fill_new_folder(files: dict[str, bytes], order: list[str], out_dir: Path) -> None:
+    """All or nothing: fill a locked hidden temporary folder, then rename it to ``out_dir``."""
+    tmp = Path(tempfile.mkdtemp(**temporary_name_args(out_dir)))
+    fd = lock_path(tmp)
+    try:
+        for k in order:
+            (tmp / k).write_bytes(files[k])
+        os.replace(tmp, out_dir)  # replaces an empty folder atomically on POSIX
+    except BaseException:
+        with contextlib.suppress(OSError):
+            shutil.rmtree(tmp)
+        raise
+    finally:
+        os.close(fd)
+
+
+def _update_folder(files: dict[str, bytes], order: list[str], out_dir: Path) -> None:
+    """Into an existing folder: drop the manifest, then the files of the earlier export that
+    the new one does not have, write each file atomically, the manifest last."""
+    stale = _previous_files(out_dir) - set(files)
+    with contextlib.suppress(FileNotFoundError):
+        (out_dir / MANIFEST).unlink()  # no manifest until every file is in place
+    for k in sorted(stale):
+        with contextlib.suppress(FileNotFoundError, IsADirectoryError):
+            (out_dir / k).unlink()
+    for k in order:
+        atomic_write_bytes(out_dir / k, files[k])
+
+
 def _write_all(files: dict[str, bytes], out_dir: Path) -> list[Path]:
-    """Write ``files`` into ``out_dir``: all or nothing for a new folder, manifest last."""
+    """Write ``files`` into ``out_dir`` under the folder's lock; see :func:`export_plan`."""
     out_dir = Path(out_dir)
     order = [k for k in files if k != MANIFEST] + [MANIFEST]
-    if not out_dir.exists() or (out_dir.is_dir() and not any(out_dir.iterdir())):
-        out_dir.parent.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
-        try:
-            for k in order:
-                (tmp / k).write_bytes(files[k])
-            os.replace(tmp, out_dir)  # replaces an empty folder atomically on POSIX
-        except BaseException:
-            with contextlib.suppress(OSError):
-                shutil.rmtree(tmp)
-            raise
-    elif out_dir.is_dir():
-        with contextlib.suppress(FileNotFoundError):
-            (out_dir / MANIFEST).unlink()  # no manifest until every file is in place
-        for k in order:
-            atomic_write_bytes(out_dir / k, files[k])
-    else:
+    if out_dir.exists() and not out_dir.is_dir():
         raise InputError(f"{out_dir}: exists and is not a folder")
+    with _folder_lock(out_dir):
+        clean_stale_temporaries(out_dir)
+        if not out_dir.exists() or not any(out_dir.iterdir()):
+            _fill_new_folder(files, order, out_dir)
+        else:
+            _update_folder(files, order, out_dir)
     return [out_dir / k for k in order]
 
 
 def export_plan(plan: BuildPlan, cell: Workcell, fmt: Format, out_dir: str | os.PathLike,
                 rate_hz: float | None = None) -> list[Path]:
     """Validate ``plan`` and write its ``fmt`` export into ``out_dir``; returns the files.
+
+    One export into a folder at a time (a lock beside it; a second waits up to
+    ``LOCK_WAIT_S``). Temporaries of an interrupted earlier export are removed, and so are
+    the files an earlier export's manifest lists that this export does not write.
 
     ``rate_hz`` [Hz]: sampling of the trajectory (CSV default 250, JSON default 50).
     Raises :class:`ExportRefused` (nothing written) if any brick did not validate.

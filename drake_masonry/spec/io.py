@@ -1,17 +1,28 @@
 """File input/output shared by every module: typed YAML loading and atomic writes.
 
+Frames: none. Units: sizes in bytes, nesting in levels, lists in items.
+
 Every YAML input goes through :func:`load_yaml_model` so that a malformed file, a missing or
 unknown field, or a NaN becomes one :class:`~drake_masonry.errors.InputError` line naming the
-file and the field. Every output file goes through :func:`atomic_write_text` /
-:func:`atomic_write_bytes` / :func:`atomic_output` so that a failure never leaves a partial
-file that looks complete.
+file and the field. Every input is read with limits (:func:`read_text`): regular files only
+(no folder, device or FIFO), at most ``MAX_INPUT_BYTES``, UTF-8 (a byte-order mark is
+dropped); YAML nesting, alias expansion and list lengths are bounded before anything is built.
+Every output file goes through :func:`atomic_write_text` / :func:`atomic_write_bytes` /
+:func:`atomic_output` so that a failure never leaves a partial file that looks complete: the
+temporary is hidden (``.<name>.<random>.tmp``), locked while written, and a later write of the
+same target removes temporaries whose writer died (:func:`clean_stale_temporaries`).
+JSON outputs go through :func:`json_text` (no NaN/Infinity).
 """
 
 from __future__ import annotations
 
 import contextlib
+import fcntl
+import json
 import math
 import os
+import re
+import shutil
 import stat
 import tempfile
 from pathlib import Path
@@ -55,7 +66,7 @@ def _reject_nan(obj: Any, source: str) -> None:
             raise InputError(f"{source}: field '{path}': must be finite, got {value}")
         if isinstance(value, dict):
             items = value.items()
-        elif isinstance(value, list):
+        elif isinstance(value, (list, tuple)):
             items = enumerate(value)
         else:
             continue
@@ -199,25 +210,98 @@ def load_yaml_model(path: str | os.PathLike, model: type[M]) -> M:
     return validate_model(read_yaml(path), model, str(path))
 
 
+def json_text(obj: Any, source: str, indent: int = 2) -> str:
+    """The JSON text of plain data ``obj``, for the output ``source`` (a file name).
+
+    JSON has no NaN or infinity: a non-finite number anywhere is an :class:`InputError`
+    naming the field (it came from the input), so no output ever holds ``NaN``/``Infinity``.
+    """
+    _reject_nan(obj, source)
+    return json.dumps(obj, indent=indent, allow_nan=False) + "\n"
+
+
 def model_to_yaml(obj: BaseModel) -> str:
     """The YAML text of a schema instance (same schema reads it back losslessly)."""
     data = obj.model_dump(mode="json")
     return yaml.safe_dump(data, sort_keys=False, default_flow_style=None, width=100)
 
 
+def _temporary_pattern(target: Path) -> re.Pattern:
+    """Names of the temporaries :func:`temporary_name_args` gives for ``target``."""
+    return re.compile(rf"\.{re.escape(target.name)}\.[a-z0-9_]{{8}}\.tmp")
+
+
+def temporary_name_args(target: Path) -> dict[str, Any]:
+    """``mkstemp``/``mkdtemp`` keywords for a hidden temporary beside ``target``:
+    ``.<name>.<8 random>.tmp`` (never a name that looks like a finished output)."""
+    return {"prefix": f".{target.name}.", "suffix": ".tmp", "dir": target.parent}
+
+
+def lock_path(path: str | os.PathLike, fd: int | None = None) -> int:
+    """Take a non-blocking exclusive ``flock`` on ``path`` (or on its open ``fd``); returns
+    the fd (opened here if not given, and then closed again if the lock is held elsewhere).
+
+    The lock lives as long as the fd (and the process: ``kill -9`` releases it), so an
+    unlocked temporary is one whose writer is gone. Raises BlockingIOError if it is held.
+    """
+    own = fd is None
+    fd = os.open(path, os.O_RDONLY) if own else fd
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BaseException:
+        if own:
+            os.close(fd)
+        raise
+    return fd
+
+
+def clean_stale_temporaries(target: str | os.PathLike) -> list[Path]:
+    """Remove the temporaries of ``target`` that an interrupted run left beside it.
+
+    A temporary is stale when no process holds its lock (its writer was killed); those of a
+    live writer are left alone. Returns the removed paths.
+    """
+    target = Path(target)
+    pattern = _temporary_pattern(target)
+    removed = []
+    with contextlib.suppress(FileNotFoundError, NotADirectoryError):
+        for entry in os.scandir(target.parent):
+            if not pattern.fullmatch(entry.name):
+                continue
+            try:
+                fd = lock_path(entry.path)
+            except (BlockingIOError, FileNotFoundError):
+                continue  # a live writer's, or already gone
+            try:
+                if entry.is_dir(follow_symlinks=False):
+                    shutil.rmtree(entry.path, ignore_errors=True)
+                else:
+                    os.unlink(entry.path)
+                removed.append(Path(entry.path))
+            finally:
+                os.close(fd)
+    return removed
+
+
 @contextlib.contextmanager
 def atomic_output(path: str | os.PathLike, mode: str = "w") -> Iterator[Any]:
-    """Open a temporary file beside ``path``; rename it over ``path`` only on success."""
+    """Open a locked temporary file beside ``path``; rename it over ``path`` only on success.
+
+    Stale temporaries of ``path`` from an interrupted earlier run are removed first.
+    """
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
+    clean_stale_temporaries(p)
+    fd, tmp = tempfile.mkstemp(**temporary_name_args(p))
+    lock_path(tmp, fd)
     umask = os.umask(0)
     os.umask(umask)
     os.chmod(tmp, 0o666 & ~umask)  # like open(): mkstemp's 0600 is for the temporary only
     try:
         with os.fdopen(fd, mode) as f:
             yield f
-        os.replace(tmp, p)
+            f.flush()
+            os.replace(tmp, p)  # still locked: a cleaner cannot take it before the rename
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)

@@ -7,14 +7,13 @@ Single image: ``drake-masonry coverage IMAGE --config CFG.yaml [--corners x y x 
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import drake_masonry.reports.coverage as coverage
 from drake_masonry.cli.inputs import InputFile, InputImage, InputImageOrFolder, number
 from drake_masonry.cli.outputs import OutputFolder
 from drake_masonry.spec.errors import InputError
-from drake_masonry.spec.io import atomic_write_text, load_yaml_model
+from drake_masonry.spec.io import atomic_write_text, json_text, load_yaml_model
 
 
 def register(subparsers) -> None:
@@ -58,6 +57,6 @@ def run(args) -> int:
     print(", ".join(f"{k} {m[k]:.4f}" for k in coverage.METRICS) +
           f" (target {res.target_px} px, adhesive {res.adhesive_px} px)")
     coverage.save_png(coverage.overlay(rgb, res), out / f"{src.stem}_overlay.png")
-    atomic_write_text(out / f"{src.stem}_coverage.json", json.dumps(m, indent=2) + "\n")
+    atomic_write_text(out / f"{src.stem}_coverage.json", json_text(m, f"{src.stem}_coverage.json"))
     print(f"wrote {out}/{src.stem}_coverage.json, {src.stem}_overlay.png")
     return 0

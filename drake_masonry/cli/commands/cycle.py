@@ -6,13 +6,12 @@ for the log and plan formats.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import drake_masonry.reports.cyclelog as cyclelog
 from drake_masonry.cli.inputs import InputFile
 from drake_masonry.cli.outputs import OutputFolder
-from drake_masonry.spec.io import atomic_write_text
+from drake_masonry.spec.io import atomic_write_text, json_text
 
 
 def register(subparsers) -> None:
@@ -32,10 +31,10 @@ def run(args) -> int:
     summary = cyclelog.summarize(cycles)
     comparison = cyclelog.compare(cycles, plan) if plan else None
     out = Path(args.out)
+    doc = json_text({"summary": summary, "comparison": comparison}, "cycle_summary.json")
     cyclelog.write_cycles_csv(cycles, out / "cycle_bricks.csv")
     cyclelog.plot_breakdown(cycles, out / "cycle_breakdown.png", comparison)
-    doc = {"summary": summary, "comparison": comparison}
-    atomic_write_text(out / "cycle_summary.json", json.dumps(doc, indent=2) + "\n")
+    atomic_write_text(out / "cycle_summary.json", doc)
     ct = summary["cycle_time_s"]
     print(f"{summary['n_bricks']} bricks, cycle time {ct['mean']:.2f} ± {ct['std']:.2f} s")
     for k, e in summary["categories"].items():

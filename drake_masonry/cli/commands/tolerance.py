@@ -9,13 +9,12 @@ Exit codes: 0 ok; 1 ``--max-adaptive-collision-rate`` exceeded; 2 bad input.
 
 from __future__ import annotations
 
-import json
 import sys
 
 from drake_masonry.cli.inputs import InputFile, add_wall_cell_arguments, load_inputs, number
 from drake_masonry.cli.outputs import OutputFile, OutputFolder
 from drake_masonry.spec.errors import InputError
-from drake_masonry.spec.io import atomic_write_text
+from drake_masonry.spec.io import atomic_write_text, json_text
 from drake_masonry.spec.tolerance import MODES, load_config
 from drake_masonry.tolerance.study import Simulator
 from drake_masonry.tolerance.summary import format_table, plot_summary, summarize
@@ -83,7 +82,7 @@ def run(args) -> int:
     if args.plots:
         for p in plot_summary(wall, summary, args.plots):
             print(f"wrote {p}", file=out)
-    text = json.dumps(doc, indent=2) + "\n"
+    text = json_text(doc, "the summary JSON")
     if to_stdout:
         sys.stdout.write(text)
     elif args.json:
