@@ -108,14 +108,15 @@ class CalibrationResult:
     warnings: list[str] = dataclasses.field(default_factory=list)
 
     def snippet(self) -> dict:
-        """The calibrated fields of a workcell ``projector:`` block (deg / m), ready to paste."""
+        """The calibrated fields of a workcell's ``tool: projector:`` block (deg / m), under
+        that key path, ready to paste."""
         spec = PoseSpec.from_rigid_transform(self.X_TP)
-        return {"projector": {
+        return {"tool": {"projector": {
             "fov_x_deg": round(math.degrees(self.fov_x), 6),
             "fov_y_deg": round(math.degrees(self.fov_y), 6),
             "X_TP": {"xyz": [round(x, 7) for x in spec.xyz],
                      "rpy_deg": [round(a, 6) for a in spec.rpy_deg]},
-        }}
+        }}}
 
     def report(self) -> dict:
         """Residuals and uncertainty in mm / deg (keys say the unit)."""
@@ -146,6 +147,9 @@ class CalibrationLimits:
     min_distance_ratio: float = 1.02  #: largest/smallest rectangle size below it: one distance
     warn_distance_span: float = 0.10  #: warn when lens distances span less than this [m]
     warn_axis_spread: float = math.radians(3.0)  #: warn when axes differ less than this [rad]
+    max_residual: float = 0.005  #: largest per-pose RMS off the corner rays, σ unknown [m]
+    residual_sigmas: float = 6.0  #: largest per-pose RMS off the rays in stated probe σ [-]
+    min_residual_bound: float = 0.0005  #: floor of that bound (a σ of 0 is not exact) [m]
 
 
 def _check_arrays(X_WT_list: Sequence[RigidTransform], p_W) -> np.ndarray:
@@ -179,6 +183,51 @@ def _check_planes(p_W: np.ndarray, limits: CalibrationLimits) -> None:
             raise InputError(f"poses.{i}.corners_W: corners not on one plane (a corner is "
                              f"{off.max() * 1e3:.2f} mm off the best-fit plane, tolerance "
                              f"{limits.plane_tol * 1e3:.2f} mm)")
+
+
+def _check_winding(p_T: np.ndarray) -> None:
+    """Every pose's corners must turn the same way in T as the majority of poses' (the
+    projector is fixed in T, so a pose probed in the reverse order turns the other way)."""
+    n = np.cross(p_T[:, 1] - p_T[:, 0], p_T[:, 3] - p_T[:, 0])  # (m, 3) quad normals in T
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    total = n.sum(axis=0)
+    odd = np.flatnonzero(n @ total < 0.0)
+    if 0 < odd.size < len(p_T) / 2:
+        raise InputError(f"poses.{odd[0]}.corners_W: corners are in the reverse order of the "
+                         f"other poses' (expected {', '.join(CORNER_NAMES)}, clockwise as "
+                         "seen from the projector)")
+
+
+def pose_residuals(p_T: np.ndarray, x: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """(m,) float per-pose RMS distance [m] of the corners ``p_T`` (m, 4, 3) from the corner
+    lines through ``x`` (4, 3) along unit ``d`` (4, 3)."""
+    a = p_T - x[None]  # (m, 4, 3)
+    along = np.einsum("mkj,kj->mk", a, d)
+    perp = a - along[..., None] * d[None]
+    return np.sqrt(np.mean(np.sum(perp ** 2, axis=2), axis=1))
+
+
+def _check_residuals(p_T: np.ndarray, fit: _Fit, probe_noise: float | None,
+                     limits: CalibrationLimits) -> None:
+    """Refuse a pose whose corners lie implausibly far off the fitted corner rays for the
+    stated probe noise (or, unstated, ``limits.max_residual``), naming the worst pose."""
+    if probe_noise is None:
+        bound, why = limits.max_residual, "the largest plausible for a hand probe"
+    else:
+        bound = max(limits.residual_sigmas * probe_noise, limits.min_residual_bound)
+        why = f"{limits.residual_sigmas:g} x the stated probe noise {probe_noise * 1e3:.3f} mm"
+    r = pose_residuals(p_T, fit.x, fit.d)
+    if r.max() <= bound:
+        return
+    # Name the pose that fits worst to the rays of all the other poses (leave one out).
+    m = len(p_T)
+    loo = [pose_residuals(p_T[i:i + 1], *_fit_lines(np.delete(p_T, i, axis=0))[:2])[0]
+           for i in range(m)]
+    i = int(np.argmax(loo))
+    raise InputError(f"poses.{i}.corners_W: corners are {r[i] * 1e3:.2f} mm RMS off the fitted "
+                     f"corner rays ({loo[i] * 1e3:.2f} mm off the other poses' rays), above "
+                     f"{bound * 1e3:.2f} mm ({why}): check the order "
+                     f"({', '.join(CORNER_NAMES)}) and the probing of this pose")
 
 
 def _fit_lines(p_T: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -270,7 +319,8 @@ def calibrate(X_WT_list: Sequence[RigidTransform], p_W, *, probe_noise: float | 
         seed: seed of the bootstrap's ``np.random.default_rng``.
     Raises:
         InputError: fewer than 3 poses, a missing or NaN corner, all poses at one distance,
-            corners not on one plane, parallel lines, corners out of order.
+            corners not on one plane, parallel lines, corners out of order (overall or in
+            one pose), a pose whose corners lie implausibly far off the fitted rays.
     """
     p_W = _check_arrays(X_WT_list, p_W)
     _check_planes(p_W, limits)
@@ -280,7 +330,9 @@ def calibrate(X_WT_list: Sequence[RigidTransform], p_W, *, probe_noise: float | 
                          f"{(size.max() / size.min() - 1) * 100:.2f} % < "
                          f"{(limits.min_distance_ratio - 1) * 100:.0f} %): vary the distance")
     p_T = to_tcp_frame(X_WT_list, p_W)
+    _check_winding(p_T)
     fit = _fit(p_T)
+    _check_residuals(p_T, fit, probe_noise, limits)
     centre_to_line = np.array([
         np.linalg.norm((np.eye(3) - np.outer(dk, dk)) @ (fit.o - xk))
         for xk, dk in zip(fit.x, fit.d)])

@@ -68,7 +68,7 @@ def test_yaml_round_trip(tmp_path):
     loaded = load_yaml_model(path, mut.CalibrationData)
     dut = mut.calibrate_data(loaded, n_bootstrap=0)
     assert dut.X_TP.IsNearlyEqualTo(mut.SyntheticSpec().X_TP.to_rigid_transform(), 1e-9)
-    snip = dut.snippet()["projector"]
+    snip = dut.snippet()["tool"]["projector"]
     assert snip["fov_x_deg"] == pytest.approx(42.0, abs=1e-6)
     assert snip["X_TP"]["rpy_deg"] == pytest.approx([3.0, -2.0, 90.0], abs=1e-6)
 
@@ -138,7 +138,7 @@ def test_cli_on_shipped_example(tmp_path, capsys):
     example = PLANNING_DIR / "calibration" / "example_calibration.yaml"
     out = tmp_path / "result.yaml"
     assert main(["calibrate", str(example), "--bootstrap", "50", "-o", str(out)]) == 0
-    snippet = yaml.safe_load(out.read_text())["projector"]
+    snippet = yaml.safe_load(out.read_text())["tool"]["projector"]
     X_TP = PoseSpec(**snippet["X_TP"]).to_rigid_transform()
     dp = np.linalg.norm(X_TP.translation() - mut.SyntheticSpec().X_TP.xyz)
     assert 1e-5 < dp < 2e-3  # the example has 0.2 mm probe noise

@@ -75,7 +75,7 @@ def run(args) -> int:
               f"{rep['fov_std_deg'][1]:.4f}] deg")
     for w in rep["warnings"]:
         print(f"warning: {w}")
-    print("# paste into the workcell YAML:")
+    print("# paste into the workcell YAML (tool: projector:):")
     print(snippet, end="")
     if args.out:
         doc = {**result.snippet(), "residuals": json.loads(json.dumps(rep))}
