@@ -6,8 +6,8 @@ Frames: W world, B robot base. Units: as in :mod:`drake_masonry.spec.wall` and
 
 Every input path argument is typed :class:`InputFile` (or :class:`InputImage`,
 :class:`InputImageOrFolder`); :func:`check_inputs` checks them all before a command starts:
-regular files only (no folder, device, FIFO), at most ``MAX_INPUT_BYTES``, images no larger
-than ``MAX_IMAGE_PIXELS``. Numeric options use :func:`number`: finite and in range.
+regular files only (no folder, device, FIFO), at most ``MAX_INPUT_BYTES``, UTF-8 text (images:
+a readable header of at most ``MAX_IMAGE_PIXELS``). Numeric options use :func:`number`: finite and in range.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import numpy as np
 
 from drake_masonry.spec.cell import Workcell, default_cell_path
 from drake_masonry.spec.errors import InputError
-from drake_masonry.spec.io import check_input_file, load_yaml_model
+from drake_masonry.spec.io import check_input_file, load_yaml_model, read_text
 from drake_masonry.spec.wall import WallDesign
 
 MAX_IMAGE_PIXELS = 50_000_000
@@ -36,7 +36,7 @@ class InputImage(InputFile):
     """An input image (PNG/JPEG/...): its header must declare at most MAX_IMAGE_PIXELS."""
 
 
-class InputImageOrFolder(InputFile):
+class InputImageOrFolder(InputImage):
     """An input image, or a folder whose images are each checked like :class:`InputImage`."""
 
 
@@ -79,7 +79,7 @@ def check_inputs(args: argparse.Namespace) -> list[Path]:
             if isinstance(v, InputImage):
                 check_image(p)
             else:
-                check_input_file(p)
+                read_text(p)  # a regular file, size-capped, UTF-8
             files.append(p)
     return files
 
