@@ -14,11 +14,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import hostile_corpus as corpus
 import pytest
-import yaml
 from PIL import Image
 
-import hostile_corpus as corpus
 from drake_masonry import PLANNING_DIR
 
 MAX_SECONDS = 5.0
