@@ -117,12 +117,18 @@ MOTION_CASES = [  # (step kind, edit, expected reason)
 ]
 
 
+def _has(probs: list[str], start: str) -> bool:
+    """Some problem begins with ``start`` (whole words: a garbled message does not count)."""
+    return any(p.startswith(start) for p in probs)
+
+
 @pytest.mark.parametrize("kind, edit, reason", MOTION_CASES)
 def test_broken_motion_is_refused(cell, kind, edit, reason):
     task = _task(cell)
-    edit(_step(task, kind))
+    step = _step(task, kind)
+    edit(step)
     probs = mut.task_problems(task, cell)
-    assert any(reason in p for p in probs), probs
+    assert _has(probs, f"step '{step.label}': {reason}"), probs
     plan = _plan(cell)
     edit(_step(plan.tasks[1], kind))
     with pytest.raises(mut.ExportRefused) as e:
@@ -143,8 +149,8 @@ def test_joint_target_outside_the_limits_is_refused(cell):
     q = np.array(m.q_end, float)
     q[0] = 10.0  # [rad] beyond any joint 1 limit
     m.q_end = q
-    assert any("joint target outside the joint limits" in p
-               for p in mut.task_problems(task, cell))
+    assert _has(mut.task_problems(task, cell),
+                f"step '{m.label}': joint target outside the joint limits")
 
 
 def test_pose_disagreeing_with_fk_is_refused(cell):
@@ -153,37 +159,54 @@ def test_pose_disagreeing_with_fk_is_refused(cell):
     task = _task(cell)
     m = _step(task, LinearMove)
     m.X_WT_end = m.X_WT_end @ RigidTransform([0.0, 0.0, 0.001])  # 1 mm off
-    assert any("X_WT_end disagrees with FK of q_end by 1.000 mm" in p
-               for p in mut.task_problems(task, cell))
+    assert _has(mut.task_problems(task, cell),
+                f"step '{m.label}': X_WT_end disagrees with FK of q_end by 1.000 mm")
 
 
 def test_failed_task_gap_and_projection_are_refused(cell):
     task = _task(cell)
-    assert any("previous motion" in p
-               for p in mut.task_problems(task, cell, q_prev=cell.robot.q_home + 0.01))
+    first = task.motions()[0].label
+    assert _has(mut.task_problems(task, cell, q_prev=cell.robot.q_home + 0.01),
+                f"step '{first}': q_start is not where the previous motion ended")
     assert mut.task_problems(task, cell, q_prev=cell.robot.q_home) == []
     task = _task(cell)
-    _step(task, Project).X_WP = None
-    assert any("projection without pose or footprint" in p
-               for p in mut.task_problems(task, cell))
+    proj = _step(task, Project)
+    proj.X_WP = None
+    assert mut.task_problems(task, cell) == [
+        f"step '{proj.label}': projection without pose or footprint"]
     task = _task(cell)
     task.steps = [s for s in task.steps if isinstance(s, Project)]
-    assert "no motions" in mut.task_problems(task, cell)
+    assert mut.task_problems(task, cell) == ["no motions"]
     plan = _plan(cell, fail="A1")
-    with pytest.raises(mut.ExportRefused, match="failed validation at step 'place'") as e:
+    with pytest.raises(mut.ExportRefused) as e:
         mut.check_exportable(plan, cell)
-    assert e.value.bricks == ["A1"]
+    assert e.value.problems == {"A1": ["failed validation at step 'place': collision with "
+                                       "the wall"]}
+
+
+def test_a_brick_without_motions_does_not_break_the_join_check(cell):
+    plan = _plan(cell)
+    plan.tasks[0].steps = [s for s in plan.tasks[0].steps if isinstance(s, Project)]
+    with pytest.raises(mut.ExportRefused) as e:
+        mut.check_exportable(plan, cell)
+    assert e.value.problems == {"A1": ["no motions"]}  # A2 joins at home like A1 began
 
 
 def test_plan_for_another_robot_or_without_bricks_is_refused(cell):
     plan = _plan(cell)
     plan.robot = "ur10e"
-    with pytest.raises(mut.ExportRefused, match="plan is for robot 'ur10e'"):
+    with pytest.raises(mut.ExportRefused) as e:
         mut.check_exportable(plan, cell)
-    plan = _plan(cell)
+    assert e.value.problems == {"<plan>": ["plan is for robot 'ur10e', the cell has 'irb4600'"]}
     plan.tasks = []
-    with pytest.raises(mut.ExportRefused, match="plan has no bricks"):
+    with pytest.raises(mut.ExportRefused) as e:
         mut.check_exportable(plan, cell)
+    assert e.value.problems == {"<plan>": ["plan is for robot 'ur10e', the cell has 'irb4600'",
+                                           "plan has no bricks"]}
+    plan.robot = "irb4600"
+    with pytest.raises(mut.ExportRefused) as e:
+        mut.check_exportable(plan, cell)
+    assert e.value.problems == {"<plan>": ["plan has no bricks"]}
 
 
 def test_bricks_must_join(cell):
