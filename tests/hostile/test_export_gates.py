@@ -9,11 +9,11 @@ from __future__ import annotations
 import copy
 import functools
 
+import export_fixtures as fx
 import numpy as np
 import pytest
 
 import drake_masonry.export.program as mut
-import export_fixtures as fx
 from drake_masonry.plan import Failure, JointMove, LinearMove, Project
 
 

@@ -57,7 +57,8 @@ def test_target_pose_in_collision_is_rejected(dut):
     assert dut.checker.check_config(q, dut.cell.motion.clearance_margin).ok
     with pytest.raises(planner_mod._StepFailed) as e:
         dut.ik(att, "grasp", _X_WT_down(INSIDE), dut.cell.motion.clearance_margin)
-    assert e.value.failure.step == "grasp" and "in collision at the target pose" in e.value.failure.reason
+    f = e.value.failure
+    assert f.step == "grasp" and f.reason.startswith("in collision at the target pose")
     assert "construction_platform" in e.value.failure.reason
 
 
@@ -66,11 +67,12 @@ def test_straight_line_through_an_obstacle_is_rejected(dut):
     att = _attempt(dut, FREE)
     dut.linear(att, "down_free", _X_WT_down([0.45, 0.05, TOP + 0.2]), m.clearance_margin)
     assert len(att.steps) == 1 and att.steps[0].check.ok
-    for attempt in range(2):  # the second time the line comes from the memo: still checked
+    for _ in range(2):  # the second time the line comes from the memo: still checked
         att = _attempt(dut, FREE)
         with pytest.raises(planner_mod._StepFailed) as e:
             dut.linear(att, "place", _X_WT_down(INSIDE), m.clearance_margin)
-        assert e.value.failure.step == "place" and e.value.failure.reason.startswith("collision: clearance")
+        f = e.value.failure
+        assert f.step == "place" and f.reason.startswith("collision: clearance")
         assert att.steps == []
 
 
@@ -181,3 +183,111 @@ def test_position_limits_are_verified(dut):
     assert not rep.within_position_limits and not rep.ok
     rep = verify_trajectory(_Spin(q0, -0.1, 0.5), dut.limits, dut.tcp, 0.25, 1e-3)
     assert rep.within_position_limits
+
+
+# ------------------------------------------------------------------ what each gate records
+HELD_ON_PLATFORM = frozenset({frozenset({"held_brick", "construction_platform"})})
+
+
+def _held_touching(dut):
+    """(attempt, TCP position): holding a brick whose bottom is 6 mm inside the platform."""
+    p = [0.45, 0.05, TOP + dut.cell.tool.gripper.finger_tip_z + 0.006]
+    return _attempt(dut, p, holding=BRICK), p
+
+
+def test_allowed_contacts_are_the_only_exception(dut):
+    """Only the named pair is ignored (as at the lift off the pickup platform)."""
+    att, p = _held_touching(dut)
+    q = dut.ik(att, "grasp", _X_WT_down(p), 0.0, ignore=HELD_ON_PLATFORM)
+    assert dut.checker.check_config(q, 0.0, HELD_ON_PLATFORM).ok
+    with pytest.raises(planner_mod._StepFailed, match="held_brick"):
+        dut.ik(att, "grasp", _X_WT_down(p), 0.0)
+    att, p = _held_touching(dut)
+    up = _X_WT_down([p[0], p[1], p[2] + 0.03])
+    step = dut.linear(att, "lift", up, 0.0, ignore=HELD_ON_PLATFORM)
+    assert step.check.ok and step.check.allowed_contacts
+    att, _ = _held_touching(dut)
+    with pytest.raises(planner_mod._StepFailed, match="held_brick"):
+        dut.linear(att, "lift", up, 0.0)
+    dut.scene.set_holding(None)
+
+
+def test_failure_names_step_clearance_bodies_and_progress(dut):
+    m = dut.cell.motion
+    att = _attempt(dut, FREE)
+    dut.linear(att, "first", _X_WT_down([0.45, 0.05, TOP + 0.25]), m.clearance_margin)
+    chk = dut.checker.check_config(_attempt(dut, INSIDE).q, m.clearance_margin)
+    with pytest.raises(planner_mod._StepFailed) as e:
+        dut.ik(att, "grasp", _X_WT_down(INSIDE), m.clearance_margin)
+    assert e.value.n_steps == 1
+    assert e.value.failure.reason == (
+        f"in collision at the target pose: clearance {chk.min_clearance * 1e3:.1f} mm < "
+        f"{m.clearance_margin * 1e3:.1f} mm between {chk.pair[0]} and {chk.pair[1]}")
+    assert set(e.value.failure.bodies) == set(chk.pair)
+    q_in = _attempt(dut, INSIDE).q
+    with pytest.raises(planner_mod._StepFailed) as e:
+        dut.joint(att, "traverse", q_in, m.clearance_margin)
+    assert e.value.n_steps == 1 and len(e.value.failure.bodies) == 2
+    assert e.value.failure.reason.endswith(
+        f"< {m.clearance_margin * 1e3:.1f} mm between {e.value.failure.bodies[0]} and "
+        f"{e.value.failure.bodies[1]}")
+
+
+def test_passed_steps_carry_their_check_and_verified_timing(dut):
+    m = dut.cell.motion
+    att = _attempt(dut, FREE, holding=BRICK)
+    q0 = att.q.copy()
+    goal = _X_WT_down([0.45, 0.05, TOP + 0.2])
+    lin = dut.linear(att, "down", goal, m.clearance_margin, category="scanning",
+                     laser_on=True, zone="transit", speed=0.1)
+    assert lin.check.ok and lin.check.required == m.clearance_margin
+    assert lin.timing is not None and 0 < lin.timing.max_tcp_speed <= m.tcp_speed_max
+    assert lin.tcp_speed == 0.1 and lin.laser_on and lin.holding
+    assert (lin.category, lin.zone) == ("scanning", "transit")
+    assert np.array_equal(lin.path_q[0], q0) and np.array_equal(lin.path_q[-1], att.q)
+    assert lin.X_WT_start.IsNearlyEqualTo(dut.tcp.X_WT(q0), 1e-9)
+    assert lin.X_WT_end.IsNearlyEqualTo(goal, 1e-9)
+    att2 = _attempt(dut, FREE, holding=BRICK)  # the same line again: from the memo
+    again = dut.linear(att2, "down", goal, m.clearance_margin, speed=0.1)
+    assert np.array_equal(again.path_q, lin.path_q) and again.timing is lin.timing
+    assert (again.category, again.zone, again.laser_on) == ("traversal", "fine", False)
+    q1 = att.q + [0.05, 0, 0, 0, 0, 0]
+    jm = dut.joint(att, "turn", q1, m.clearance_margin, category="scanning", zone="transit")
+    assert jm.check.ok and jm.holding and (jm.category, jm.zone) == ("scanning", "transit")
+    assert 0 < jm.timing.max_tcp_speed <= m.tcp_speed_max
+    assert np.array_equal(jm.path_q, np.vstack([lin.path_q[-1], q1]))
+    assert jm.X_WT_end.IsNearlyEqualTo(dut.tcp.X_WT(q1), 1e-9)
+    assert att.steps == [lin, jm] and np.array_equal(att.q, q1)
+    dut.scene.set_holding(None)
+    att = _attempt(dut, FREE)
+    jm = dut.joint(att, "turn", att.q + [0.05, 0, 0, 0, 0, 0], m.clearance_margin)
+    assert not jm.holding and (jm.category, jm.zone) == ("traversal", "fine")
+
+
+def test_verification_reports_every_quantity(dut):
+    q0 = dut.cell.robot.q_home
+    r = float(np.linalg.norm(dut.tcp.X_WT(q0).translation()[:2] - dut.cell.robot.X_WB.xyz[:2]))
+    w, dt = 0.2 / r, 1e-3
+    rep = verify_trajectory(_Spin(q0, w, 0.5), dut.limits, dut.tcp, 0.25, dt)
+    assert rep.n_samples == 501 and rep.v_tcp_max == 0.25 and rep.finite
+    assert rep.max_joint_speed_ratio == pytest.approx(w / dut.limits.velocity[0], rel=1e-12)
+    assert rep.max_joint_accel_ratio == 0.0
+    # The start from rest is a velocity step of 0.2 m/s: third difference 0.2 dt, jerk
+    # 0.2 / dt², bound dt² / 6 of it = 0.2 / 6 m/s.
+    assert rep.speed_error_bound == pytest.approx(0.2 / 6, rel=1e-3)
+    bad = verify_trajectory(_Spin(q0, math.nan, 0.5), dut.limits, dut.tcp, 0.25, dt)
+    assert (bad.finite, bad.within_position_limits, bad.n_samples, bad.v_tcp_max) == \
+        (False, False, 501, 0.25)
+    assert all(math.isnan(x) for x in (bad.max_tcp_speed, bad.max_joint_speed_ratio,
+                                       bad.max_joint_accel_ratio, bad.speed_error_bound))
+
+
+@pytest.mark.parametrize("side", ["lower", "upper"])
+def test_position_limits_have_a_nanoradian_slack(dut, side):
+    lim = getattr(dut.limits, side)[0]
+    sign = 1.0 if side == "upper" else -1.0
+    for excess, ok in ((0.0, True), (0.5e-9, True), (2e-9, False)):
+        q0 = np.array(dut.cell.robot.q_home, float)
+        q0[0] = lim + sign * excess
+        rep = verify_trajectory(_Spin(q0, 0.0, 0.1), dut.limits, dut.tcp, 0.25, 1e-3)
+        assert rep.within_position_limits is ok, (side, excess)
