@@ -62,3 +62,22 @@ def test_console_script_has_no_traceback(tmp_path):
     assert r.returncode == 2
     assert "Traceback" not in r.stderr
     assert r.stderr.strip() == f"error: {bad}: field 'platform_z': must be finite, got nan"
+
+
+def test_console_script_refuses_hostile_inputs_and_options(tmp_path):
+    """The real entry point (no in-process shortcuts): an alias bomb, /dev/zero, a NaN gate."""
+    bomb = tmp_path / "bomb.yaml"
+    bomb.write_text("l0: &l0 [x, x, x, x, x, x, x, x, x]\n" + "".join(
+        f"l{i}: &l{i} [{', '.join([f'*l{i - 1}'] * 9)}]\n" for i in range(1, 9)))
+    out = tmp_path / "out.json"
+    for argv, message in (
+            (["show", str(bomb)], "nodes after expanding aliases"),
+            (["cycle", "/dev/zero", "-o", str(tmp_path / "c")], "/dev/zero: not a regular file"),
+            (["tolerance", str(WALL), "--max-adaptive-collision-rate", "nan", "--json",
+              str(out)], "argument --max-adaptive-collision-rate: 'nan' is not in [0, 1]"),
+            (["validate", str(WALL), "--json", str(WALL)], "output would overwrite the input")):
+        r = subprocess.run([sys.executable, "-m", "drake_masonry.cli", *argv],
+                           capture_output=True, text=True, timeout=60)
+        assert r.returncode == 2, r.stderr
+        assert r.stderr.count("\n") == 1 and message in r.stderr, r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bomb.yaml"]
