@@ -5,7 +5,8 @@ list of ``{"id", "argv", "cwd"}``; each case runs ``drake_masonry.cli.main.main(
 child forked from this process (the package is imported once, so a case's time is its own
 work), with the address space capped at this process's plus ``--memory`` bytes and a wall
 clock alarm of ``--timeout`` seconds. RESULTS gets per case: exit code (or the signal),
-stdout, stderr, wall time [s] and peak resident memory above this process's [bytes].
+stdout, stderr, wall time [s] and the child's peak resident memory above its resident memory
+at the fork [bytes] (None if the child died before writing it, e.g. on the alarm).
 """
 
 from __future__ import annotations
@@ -33,9 +34,13 @@ def _status_kb(key: str) -> int:
         return next(int(line.split()[1]) for line in f if line.startswith(key))
 
 
-def _child(case: dict, out: str, err: str, memory: int, timeout: float) -> None:
-    """In the forked child: limits, redirections, the command line; never returns."""
+def _child(case: dict, out: str, err: str, mem: str, memory: int, timeout: float) -> None:
+    """In the forked child: limits, redirections, the command line; never returns.
+
+    Writes to ``mem`` its peak resident memory above its resident memory at the start [bytes].
+    """
     rc = 1
+    rss0 = _status_kb("VmRSS:") * 1024
     try:
         limit = _status_kb("VmSize:") * 1024 + memory
         resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
@@ -54,25 +59,26 @@ def _child(case: dict, out: str, err: str, memory: int, timeout: float) -> None:
     finally:
         sys.stdout.flush()
         sys.stderr.flush()
+        with open(mem, "w") as f:
+            f.write(str(_status_kb("VmHWM:") * 1024 - rss0))
         os._exit(rc)
 
 
 def run_case(case: dict, memory: int, timeout: float) -> dict:
     """Fork, run one case, and collect what it did."""
     with tempfile.TemporaryDirectory() as tmp:
-        out, err = os.path.join(tmp, "out"), os.path.join(tmp, "err")
-        rss0 = _status_kb("VmRSS:") * 1024
+        out, err, mem = (os.path.join(tmp, n) for n in ("out", "err", "mem"))
         t0 = time.monotonic()
         pid = os.fork()
         if pid == 0:
-            _child(case, out, err, memory, timeout)
-        _, status, usage = os.wait4(pid, 0)
+            _child(case, out, err, mem, memory, timeout)
+        _, status = os.waitpid(pid, 0)
         wall = time.monotonic() - t0
         texts = [open(p, errors="replace").read() if os.path.exists(p) else ""
-                 for p in (out, err)]
+                 for p in (out, err, mem)]
     return {"id": case["id"], "rc": os.waitstatus_to_exitcode(status), "stdout": texts[0],
             "stderr": texts[1], "seconds": wall,
-            "memory": max(0, usage.ru_maxrss * 1024 - rss0)}
+            "memory": int(texts[2]) if texts[2] else None}
 
 
 def main() -> int:

@@ -199,7 +199,7 @@ def test_refused_cleanly(results, case):
     assert r["stdout"] == ""
     assert not r["written"], "a file was written"
     assert r["seconds"] < MAX_SECONDS, r["seconds"]
-    assert r["memory"] < MAX_MEMORY, r["memory"]
+    assert r["memory"] is not None and r["memory"] < MAX_MEMORY, r["memory"]
 
 
 def test_inputs_untouched(results):
