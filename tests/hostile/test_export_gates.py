@@ -219,3 +219,46 @@ def test_bricks_must_join(cell):
     with pytest.raises(mut.ExportRefused) as e:
         mut.check_exportable(plan, cell)
     assert "A2" in e.value.bricks
+
+
+def test_failed_check_reason_gives_both_clearances(cell):
+    task = _task(cell)
+    m = _step(task, JointMove)
+    _failed_check(m)
+    assert _has(mut.task_problems(task, cell), f"step '{m.label}': collision check failed "
+                f"(clearance -1.00 mm < {m.check.required * 1e3:.2f} mm)")
+
+
+def test_tolerances_are_inclusive(cell):
+    task = _task(cell)
+    _step(task, JointMove).timing.max_tcp_speed = CAP + mut.SPEED_TOL
+    _step(task, LinearMove).tcp_speed = CAP + mut.SPEED_TOL
+    assert mut.task_problems(task, cell) == []
+    task = _task(cell)
+    m = _step(task, JointMove)
+    m.path_q = np.vstack([m.q_start, m.q_end])  # the shortest checked path: both ends
+    assert mut.task_problems(task, cell) == []
+
+
+@pytest.mark.parametrize("end", ["q_start", "q_end"])
+def test_joint_limits_have_a_nanoradian_slack(cell, end):
+    from drake_masonry.kinematics.arm import arm_kinematics
+
+    upper = arm_kinematics(cell.robot.model).upper
+    for excess, ok in ((0.5e-9, True), (2e-9, False)):
+        task = _task(cell)
+        m = _step(task, JointMove)
+        q = np.array(getattr(m, end), float)
+        q[0] = upper[0] + excess
+        setattr(m, end, q)
+        probs = mut.task_problems(task, cell)
+        assert _has(probs, f"step '{m.label}': joint target outside the joint limits") != ok
+
+
+def test_motions_within_a_brick_must_join(cell):
+    task = _task(cell)
+    second = task.motions()[1]
+    second.q_start = np.asarray(second.q_start, float) + 0.01
+    second.path_q = np.vstack([second.q_start, np.asarray(second.path_q)[1:]])
+    assert _has(mut.task_problems(task, cell),
+                f"step '{second.label}': q_start is not where the previous motion ended")
