@@ -7,7 +7,8 @@ Frames: W world, B robot base. Units: as in :mod:`drake_masonry.spec.wall` and
 Every input path argument is typed :class:`InputFile` (or :class:`InputImage`,
 :class:`InputImageOrFolder`); :func:`check_inputs` checks them all before a command starts:
 regular files only (no folder, device, FIFO), at most ``MAX_INPUT_BYTES``, UTF-8 text (images:
-a readable header of at most ``MAX_IMAGE_PIXELS``). Numeric options use :func:`number`: finite and in range.
+a readable header of at most ``MAX_IMAGE_PIXELS``). Numeric options use :func:`number`: finite
+and in range.
 """
 
 from __future__ import annotations

@@ -291,3 +291,17 @@ def test_position_limits_have_a_nanoradian_slack(dut, side):
         q0[0] = lim + sign * excess
         rep = verify_trajectory(_Spin(q0, 0.0, 0.1), dut.limits, dut.tcp, 0.25, 1e-3)
         assert rep.within_position_limits is ok, (side, excess)
+
+
+def test_a_lower_cell_cap_and_target_govern_the_timed_line():
+    cell = shipped_ur10e_cell()
+    cell.motion.tcp_speed_target = 0.08
+    cell.motion.tcp_speed_max = 0.1
+    slow = planner_mod.Planner(running_bond(1, 2), cell)
+    att = _attempt(slow, FREE)
+    out: list = []
+    step = slow.linear(att, "down", _X_WT_down([0.45, 0.05, TOP + 0.1]),
+                       cell.motion.clearance_margin, out=out)
+    assert out == [step] and att.steps == []  # recorded where asked
+    assert step.tcp_speed == 0.08
+    assert 0.07 < step.timing.max_tcp_speed <= 0.08 * (1 + 1e-3)
