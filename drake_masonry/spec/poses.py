@@ -12,11 +12,26 @@ import math
 from typing import Annotated
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
 Vector3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 """Three finite numbers (finiteness from :class:`Schema`'s ``allow_inf_nan=False``)."""
+
+#: Largest position coordinate [m] and angle [deg] a pose in a file may hold.
+POSE_LIMITS = (1000.0, 360.0)
+
+
+def _within(limit: float, unit: str):
+    def check(v: list[float]) -> list[float]:
+        if any(abs(x) > limit for x in v):
+            raise ValueError(f"each value must lie in [-{limit}, {limit}] {unit}, got {v}")
+        return v
+    return AfterValidator(check)
+
+
+Position3 = Annotated[Vector3, _within(POSE_LIMITS[0], "m")]
+Angles3 = Annotated[Vector3, _within(POSE_LIMITS[1], "deg")]
 
 
 class Schema(BaseModel):
@@ -29,8 +44,8 @@ class Schema(BaseModel):
 class PoseSpec(Schema):
     """A pose ``X_AB`` as written in YAML: translation [m] and roll-pitch-yaw [deg]."""
 
-    xyz: Vector3 = Field(default_factory=lambda: [0.0, 0.0, 0.0], description="p_AB [m]")
-    rpy_deg: Vector3 = Field(
+    xyz: Position3 = Field(default_factory=lambda: [0.0, 0.0, 0.0], description="p_AB [m]")
+    rpy_deg: Angles3 = Field(
         default_factory=lambda: [0.0, 0.0, 0.0], description="RollPitchYaw of R_AB [deg]"
     )
 

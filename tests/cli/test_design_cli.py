@@ -62,7 +62,7 @@ def test_design_from_a_spec_file_and_refusing_to_overwrite_it(tmp_path, capsys):
     assert main(["design", "spec", str(spec), "-o", str(out)]) == 0
     assert WallDesign.load(out).n_courses == 4
     assert main(["design", "spec", str(spec), "-o", str(spec)]) == 2
-    one_line_error(capsys, "would overwrite an input")
+    one_line_error(capsys, "output would overwrite the input")
     spec.write_text("name: t\ncourses: 4\nlength: 1.0\nbrick: [0.2, 0.1]\n")
     assert main(["design", "spec", str(spec), "-o", str(out)]) == 2
     one_line_error(capsys, "spec.yaml", "brick")

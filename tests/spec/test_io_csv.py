@@ -52,7 +52,7 @@ def test_missing_folder_and_too_large(tmp_path):
     with pytest.raises(InputError, match=r": is a folder, expected a file"):
         mut.read_csv(tmp_path, ("a",))
     p = write(tmp_path, "a\n" + "1\n" * 600)
-    with pytest.raises(InputError, match=r"in.csv: 1,202 bytes is more than the 1,000 bytes accepted"):
+    with pytest.raises(InputError, match=r"in.csv: 1202 bytes, larger than the 1000-byte limit"):
         mut.read_csv(p, ("a",), max_bytes=1000)
     assert len(mut.read_csv(p, ("a",), max_bytes=1202)) == 600  # exactly at the cap: read
 

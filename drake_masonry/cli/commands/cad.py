@@ -11,6 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from drake_masonry.cli.inputs import add_wall_cell_arguments, load_inputs
+from drake_masonry.cli.outputs import OutputFile
 from drake_masonry.spec.errors import InputError
 
 SUFFIXES = (".3dm", ".glb", ".gltf")
@@ -20,7 +21,8 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("cad", help="write the wall (and plan) as Rhino .3dm or glTF",
                               description=__doc__)
     add_wall_cell_arguments(p)
-    p.add_argument("-o", "--output", required=True, metavar="OUT", help=".3dm or .glb file")
+    p.add_argument("-o", "--output", required=True, metavar="OUT", type=OutputFile,
+                   help=".3dm or .glb file")
     p.add_argument("--validate", action="store_true",
                    help="plan the build and show failures and TCP targets")
     p.set_defaults(func=run)
@@ -32,8 +34,6 @@ def run(args) -> int:
     out = Path(args.output)
     if out.suffix.lower() not in SUFFIXES:
         raise InputError(f"{args.output}: the output must end in {', '.join(SUFFIXES)}")
-    if out.resolve() in {Path(p).resolve() for p in (args.wall, args.cell) if p}:
-        raise InputError(f"{args.output}: the output would overwrite an input")
     wall, cell = load_inputs(args.wall, args.cell)
     plan = None
     if args.validate:

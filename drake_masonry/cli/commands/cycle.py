@@ -6,19 +6,21 @@ Units: seconds [s]; shares are fractions of the cycle time. See
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import drake_masonry.reports.cyclelog as cyclelog
-from drake_masonry.spec.io import atomic_write_text
+from drake_masonry.cli.inputs import InputFile
+from drake_masonry.cli.outputs import OutputFolder
+from drake_masonry.spec.io import atomic_write_text, json_text
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("cycle", help="cycle-time breakdown from a process log",
                               description=__doc__.splitlines()[0])
-    p.add_argument("log", help="CSV: brick_id, event, start, end")
-    p.add_argument("--plan", help="plan file (validate --json): the predicted breakdown")
-    p.add_argument("-o", "--out", default="cycle_out", help="output folder")
+    p.add_argument("log", type=InputFile, help="CSV: brick_id, event, start, end")
+    p.add_argument("--plan", type=InputFile,
+                   help="plan file (validate --json): the predicted breakdown")
+    p.add_argument("-o", "--out", default="cycle_out", type=OutputFolder, help="output folder")
     p.set_defaults(func=run)
 
 
@@ -29,10 +31,10 @@ def run(args) -> int:
     summary = cyclelog.summarize(cycles)
     comparison = cyclelog.compare(cycles, plan) if plan else None
     out = Path(args.out)
+    doc = json_text({"summary": summary, "comparison": comparison}, "cycle_summary.json")
     cyclelog.write_cycles_csv(cycles, out / "cycle_bricks.csv")
     cyclelog.plot_breakdown(cycles, out / "cycle_breakdown.png", comparison)
-    doc = {"summary": summary, "comparison": comparison}
-    atomic_write_text(out / "cycle_summary.json", json.dumps(doc, indent=2) + "\n")
+    atomic_write_text(out / "cycle_summary.json", doc)
     ct = summary["cycle_time_s"]
     print(f"{summary['n_bricks']} bricks, cycle time {ct['mean']:.2f} ± {ct['std']:.2f} s")
     for k, e in summary["categories"].items():

@@ -22,6 +22,8 @@ import argparse
 import math
 from pathlib import Path
 
+from drake_masonry.cli.inputs import InputFile
+from drake_masonry.cli.outputs import OutputFile
 from drake_masonry.spec.errors import InputError
 
 KINDS = ("running-bond", "stack-bond", "english-bond", "flemish-bond", "rotated-bond", "spec")
@@ -32,8 +34,10 @@ def register(subparsers) -> None:
                               "openings)", description=__doc__,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("kind", choices=KINDS, help="what to generate")
-    p.add_argument("spec", nargs="?", metavar="SPEC", help="spec YAML (kind 'spec' only)")
-    p.add_argument("-o", "--output", required=True, metavar="WALL", help="wall YAML to write")
+    p.add_argument("spec", nargs="?", metavar="SPEC", type=InputFile,
+                   help="spec YAML (kind 'spec' only)")
+    p.add_argument("-o", "--output", required=True, metavar="WALL", type=OutputFile,
+                   help="wall YAML to write")
     p.add_argument("--name", help="wall name (default from the output file)")
     p.add_argument("--courses", type=int, default=7, help="number of courses (default 7)")
     size = p.add_mutually_exclusive_group()
@@ -55,8 +59,8 @@ def register(subparsers) -> None:
                    help="an opening: start and width along leg A [m], first open course and "
                         "the lintel's course (repeatable)")
     p.add_argument("--max-yaw", type=float, default=15.0, help="rotated bond: yaw [deg]")
-    p.add_argument("--cell", metavar="CELL", help="check the wall stands on this cell's "
-                   "construction platform (default: the UR10e cell)")
+    p.add_argument("--cell", metavar="CELL", type=InputFile, help="check the wall stands on "
+                   "this cell's construction platform (default: the UR10e cell)")
     p.set_defaults(func=run)
 
 
@@ -119,10 +123,6 @@ def run(args) -> int:
     from drake_masonry.cli.inputs import default_cell_path
     from drake_masonry.spec.cell import Workcell
 
-    inputs = [p for p in (args.spec, args.cell) if p]
-    out = Path(args.output)
-    if any(out.resolve() == Path(i).resolve() for i in inputs):
-        raise InputError(f"{args.output}: the output would overwrite an input")
     wall = build(args)
     cell = Workcell.load(args.cell or default_cell_path("ur10e"))
     cell.check_wall(wall, f"design {wall.name}")

@@ -19,7 +19,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from drake_masonry.cli.inputs import load_inputs
+from drake_masonry.cli.inputs import load_inputs, number
+from drake_masonry.cli.outputs import OutputFolder
 from drake_masonry.export import (
     FORMATS,
     ExportRefused,
@@ -43,9 +44,10 @@ def register(subparsers) -> None:
     p.add_argument("--wall", metavar="WALL", default=None,
                    help="PLAN.json only: the wall design the plan must have been made for")
     p.add_argument("--format", required=True, choices=FORMATS, help="output format")
-    p.add_argument("-o", "--out", required=True, metavar="DIR", help="output folder")
-    p.add_argument("--rate", type=float, default=None, metavar="HZ",
-                   help="trajectory sampling rate [Hz] (CSV default 250, JSON default 50)")
+    p.add_argument("-o", "--out", required=True, metavar="DIR", type=OutputFolder,
+                   help="output folder")
+    p.add_argument("--rate", type=number(1.0, 1000.0), default=None, metavar="HZ",
+                   help="trajectory sampling rate [Hz], 1..1000 (CSV default 250, JSON 50)")
     p.set_defaults(func=run)
 
 

@@ -12,6 +12,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from drake_masonry.cli.inputs import InputBinaryFile, InputFile
+from drake_masonry.cli.outputs import OutputFile
 from drake_masonry.spec.errors import InputError
 
 FORMATS = {".csv": "csv", ".json": "compas", ".3dm": "3dm"}
@@ -20,8 +22,10 @@ FORMATS = {".csv": "csv", ".json": "compas", ".3dm": "3dm"}
 def register(subparsers) -> None:
     p = subparsers.add_parser("import", help="read a CSV, COMPAS or Rhino file into a wall YAML",
                               description=__doc__)
-    p.add_argument("file", metavar="FILE", help="bricks as .csv, COMPAS .json or Rhino .3dm")
-    p.add_argument("-o", "--output", required=True, metavar="WALL", help="wall YAML to write")
+    p.add_argument("file", metavar="FILE", type=InputBinaryFile,
+                   help="bricks as .csv, COMPAS .json or Rhino .3dm")
+    p.add_argument("-o", "--output", required=True, metavar="WALL", type=OutputFile,
+                   help="wall YAML to write")
     p.add_argument("--name", help="wall name (default: the input file's stem)")
     p.add_argument("--layer", help=".3dm: read only this layer")
     p.add_argument("--scale", type=float, default=1.0,
@@ -30,8 +34,8 @@ def register(subparsers) -> None:
     p.add_argument("--adhesive", type=float, default=0.8, help="bed thickness [mm] (0.8)")
     p.add_argument("--platform-z", type=float, metavar="M",
                    help="platform top [m] (default: lowest brick bottom minus the bed)")
-    p.add_argument("--cell", metavar="CELL", help="cell to check the wall against "
-                   "(default: the UR10e cell)")
+    p.add_argument("--cell", metavar="CELL", type=InputFile, help="cell to check the wall "
+                   "against (default: the UR10e cell)")
     p.set_defaults(func=run)
 
 
@@ -65,8 +69,6 @@ def run(args) -> int:
     from drake_masonry.cli.inputs import default_cell_path
     from drake_masonry.spec.cell import Workcell
 
-    if Path(args.output).resolve() in {Path(p).resolve() for p in (args.file, args.cell) if p}:
-        raise InputError(f"{args.output}: the output would overwrite an input")
     wall, skipped = read_wall(args)
     Workcell.load(args.cell or default_cell_path("ur10e")).check_wall(wall, args.file)
     wall.save(args.output)

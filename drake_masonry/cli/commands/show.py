@@ -14,15 +14,18 @@ from collections import Counter
 
 import numpy as np
 
-from drake_masonry.cli.inputs import add_wall_cell_arguments, load_inputs
+from drake_masonry.cli.inputs import InputFile, add_wall_cell_arguments, load_inputs
+from drake_masonry.cli.outputs import OutputFile
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("show", help="summarise a wall in a cell and draw it (HTML)",
                               description=__doc__)
     add_wall_cell_arguments(p)
-    p.add_argument("--html", metavar="FILE", help="write a standalone Meshcat HTML here")
-    p.add_argument("--plan", metavar="PLAN.json", help="a plan file (validate --json)")
+    p.add_argument("--html", metavar="FILE", type=OutputFile,
+                   help="write a standalone Meshcat HTML here")
+    p.add_argument("--plan", metavar="PLAN.json", type=InputFile,
+                   help="a plan file (validate --json)")
     p.add_argument("--brick", metavar="ID", help="with --plan: the brick to show")
     p.add_argument("--step", metavar="LABEL",
                    help="with --plan/--brick: a motion step (default: the failing step)")
