@@ -15,7 +15,7 @@ never change the structure of the generated program:
   characters (RAPID's string limit), safe inside a double-quoted RAPID or URScript literal.
 - :func:`comment_text` — the same, for a comment (no line break can end the comment early).
 - :func:`signal_name` — a controller signal must exist under exactly its configured name, so
-  an invalid one is refused (:class:`~drake_masonry.errors.InputError`), never renamed.
+  an invalid one is refused (:class:`~drake_masonry.spec.errors.InputError`), never renamed.
 """
 
 from __future__ import annotations

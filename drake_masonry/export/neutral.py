@@ -30,6 +30,7 @@ from drake_masonry.plan import BuildPlan, MotionStep, Scan
 from drake_masonry.spec.cell import Workcell
 from drake_masonry.spec.errors import InputError
 from drake_masonry.spec.io import atomic_write_text
+from drake_masonry.spec.poses import pose_json_wxyz
 
 SCHEMA = "drake_masonry.export/1"
 CSV_HEADER = ["t"] + [f"q{i}" for i in range(1, 7)] + [f"qd{i}" for i in range(1, 7)]
@@ -126,10 +127,7 @@ def plan_export_dict(plan: BuildPlan, cell: Workcell, programs: list[BrickProgra
     kin = CellTcp.of(cell)
     t, q, qd = timed_trajectory(plan, rate_hz)
 
-    def X(X_):
-        qt = X_.rotation().ToQuaternion()
-        return {"xyz": [float(v) for v in X_.translation()],
-                "quat_wxyz": [float(qt.w()), float(qt.x()), float(qt.y()), float(qt.z())]}
+    X = pose_json_wxyz
 
     return {
         "schema": SCHEMA,

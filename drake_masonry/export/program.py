@@ -74,7 +74,7 @@ from drake_masonry.plan import (
 from drake_masonry.planner.timing.joint_move import joint_line_gain
 from drake_masonry.spec.cell import Workcell
 from drake_masonry.spec.errors import PlanningError
-from drake_masonry.spec.poses import pose_error
+from drake_masonry.spec.poses import pose_error, pose_json_wxyz
 
 #: Joint continuity between consecutive motions [rad].
 CONTINUITY_TOL = 1e-5
@@ -550,9 +550,7 @@ def instruction_to_json(ins: Instruction) -> dict:
         if k == "op":
             continue
         if isinstance(v, RigidTransform):
-            qt = v.rotation().ToQuaternion()
-            d[k] = {"xyz": [float(x) for x in v.translation()],
-                    "quat_wxyz": [float(qt.w()), float(qt.x()), float(qt.y()), float(qt.z())]}
+            d[k] = pose_json_wxyz(v)
         elif isinstance(v, Load):
             d[k] = {"mass": v.mass, "p_XCm": [float(x) for x in v.p_XCm],
                     "R_XA": v.R_XA.matrix().tolist(), "moments": [float(x) for x in v.moments]}

@@ -13,7 +13,7 @@ RAPID Instructions, Functions and Data types", *confdata*, serial 6-axis robots)
 ``cf1, cf4, cf6 = floor(q_i / 90°)`` (the quadrant of axes 1, 4, 6, negative below 0°) and
 ``cfx = 4·b1 + 2·b2 + b3`` with ``b1`` = wrist centre behind axis 1, ``b2`` = wrist centre
 behind the lower arm, ``b3`` = axis 5 negative, taken from
-:meth:`~drake_masonry.kinematics.ArmKinematics.branch_of` (``back`` shoulder → ``b1``; the
+:meth:`~drake_masonry.kinematics.base.ArmKinematics.branch_of` (``back`` shoulder → ``b1``; the
 lower-arm side is the elbow ``up``/``down`` label read in the fixed forward direction of axis 1,
 so ``b2 = (up) XOR (front)``; ``b3 = q5 < 0``). ``ConfL``/``ConfJ`` stay on (the default), so
 the controller stops rather than reach a target on another branch.

@@ -4,7 +4,7 @@ Frames: W world, T tool centre point (TCP), P projector optical frame (+z projec
 direction, +x right, +y down in the image).
 Units: metres and radians inside the code; the report prints mm and deg and says so.
 
-Method (DESIGN.md): a full-frame rectangle is projected onto a flat surface from ≥ 3 TCP
+Method (see docs/projector.md): a full-frame rectangle is projected onto a flat surface from ≥ 3 TCP
 poses ``X_WT_i``; its four corners are probed in W, ``p_W[i, k]`` (k = top-left, top-right,
 bottom-right, bottom-left: clockwise as seen from the projector), and moved into T,
 ``p_T[i, k] = X_WT_i⁻¹ · p_W[i, k]``. Each corner's points lie on one ray from the lens apex:

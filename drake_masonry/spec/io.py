@@ -3,7 +3,7 @@
 Frames: none. Units: sizes in bytes, nesting in levels, lists in items.
 
 Every YAML input goes through :func:`load_yaml_model` so that a malformed file, a missing or
-unknown field, or a NaN becomes one :class:`~drake_masonry.errors.InputError` line naming the
+unknown field, or a NaN becomes one :class:`~drake_masonry.spec.errors.InputError` line naming the
 file and the field. Every CSV input goes through :func:`read_csv` (header checked), whose errors
 name the file and, for a row, ``file:line`` and the column. Every input is read with limits
 (:func:`read_text`): regular files only

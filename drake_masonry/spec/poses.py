@@ -79,7 +79,7 @@ def pose_error(X_a: RigidTransform, X_b: RigidTransform) -> tuple[float, float]:
     return dp, angle
 
 
-def pose_to_json(X_AB: RigidTransform) -> dict:
+def pose_json_wxyz(X_AB: RigidTransform) -> dict:
     """``{"xyz": p_AB [m], "quat_wxyz": R_AB as a unit quaternion, scalar first}``."""
     q = X_AB.rotation().ToQuaternion()
     return {"xyz": [float(v) for v in X_AB.translation()],

@@ -3,7 +3,7 @@
 Frames: W world, O brick (origin at the centre of the brick's **top** face, +z up, +x along
 the brick's length, +y along its width). ``X_WOdesign`` is the nominal pose of a brick.
 Units: metres [m] and radians [rad] in the code; the YAML stores positions in metres and
-angles in degrees (see :class:`~drake_masonry.poses.PoseSpec`).
+angles in degrees (see :class:`~drake_masonry.spec.poses.PoseSpec`).
 
 A wall sits on the construction platform whose top is at ``platform_z`` [m]. Every course has
 an adhesive bed of ``adhesive`` [m] below it, so course ``c`` of bricks of height ``h`` has its

@@ -331,7 +331,7 @@ def test_cli_tolerance_workers(tmp_path, capsys):
         docs.append(out.read_text())
     assert docs[0] == docs[1]
     assert main(["tolerance", "planning/walls/running_bond_21.yaml", "--workers", "0"]) == 2
-    assert "--workers must be >= 1, got 0" in capsys.readouterr().err
+    assert "argument --workers: '0' is not in [1, 256]" in capsys.readouterr().err
 
 
 def test_astm_c216_tolerances_of_the_us_modular_brick():

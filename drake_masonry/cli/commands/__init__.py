@@ -2,5 +2,5 @@
 
 A module here must define ``register(subparsers)`` that adds a parser and sets
 ``parser.set_defaults(func=run)`` where ``run(args) -> int`` returns the exit code and raises
-:class:`drake_masonry.errors.InputError` for bad input.
+:class:`drake_masonry.spec.errors.InputError` for bad input.
 """

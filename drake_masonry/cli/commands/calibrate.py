@@ -1,7 +1,7 @@
 """``drake-masonry calibrate DATA.yaml``: fit the projector's ``X_TP`` and FOV.
 
 Frames: W world, T TCP, P projector. Units: input in metres/degrees (see
-:class:`drake_masonry.calibration.CalibrationData`); the report prints mm and deg.
+:class:`drake_masonry.sensing.calibration.CalibrationData`); the report prints mm and deg.
 ``--make-synthetic OUT.yaml`` writes a synthetic data file instead (truth from ``--spec``).
 """
 

@@ -14,7 +14,7 @@ import contextlib
 import sys
 from pathlib import Path
 
-from drake_masonry.spec.errors import InputError
+from drake_masonry.cli.inputs import number
 
 
 def register(subparsers) -> None:
@@ -26,7 +26,7 @@ def register(subparsers) -> None:
                    help="output directory (default: SWEEP without .yaml + '_results')")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="address of a running Dask scheduler (default: a LocalCluster)")
-    p.add_argument("--workers", type=int, default=None, metavar="N",
+    p.add_argument("--workers", type=number(1, 256, integer=True), default=None, metavar="N",
                    help="LocalCluster worker processes (default: one per core)")
     p.add_argument("--serial", action="store_true", help="run the cases here, without Dask")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -57,8 +57,6 @@ def run(args) -> int:
     from drake_masonry.spec.tolerance import SweepSpec
     from drake_masonry.tolerance.sweep import run_sweep, sweep_cases, unfinished
 
-    if args.workers is not None and args.workers < 1:
-        raise InputError(f"--workers must be >= 1, got {args.workers}")
     cases = sweep_cases(SweepSpec.load(args.sweep))
     path = Path(args.sweep)
     out = Path(args.out) if args.out else path.with_name(path.stem + "_results")

@@ -79,8 +79,6 @@ def _config(args) -> ToleranceConfig:
 def run(args) -> int:
     wall, cell = load_inputs(args.wall, args.cell)
     cfg = _config(args)
-    if args.workers is not None and args.workers < 1:
-        raise InputError(f"--workers must be >= 1, got {args.workers}")
     results = Simulator(wall, cell, cfg).run(
         progress=not args.no_progress and sys.stderr.isatty(), workers=args.workers)
     summary = summarize(wall, results)
