@@ -6,3 +6,17 @@ they could not read; exports write the as-designed or as-built wall (and the TCP
 plan) for Rhino/Grasshopper or a web viewer. ``compas``, ``compas_model`` and ``rhino3dm`` are
 an optional extra (``pip install drake_masonry[formats]``).
 """
+
+
+def optional_module(name: str, what: str):
+    """Import the optional dependency ``name`` or raise an InputError saying how to install it
+    (``what``: the files that need it)."""
+    import importlib
+
+    from drake_masonry.spec.errors import InputError
+
+    try:
+        return importlib.import_module(name)
+    except ImportError:  # depends on the installed extras
+        raise InputError(f"{what} need the optional extra: pip install "
+                         f"'drake_masonry[formats]' ({name})") from None

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.math import RigidTransform
 
+from drake_masonry.formats import optional_module
 from drake_masonry.formats.boxes import (
     ImportedBrick,
     box_corners,
@@ -70,12 +71,7 @@ def tcp_targets(plan) -> np.ndarray:
 
 
 def _rhino():
-    try:
-        import rhino3dm
-    except ImportError:  # pragma: no cover - depends on the installed extras
-        raise InputError("Rhino files need the optional extra: pip install "
-                         "'drake_masonry[formats]' (rhino3dm)") from None
-    return rhino3dm
+    return optional_module("rhino3dm", "Rhino files")
 
 
 def _layer(r, model, name: str, colour) -> int:

@@ -22,19 +22,15 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_masonry.formats import optional_module
 from drake_masonry.formats.boxes import ImportedBrick, brick_from_corners, wall_from_bricks
 from drake_masonry.spec.errors import InputError
 from drake_masonry.spec.wall import WallDesign
 
 
 def _require():
-    try:
-        import compas
-        import compas_model  # noqa: F401
-    except ImportError:  # pragma: no cover - depends on the installed extras
-        raise InputError("COMPAS files need the optional extra: pip install "
-                         "'drake_masonry[formats]' (compas, compas_model)") from None
-    return compas
+    optional_module("compas_model", "COMPAS files")
+    return optional_module("compas", "COMPAS files")
 
 
 def _element_corners(element) -> np.ndarray:

@@ -208,7 +208,8 @@ class ZoneSpec(BoxSpec):
 
     @model_validator(mode="after")
     def _person_sized(self) -> ZoneSpec:
-        small = [f"{s} < {m}" for s, m in zip(self.size, SAFETY_ZONE_MIN_SIZE, strict=True) if s < m]
+        small = [f"{s} < {m}" for s, m in zip(self.size, SAFETY_ZONE_MIN_SIZE, strict=True)
+                 if s < m]
         if small:
             raise ValueError(f"safety zone size {self.size} m is below the minimum "
                              f"{list(SAFETY_ZONE_MIN_SIZE)} m ({', '.join(small)})")
@@ -519,25 +520,25 @@ class LaserSpec(Schema):
     X_TS: PoseSpec = Field(
         default_factory=PoseSpec,
         description="pose of the sensor frame S (beam along +z) in the TCP frame T")
-    range_min: float = Field(0.05, gt=0, le=2.0, allow_inf_nan=False,
+    range_min: float = Field(0.05, gt=0, le=2.0,
                              description="shortest distance [m]")
-    range_max: float = Field(0.35, gt=0, le=5.0, allow_inf_nan=False,
+    range_max: float = Field(0.35, gt=0, le=5.0,
                              description="longest distance [m]")
-    noise_sigma: float = Field(5e-5, ge=0, le=0.01, allow_inf_nan=False,
+    noise_sigma: float = Field(5e-5, ge=0, le=0.01,
                                description="standard deviation of the distance noise [m]")
-    rate_hz: float = Field(1000.0, ge=1.0, le=100_000.0, allow_inf_nan=False,
+    rate_hz: float = Field(1000.0, ge=1.0, le=100_000.0,
                            description="sample rate [Hz]")
-    dropout_prob: float = Field(0.0, ge=0, le=0.9, allow_inf_nan=False,
+    dropout_prob: float = Field(0.0, ge=0, le=0.9,
                                 description="probability that a sample returns nothing [-]")
-    working_distance: float = Field(0.15, gt=0, le=2.0, allow_inf_nan=False,
+    working_distance: float = Field(0.15, gt=0, le=2.0,
                                     description="sensor standoff above the scanned top face [m]")
-    scan_speed: float = Field(0.1, ge=0.001, le=TCP_SPEED_CAP, allow_inf_nan=False,
+    scan_speed: float = Field(0.1, ge=0.001, le=TCP_SPEED_CAP,
                               description="sensor speed along a pass [m/s], <= 0.25")
-    pass_spacing: float = Field(0.01, ge=0.002, le=0.1, allow_inf_nan=False,
+    pass_spacing: float = Field(0.01, ge=0.002, le=0.1,
                                 description="distance between neighbouring passes [m]")
-    scan_margin: float = Field(0.03, ge=0, le=0.2, allow_inf_nan=False,
+    scan_margin: float = Field(0.03, ge=0, le=0.2,
                                description="coverage beyond the nominal brick (pickup scatter) [m]")
-    data_collection_time: float = Field(0.5, ge=0, le=60.0, allow_inf_nan=False,
+    data_collection_time: float = Field(0.5, ge=0, le=60.0,
                                         description="processing time after a scan [s]")
 
     @model_validator(mode="after")

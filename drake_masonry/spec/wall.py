@@ -290,6 +290,25 @@ def _alignment(x_start: float, x_end: float, y_face: float, z: float) -> Alignme
     )
 
 
+def _straight_setup(who: str, n_courses: int, bricks_per_course: int, brick_size, origin):
+    """(L, w, h, x0, y0, z0) [m] of a straight wall generator's arguments (checked)."""
+    if n_courses < 1 or bricks_per_course < 1:
+        raise InputError(f"{who}: n_courses and bricks_per_course must be >= 1")
+    L, w, h = (float(x) for x in brick_size)
+    x0, y0, z0 = (float(x) for x in origin)
+    return L, w, h, x0, y0, z0
+
+
+def _add_course(bricks: list, c: int, centres, lengths, y: float, z_top: float, w: float,
+                h: float) -> None:
+    """Append course ``c``: bricks of ``lengths`` [m] centred at x ``centres`` [m] on the line
+    ``y`` [m], tops at ``z_top`` [m], ids ``c<c>b<i>``, build order continuing ``bricks``."""
+    for i, (x, length) in enumerate(zip(centres, lengths, strict=True)):
+        bricks.append(BrickSpec(
+            id=f"c{c}b{i}", course=c, order=len(bricks),
+            X_WO=PoseSpec(xyz=[x, y, z_top], rpy_deg=[0.0, 0.0, 0.0]), size=[length, w, h]))
+
+
 def running_bond(
     n_courses: int = 7,
     bricks_per_course: int = 3,
@@ -306,21 +325,15 @@ def running_bond(
     wall's front face on the platform top (the wall extends along +x and +y from it).
     Every neighbour pair in a course is exactly ``gap`` apart.
     """
-    if n_courses < 1 or bricks_per_course < 1:
-        raise InputError("running_bond: n_courses and bricks_per_course must be >= 1")
-    L, w, h = (float(x) for x in brick_size)
-    x0, y0, z0 = (float(x) for x in origin)
+    L, w, h, x0, y0, z0 = _straight_setup("running_bond", n_courses, bricks_per_course,
+                                          brick_size, origin)
     pitch = L + gap
     bricks = []
     for c in range(n_courses):
         shift = 0.5 * pitch if c % 2 else 0.0
-        z_top = z0 + (c + 1) * (h + adhesive)
-        for i in range(bricks_per_course):
-            x = x0 + shift + L / 2 + i * pitch
-            bricks.append(BrickSpec(
-                id=f"c{c}b{i}", course=c, order=len(bricks),
-                X_WO=PoseSpec(xyz=[x, y0 + w / 2, z_top], rpy_deg=[0.0, 0.0, 0.0]),
-                size=[L, w, h]))
+        centres = [x0 + shift + L / 2 + i * pitch for i in range(bricks_per_course)]
+        _add_course(bricks, c, centres, [L] * bricks_per_course, y0 + w / 2,
+                    z0 + (c + 1) * (h + adhesive), w, h)
     length = bricks_per_course * pitch - gap + (0.5 * pitch if n_courses > 1 else 0.0)
     return WallDesign(
         name=name or f"running_bond_{n_courses * bricks_per_course}",
@@ -350,23 +363,18 @@ def running_bond_halves(
     the middle of a brick below. A wall of two brick sizes; ``origin`` [m] as in
     :func:`running_bond`; every neighbour pair in a course is exactly ``gap`` apart.
     """
-    if n_courses < 1 or bricks_per_course < 1:
-        raise InputError("running_bond_halves: n_courses and bricks_per_course must be >= 1")
-    L, w, h = (float(x) for x in brick_size)
-    x0, y0, z0 = (float(x) for x in origin)
+    L, w, h, x0, y0, z0 = _straight_setup("running_bond_halves", n_courses, bricks_per_course,
+                                          brick_size, origin)
     half = (L - gap) / 2
     bricks = []
     for c in range(n_courses):
         lengths = [L] * bricks_per_course if c % 2 == 0 else \
             [half] + [L] * (bricks_per_course - 1) + [half]
-        z_top = z0 + (c + 1) * (h + adhesive)
-        x = x0
-        for i, length in enumerate(lengths):
-            bricks.append(BrickSpec(
-                id=f"c{c}b{i}", course=c, order=len(bricks),
-                X_WO=PoseSpec(xyz=[x + length / 2, y0 + w / 2, z_top], rpy_deg=[0.0, 0.0, 0.0]),
-                size=[length, w, h]))
+        centres, x = [], x0
+        for length in lengths:
+            centres.append(x + length / 2)
             x += length + gap
+        _add_course(bricks, c, centres, lengths, y0 + w / 2, z0 + (c + 1) * (h + adhesive), w, h)
     return WallDesign(
         name=name or "running_bond_halves",
         description=(f"Running bond with half bats closing the odd courses, {n_courses} "

@@ -172,8 +172,6 @@ def plot_summary(wall: WallDesign, summary: dict, directory: str | Path) -> list
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
-    from drake_masonry.reports.figures import save_figure
-
     d = Path(directory)
     courses = np.arange(wall.n_courses)
     paths = []
@@ -183,25 +181,30 @@ def plot_summary(wall: WallDesign, summary: dict, directory: str | Path) -> list
         mean = np.array([np.nan if v is None else v * 1e3 for v in s["mean"]])
         std = np.array([np.nan if v is None else v * 1e3 for v in s["std"]])
         ax.errorbar(courses, mean, yerr=std, marker="o", capsize=3, label=m)
-    ax.set_xlabel("course")
-    ax.set_ylabel("course height |error| vs target [mm]")
-    ax.set_title(f"{wall.name}: height error by course (mean ± std over trials)")
-    ax.grid(True, alpha=0.3)
-    ax.legend()
-    paths.append(d / "height_error_by_course.png")
-    save_figure(fig, paths[-1])
-    plt.close(fig)
+    paths.append(_finish(fig, ax, "course height |error| vs target [mm]",
+                         f"{wall.name}: height error by course (mean ± std over trials)",
+                         d / "height_error_by_course.png"))
     fig, ax = plt.subplots(figsize=(6, 4))
     for m in [x for x in MODES if x in summary]:
         ax.plot(courses, np.asarray(summary[m]["collision_rate_by_course"]) * 100, marker="o",
                 label=m)
-    ax.set_xlabel("course")
-    ax.set_ylabel("trials collided by the end of the course [%]")
     ax.set_ylim(-2, 102)
-    ax.set_title(f"{wall.name}: collision rate")
+    paths.append(_finish(fig, ax, "trials collided by the end of the course [%]",
+                         f"{wall.name}: collision rate", d / "collision_rate_by_course.png"))
+    return paths
+
+
+def _finish(fig, ax, ylabel: str, title: str, path: Path) -> Path:
+    """Label a per-course figure, write it (PNG) and close it."""
+    import matplotlib.pyplot as plt
+
+    from drake_masonry.reports.figures import save_figure
+
+    ax.set_xlabel("course")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
     ax.grid(True, alpha=0.3)
     ax.legend()
-    paths.append(d / "collision_rate_by_course.png")
-    save_figure(fig, paths[-1])
+    save_figure(fig, path)
     plt.close(fig)
-    return paths
+    return path
