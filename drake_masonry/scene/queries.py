@@ -53,7 +53,8 @@ def shape_mesh(shape, X_WG: np.ndarray, name: str = ""):
     elif isinstance(shape, Sphere):
         m = trimesh.creation.icosphere(radius=shape.radius())
     else:
-        raise NotImplementedError(f"ray casting of {type(shape).__name__} ({name})")
+        raise TypeError(f"ray casting supports boxes, cylinders, capsules and spheres, not "
+                        f"{type(shape).__name__} ({name})")
     m.apply_transform(X_WG)
     return m
 

@@ -272,8 +272,8 @@ def _cover(shape, X_CG: RigidTransform, name: str = "") -> tuple[np.ndarray, np.
         local = np.zeros((1, 3))
         rad = np.full(1, shape.radius())
     else:
-        raise NotImplementedError(
-            f"SweepBound: no point cover for {type(shape).__name__} ({name})")
+        raise TypeError(f"SweepBound covers boxes, cylinders, capsules and spheres, not "
+                        f"{type(shape).__name__} ({name})")
     return (X_CG @ local.T).T, rad
 
 
