@@ -117,7 +117,8 @@ def test_no_private_names_across_modules():
         tree = ast.parse(path.read_text())
         aliases: set[str] = set()
         for node in ast.walk(tree):
-            if isinstance(node, ast.ImportFrom) and _resolve(name, node).startswith("drake_masonry"):
+            if (isinstance(node, ast.ImportFrom)
+                    and _resolve(name, node).startswith("drake_masonry")):
                 offences += [f"{name}: from {node.module} import {a.name}"
                              for a in node.names if a.name.startswith("_")
                              and a.name != "__version__"]

@@ -290,15 +290,6 @@ def _alignment(x_start: float, x_end: float, y_face: float, z: float) -> Alignme
     )
 
 
-def _straight_setup(who: str, n_courses: int, bricks_per_course: int, brick_size, origin):
-    """(L, w, h, x0, y0, z0) [m] of a straight wall generator's arguments (checked)."""
-    if n_courses < 1 or bricks_per_course < 1:
-        raise InputError(f"{who}: n_courses and bricks_per_course must be >= 1")
-    L, w, h = (float(x) for x in brick_size)
-    x0, y0, z0 = (float(x) for x in origin)
-    return L, w, h, x0, y0, z0
-
-
 def _add_course(bricks: list, c: int, centres, lengths, y: float, z_top: float, w: float,
                 h: float) -> None:
     """Append course ``c``: bricks of ``lengths`` [m] centred at x ``centres`` [m] on the line
@@ -317,75 +308,56 @@ def running_bond(
     adhesive: float = DEFAULT_ADHESIVE,
     origin=(0.0, 0.0, 0.4),
     name: str | None = None,
+    half_bats: bool = False,
 ) -> WallDesign:
     """A straight running-bond wall along +x of W.
 
-    Course ``c`` is shifted by half a brick pitch (``(L + gap) / 2``) on odd courses, so every
-    head joint sits over the middle of a brick below. ``origin`` [m] is the start corner of the
-    wall's front face on the platform top (the wall extends along +x and +y from it).
+    Without ``half_bats``, course ``c`` is shifted by half a brick pitch (``(L + gap) / 2``) on
+    odd courses, so every head joint sits over the middle of a brick below. With ``half_bats``
+    the ends are flush: odd courses hold a half bat of length ``(L − gap) / 2``,
+    ``bricks_per_course − 1`` whole bricks and a closing half bat, so every course is
+    ``n L + (n − 1) gap`` long (a wall of two brick sizes). ``origin`` [m] is the start corner
+    of the wall's front face on the platform top (the wall extends along +x and +y from it).
     Every neighbour pair in a course is exactly ``gap`` apart.
     """
-    L, w, h, x0, y0, z0 = _straight_setup("running_bond", n_courses, bricks_per_course,
-                                          brick_size, origin)
-    pitch = L + gap
-    bricks = []
+    who = "running_bond_halves" if half_bats else "running_bond"
+    if n_courses < 1 or bricks_per_course < 1:
+        raise InputError(f"{who}: n_courses and bricks_per_course must be >= 1")
+    L, w, h = (float(x) for x in brick_size)
+    x0, y0, z0 = (float(x) for x in origin)
+    pitch, half = L + gap, (L - gap) / 2
+    bricks: list[BrickSpec] = []
     for c in range(n_courses):
-        shift = 0.5 * pitch if c % 2 else 0.0
-        centres = [x0 + shift + L / 2 + i * pitch for i in range(bricks_per_course)]
-        _add_course(bricks, c, centres, [L] * bricks_per_course, y0 + w / 2,
-                    z0 + (c + 1) * (h + adhesive), w, h)
-    length = bricks_per_course * pitch - gap + (0.5 * pitch if n_courses > 1 else 0.0)
-    return WallDesign(
-        name=name or f"running_bond_{n_courses * bricks_per_course}",
-        description=(f"Running bond, {n_courses} courses x {bricks_per_course} bricks, "
-                     f"brick {L * 1e3:.0f} x {w * 1e3:.0f} x {h * 1e3:.0f} mm, "
-                     f"gap {gap * 1e3:.1f} mm, adhesive {adhesive * 1e3:.1f} mm."),
-        platform_z=z0, gap=gap, adhesive=adhesive,
-        alignment=_alignment(x0, x0 + length, y0, z0),
-        bricks=bricks,
-    ).validate("running_bond")
-
-
-def running_bond_halves(
-    n_courses: int = 7,
-    bricks_per_course: int = 3,
-    brick_size=US_MODULAR_BRICK,
-    gap: float = DEFAULT_GAP,
-    adhesive: float = DEFAULT_ADHESIVE,
-    origin=(0.0, 0.0, 0.4),
-    name: str | None = None,
-) -> WallDesign:
-    """A straight running-bond wall with flush ends: half bats close every odd course.
-
-    Even courses hold ``bricks_per_course`` whole bricks; odd courses a half bat of length
-    ``(L − gap) / 2``, ``bricks_per_course − 1`` whole bricks and a closing half bat, so every
-    course is ``n L + (n − 1) gap`` long, both ends are plumb and every head joint sits over
-    the middle of a brick below. A wall of two brick sizes; ``origin`` [m] as in
-    :func:`running_bond`; every neighbour pair in a course is exactly ``gap`` apart.
-    """
-    L, w, h, x0, y0, z0 = _straight_setup("running_bond_halves", n_courses, bricks_per_course,
-                                          brick_size, origin)
-    half = (L - gap) / 2
-    bricks = []
-    for c in range(n_courses):
-        lengths = [L] * bricks_per_course if c % 2 == 0 else \
-            [half] + [L] * (bricks_per_course - 1) + [half]
-        centres, x = [], x0
-        for length in lengths:
-            centres.append(x + length / 2)
-            x += length + gap
+        if half_bats:
+            lengths = [L] * bricks_per_course if c % 2 == 0 else \
+                [half] + [L] * (bricks_per_course - 1) + [half]
+            centres, x = [], x0
+            for length in lengths:
+                centres.append(x + length / 2)
+                x += length + gap
+        else:
+            shift = 0.5 * pitch if c % 2 else 0.0
+            lengths = [L] * bricks_per_course
+            centres = [x0 + shift + L / 2 + i * pitch for i in range(bricks_per_course)]
         _add_course(bricks, c, centres, lengths, y0 + w / 2, z0 + (c + 1) * (h + adhesive), w, h)
+    if half_bats:
+        length = bricks_per_course * pitch - gap
+        description = (f"Running bond with half bats closing the odd courses, {n_courses} "
+                       f"courses of {bricks_per_course} bricks (odd: {bricks_per_course - 1} + 2 "
+                       f"halves), brick {L * 1e3:.0f} x {w * 1e3:.0f} x {h * 1e3:.0f} mm, half "
+                       f"bat {half * 1e3:.1f} mm long, gap {gap * 1e3:.1f} mm, adhesive "
+                       f"{adhesive * 1e3:.1f} mm.")
+    else:
+        length = bricks_per_course * pitch - gap + (0.5 * pitch if n_courses > 1 else 0.0)
+        description = (f"Running bond, {n_courses} courses x {bricks_per_course} bricks, "
+                       f"brick {L * 1e3:.0f} x {w * 1e3:.0f} x {h * 1e3:.0f} mm, "
+                       f"gap {gap * 1e3:.1f} mm, adhesive {adhesive * 1e3:.1f} mm.")
     return WallDesign(
-        name=name or "running_bond_halves",
-        description=(f"Running bond with half bats closing the odd courses, {n_courses} "
-                     f"courses of {bricks_per_course} bricks (odd: {bricks_per_course - 1} + 2 "
-                     f"halves), brick {L * 1e3:.0f} x {w * 1e3:.0f} x {h * 1e3:.0f} mm, half "
-                     f"bat {half * 1e3:.1f} mm long, gap {gap * 1e3:.1f} mm, adhesive "
-                     f"{adhesive * 1e3:.1f} mm."),
-        platform_z=z0, gap=gap, adhesive=adhesive,
-        alignment=_alignment(x0, x0 + bricks_per_course * (L + gap) - gap, y0, z0),
-        bricks=bricks,
-    ).validate("running_bond_halves")
+        name=name or ("running_bond_halves" if half_bats
+                      else f"running_bond_{n_courses * bricks_per_course}"),
+        description=description, platform_z=z0, gap=gap, adhesive=adhesive,
+        alignment=_alignment(x0, x0 + length, y0, z0), bricks=bricks,
+    ).validate(who)
 
 
 def slide_to_gap(P: np.ndarray, Q: np.ndarray, u: np.ndarray, gap: float) -> float:
@@ -520,7 +492,7 @@ def shipped_walls() -> dict[str, WallDesign]:
     return {
         "running_bond_21": running_bond(7, 3),
         "nonstandard_28": rotated_bond(7, 4),
-        "running_bond_halves": running_bond_halves(7, 3),
+        "running_bond_halves": running_bond(7, 3, half_bats=True),
     }
 
 

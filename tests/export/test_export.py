@@ -936,9 +936,9 @@ def test_mixed_wall_exports_every_brick_with_its_own_payload(model, fmt, tmp_pat
     """Whole bricks and half bats (running_bond_halves): each brick's program is its validated
     task, and the payload switched on at its grip is that brick's own mass."""
     from drake_masonry.planner.planner import BRICK_DENSITY, plan_build
-    from drake_masonry.spec.wall import running_bond_halves
+    from drake_masonry.spec.wall import running_bond
 
-    wall = running_bond_halves(2, 2)
+    wall = running_bond(2, 2, half_bats=True)
     cell = fx.load_cell(model)
     plan = plan_build(wall, cell)
     assert plan.ok

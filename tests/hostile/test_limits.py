@@ -205,7 +205,7 @@ def test_kill_9_during_a_write_leaves_only_a_hidden_temporary_the_next_write_rem
                             stdout=subprocess.PIPE, text=True)
     assert proc.stdout.readline() == "ready\n"
     (tmp_dir_entry,) = os.listdir(tmp_path)
-    assert mut._temporary_pattern(target).fullmatch(tmp_dir_entry)  # .plan.json.XXXXXXXX.tmp
+    assert mut._temporary_pattern(target).fullmatch(tmp_dir_entry)  # .plan.json.<random>.tmp
     assert mut.clean_stale_temporaries(target) == []  # its writer is alive: kept
     proc.send_signal(signal.SIGKILL)
     proc.wait()

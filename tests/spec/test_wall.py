@@ -34,7 +34,7 @@ def test_generators_any_size(n_courses, per_course):
         dut = gen(n_courses, per_course)
         assert len(dut.bricks) == n_courses * per_course
         assert sorted(b.order for b in dut.bricks) == list(range(n_courses * per_course))
-    dut = mut.running_bond_halves(n_courses, per_course)
+    dut = mut.running_bond(n_courses, per_course, half_bats=True)
     n = n_courses * per_course + n_courses // 2
     assert len(dut.bricks) == n
     assert sorted(b.order for b in dut.bricks) == list(range(n))
@@ -51,7 +51,7 @@ def test_rotated_bond_gaps_and_yaw():
 
 
 def test_running_bond_halves_closes_odd_courses_with_half_bats():
-    dut = mut.running_bond_halves(7, 3)
+    dut = mut.running_bond(7, 3, half_bats=True)
     assert len(dut.bricks) == 4 * 3 + 3 * 4
     half = (0.194 - 0.003) / 2
     for c in range(7):

@@ -10,14 +10,14 @@ import pytest
 from drake_masonry.spec.cell import shipped_ur10e_cell
 from drake_masonry.spec.errors import InputError
 from drake_masonry.spec.tolerance import load_config
-from drake_masonry.spec.wall import running_bond_halves
+from drake_masonry.spec.wall import running_bond
 from drake_masonry.tolerance.correction import Corrector
 from drake_masonry.tolerance.geometry import BoxSet, brick_box
 from drake_masonry.tolerance.study import Simulator
 from drake_masonry.tolerance.world import TrialSeeds, sample_world
 
 CELL = shipped_ur10e_cell()
-WALL = running_bond_halves(3, 2)  # 2 + (half, whole, half) + 2 bricks
+WALL = running_bond(3, 2, half_bats=True)  # 2 + (half, whole, half) + 2 bricks
 
 
 def _measured(rows_mm):
