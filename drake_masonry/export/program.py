@@ -299,15 +299,13 @@ def _motion_problems(m: MotionStep, kin: CellTcp, cap: float) -> list[str]:
     if isinstance(m, LinearMove):
         if not (0.0 < m.tcp_speed <= cap + SPEED_TOL):
             out.append(f"{where}: commanded tcp_speed {m.tcp_speed} m/s not in (0, {cap}]")
-        p0 = kin.X_BT(m.q_start).translation()
-        p1 = X_BT_end.translation()
-        d = p1 - p0
+        # the distance of every sample's TCP from the segment between the end points' TCPs
+        # (in W: a rigid transform keeps distances), one batched FK
+        P = kin.p_WT(np.vstack([m.q_start, m.q_end, path]))
+        p0, d, P = P[0], P[1] - P[0], P[2:]
         L2 = float(d @ d)
-        dev = 0.0
-        for q in path:
-            p = kin.X_BT(q).translation()
-            s = 0.0 if L2 == 0.0 else min(1.0, max(0.0, float((p - p0) @ d) / L2))
-            dev = max(dev, float(np.linalg.norm(p - (p0 + s * d))))
+        s = np.zeros(len(P)) if L2 == 0.0 else np.clip((P - p0) @ d / L2, 0.0, 1.0)
+        dev = float(np.linalg.norm(P - (p0 + s[:, None] * d), axis=1).max())
         if dev > TCP_LINE_TOL:
             out.append(f"{where}: checked path leaves the straight TCP line by "
                        f"{dev * 1e3:.3f} mm (a controller MoveL/movel would not follow it)")
