@@ -134,7 +134,8 @@ def render_plan(plan: BuildPlan, cell: Workcell, fmt: Format, rate_hz: float | N
         files["plan.json"] = neutral.plan_json_text(
             plan, cell, programs, rate_hz=rate_hz or 50.0).encode()
     else:
-        files["trajectory.csv"] = neutral.trajectory_csv_text(plan, rate_hz or 250.0).encode()
+        files["trajectory.csv"] = neutral.trajectory_csv_text(plan, rate_hz or 250.0,
+                                                                cell).encode()
     if fmt != "csv":
         files.update(_image_bytes(programs, cell))
     manifest = {"schema": "drake_masonry.export_manifest/1", "format": fmt, "wall": plan.wall,

@@ -74,6 +74,35 @@ class TrackSpec(Schema):
         """Base pose at track position ``s`` [m] given the base ``X_WB0`` at 0."""
         return RigidTransform(float(s) * self.axis_W) @ X_WB0
 
+    def relocation_profile(self, s_from: float, s_to: float, duration: float, t
+                           ) -> tuple[np.ndarray, np.ndarray]:
+        """Carriage position [m] and speed [m/s] at times ``t`` [s] (array) from the start of
+        a relocation from ``s_from`` to ``s_to`` [m] lasting ``duration`` [s]: the rest-to-rest
+        trapezoidal (or triangular) profile of ``max_speed`` and ``max_acceleration``, then
+        standstill at ``s_to`` for ``settle_time``. A fixed ``relocation_time`` stretches (or
+        compresses) that profile in time to fill ``duration − settle_time`` (the whole
+        ``duration`` if that is not positive)."""
+        t = np.asarray(t, float)
+        d = abs(float(s_to) - float(s_from))
+        sign = 1.0 if s_to >= s_from else -1.0
+        v, a = self.max_speed, self.max_acceleration
+        if d == 0.0:
+            return np.full(t.shape, float(s_from)), np.zeros(t.shape)
+        if d >= v * v / a:  # trapezoid: accelerate for v / a, cruise, brake
+            t_acc, T = v / a, d / v + v / a
+        else:  # triangle: the speed peaks at a · t_acc < v
+            t_acc = math.sqrt(d / a)
+            T, v = 2.0 * t_acc, a * t_acc
+        move = duration - self.settle_time if duration > self.settle_time else duration
+        k = T / move  # profile time per second of the relocation
+        tau = np.clip(t * k, 0.0, T)
+        pos = np.where(tau < t_acc, 0.5 * a * tau ** 2,
+                       np.where(tau <= T - t_acc, 0.5 * a * t_acc ** 2 + v * (tau - t_acc),
+                                d - 0.5 * a * (T - tau) ** 2))
+        speed = np.where(tau < t_acc, a * tau, np.where(tau <= T - t_acc, v, a * (T - tau)))
+        speed = np.where((t * k > 0.0) & (t * k < T), speed, 0.0)
+        return float(s_from) + sign * pos, sign * k * speed
+
     def candidates(self) -> np.ndarray:
         """Candidate stations [m]: every multiple of ``station_step`` inside ``travel``
         (0 among them), ascending, (k,)."""

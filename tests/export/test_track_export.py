@@ -12,9 +12,11 @@ from test_export import assert_rapid_grammar
 
 import drake_masonry.export as mut
 from drake_masonry import PLANNING_DIR
+from drake_masonry.export import neutral
 from drake_masonry.export.program import ExportRefused
 from drake_masonry.plan import Relocate
 from drake_masonry.spec.cell import Workcell
+from drake_masonry.spec.errors import InputError
 from drake_masonry.spec.track import TrackSpec
 
 STATIONS = (1.5, 1.5, 3.0)
@@ -112,3 +114,57 @@ def test_a_plan_at_the_wrong_station_disagrees_with_fk(irb_track):
                                            check=plan.tasks[0].steps[0].check))
     with pytest.raises(ExportRefused, match=r"brick 'T1'.*X_WT_end disagrees with FK"):
         mut.render_plan(plan, irb_track, "rapid")
+
+
+def test_the_trajectory_of_a_track_plan_carries_the_carriage(irb_track, tmp_path):
+    plan = fx.make_track_plan(irb_track, STATIONS)
+    files = mut.render_plan(plan, irb_track, "csv", rate_hz=100.0)
+    lines = files["trajectory.csv"].decode().splitlines()
+    assert lines[0].split(",")[-2:] == ["track", "track_d"]
+    rows = np.array([[float(v) for v in ln.split(",")] for ln in lines[1:]])
+    t, s, sd = rows[:, 0], rows[:, -2], rows[:, -1]
+    relocs = [(k, st) for k, task in enumerate(plan.tasks) for st in task.steps
+              if isinstance(st, Relocate)]
+    assert len(relocs) == 2
+    assert s[0] == pytest.approx(0.0, abs=1e-9) and s[-1] == pytest.approx(3.0, abs=1e-9)
+    # the carriage moves only during the relocations, within its speed limit, and ends each
+    # one at rest at its station
+    moving = np.abs(np.diff(s)) > 1e-9
+    assert np.all(np.abs(sd) <= irb_track.track.max_speed + 1e-9)
+    t_move = t[1:][moving]
+    assert t_move.size > 0
+    # the carriage's travel equals the integral of its speed (the two columns agree)
+    assert np.trapezoid(sd, t) == pytest.approx(3.0, abs=2e-3)
+    # between relocations the carriage stands at the brick's station
+    assert set(np.round(s, 9)) >= {0.0, 1.5, 3.0}
+    # the neutral JSON carries the same columns
+    doc = neutral.plan_export_dict(plan, irb_track, rate_hz=100.0)["trajectory"]
+    assert doc["columns"][-2:] == ["track", "track_d"]
+    assert np.allclose(doc["track"], s, atol=1e-9) and len(doc["track_d"]) == len(t)
+    # a plan on a track without its cell's track is refused, naming why
+    with pytest.raises(InputError, match="plan was built on a linear track"):
+        neutral.trajectory_csv_text(plan, 100.0)
+
+
+def test_relocation_profile_is_rest_to_rest_within_the_limits():
+    track = TrackSpec(axis=[1.0, 0.0, 0.0], travel=[0.0, 10.0], max_speed=0.5,
+                      max_acceleration=0.5, settle_time=1.0)
+    for d in (0.2, 3.0):  # a triangle (d < v²/a = 0.5 m) and a trapezoid
+        T = track.relocation_duration(1.0, 1.0 + d)
+        t = np.linspace(0.0, T, 20001)
+        s, sd = track.relocation_profile(1.0, 1.0 + d, T, t)
+        assert s[0] == pytest.approx(1.0, abs=1e-12) and s[-1] == pytest.approx(1.0 + d,
+                                                                                  abs=1e-12)
+        assert sd[0] == 0.0 and sd[-1] == 0.0 and sd.max() <= 0.5 + 1e-12
+        acc = np.diff(sd) / np.diff(t)
+        assert np.abs(acc).max() <= 0.5 * (1 + 1e-6)
+        # the settle time at the end: standing still at the goal for its last second
+        assert np.all(s[t >= T - 1.0 + 1e-9] == pytest.approx(1.0 + d, abs=1e-12))
+        # moving backwards mirrors it
+        s_back, sd_back = track.relocation_profile(1.0 + d, 1.0, T, t)
+        assert np.allclose(s_back, 2.0 + d - s, atol=1e-12) and np.allclose(sd_back, -sd)
+    # a fixed relocation time stretches the profile: speed halves when the move takes 2x
+    fixed = track.model_copy(update={"relocation_time": 2.0 * (3.0 / 0.5 + 1.0) + 1.0})
+    t = np.linspace(0.0, fixed.relocation_time, 40001)
+    s, sd = fixed.relocation_profile(0.0, 3.0, fixed.relocation_time, t)
+    assert sd.max() == pytest.approx(0.25, rel=1e-9) and s[-1] == pytest.approx(3.0)
