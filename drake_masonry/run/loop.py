@@ -114,6 +114,7 @@ class OnlineRun:
 
     def __init__(self, wall: WallDesign, cell: Workcell, backend: Backend, log: Path,
                  seed: int, progress: bool | None = None, planner=None):
+        cell.require_fixed_base("the online run")
         self.wall, self.cell, self.backend = wall, cell, backend
         self.log_path = Path(log)
         self.state_path = self.log_path.with_suffix(".state.json")

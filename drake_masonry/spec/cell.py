@@ -403,6 +403,15 @@ class Workcell(Schema):
         """Translation [m] (3,) of everything on the carriage at track position ``s``."""
         return np.zeros(3) if self.track is None else float(s) * self.track.axis_W
 
+    def require_fixed_base(self, what: str) -> None:
+        """Refuse (:class:`InputError` naming the cell) a cell with a ``track:`` for ``what``,
+        a job that models the robot at one fixed base."""
+        if self.track is not None:
+            raise InputError(f"cell '{self.name}': {what} models a robot on a fixed base, and "
+                             "this cell has a linear track (track:); it would put every brick "
+                             "at track position 0. Use a cell without a track, or validate "
+                             "the wall on this one")
+
     def pickup_pose(self, brick_height: float, s: float = 0.0) -> RigidTransform:
         """Nominal X_WO of a brick of ``brick_height`` [m] resting on the pickup platform (at
         track position ``s`` [m]: the platform rides on the carriage)."""

@@ -204,6 +204,7 @@ class Simulator:
 
     def __init__(self, wall: WallDesign, cell: Workcell, cfg: ToleranceConfig, planner=None,
                  clearance_reach: float | None = None):
+        cell.require_fixed_base("the tolerance study")
         self.wall = wall
         self.clearance_reach = clearance_reach
         self.cell = cell

@@ -84,3 +84,24 @@ def test_console_script_refuses_hostile_inputs_and_options(tmp_path):
         assert r.returncode == 2, r.stderr
         assert r.stderr.count("\n") == 1 and message in r.stderr, r.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bomb.yaml"]
+
+
+def test_fixed_base_jobs_refuse_a_track_cell_before_any_work(tmp_path, capsys):
+    """The tolerance study, validate --tolerance and the online run model one fixed base: on a
+    track cell they would silently put every brick at track position 0, so they refuse it."""
+    wall = str(PLANNING_DIR / "walls" / "nonstandard_28.yaml")
+    cell = str(PLANNING_DIR / "cells" / "irb4600_track_cell.yaml")
+    tol = str(PLANNING_DIR / "tolerance" / "default.yaml")
+    out = tmp_path / "plan.json"
+    for argv, what in (
+            (["tolerance", wall, "--cell", cell, "--trials", "2"], "the tolerance study"),
+            (["validate", wall, "--cell", cell, "--tolerance", tol, "--json", str(out)],
+             "validate --tolerance"),
+            (["run", wall, "--cell", cell, "--log", str(tmp_path / "run.csv")],
+             "the online run")):
+        assert main(argv) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1
+        assert err.startswith(f"error: cell 'irb4600_track_cell': {what} models a robot on a "
+                              "fixed base")
+    assert list(tmp_path.iterdir()) == []  # nothing written

@@ -55,6 +55,7 @@ def run(args) -> int:
     from drake_masonry.run.loop import OnlineRun
 
     wall, cell = load_inputs(args.wall, args.cell)
+    cell.require_fixed_base("the online run")
     seed = cell.seed if args.seed is None else args.seed
     log = Path(args.log)
     state = log.with_suffix(".state.json")

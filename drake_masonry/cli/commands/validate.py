@@ -79,6 +79,8 @@ def run(args) -> int:
 
     wall, cell = load_inputs(args.wall, args.cell)
     cfg = risk_config(args)  # a bad config stops here, before any work
+    if cfg is not None:
+        cell.require_fixed_base("validate --tolerance")
     progress = not args.quiet and sys.stderr.isatty()
     plan = validated_plan(wall, cell, progress=progress)
     risk = None if cfg is None else run_risk(args, wall, cell, cfg, progress)
