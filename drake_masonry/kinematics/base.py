@@ -21,7 +21,9 @@ from drake_masonry.kinematics.common import (
     as_poses,
     as_q,
     jacobian,
+    to_matrix4,
     wrap_to_limits,
+    wrap_to_limits_batch,
 )
 
 
@@ -32,7 +34,7 @@ class ArmKinematics(ABC):
     Limits are per joint, shape (6,): position ``lower``/``upper`` [rad], ``velocity_limits``
     [rad/s], ``acceleration_limits`` [rad/s²], ``jerk_limits`` [rad/s³]. ``joint_names`` are the
     URDF joint names (``joint_1`` … ``joint_6``). A family implements the chain
-    (:meth:`fk_matrix`, :meth:`fk_batch`, :meth:`joint_frames`), the batched inverse
+    (:meth:`fk_matrix`, :meth:`flange_rows`, :meth:`joint_frames`), the batched inverse
     (:meth:`ik_batch`) and :meth:`branch_codes`; everything else is shared.
     """
 
@@ -46,8 +48,10 @@ class ArmKinematics(ABC):
 
     # -- the family's chain and inverse ------------------------------------------------------
     @abstractmethod
-    def fk_batch(self, Q) -> np.ndarray:
-        """Flange poses ``X_BF`` as (n, 4, 4) for ``Q`` (n, 6) [rad]."""
+    def flange_rows(self, Q) -> tuple[tuple, tuple]:
+        """Flange poses for ``Q`` (n, 6) [rad] as ``(R_BF, p_BF)``: rotation rows (3 tuples of
+        3 (n,) arrays) and origin (3 (n,) arrays [m]), the chain's own output (no (n, 4, 4)
+        array is assembled)."""
 
     @abstractmethod
     def fk_matrix(self, q) -> np.ndarray:
@@ -83,6 +87,18 @@ class ArmKinematics(ABC):
         """Bound [m] on the distance from :attr:`p_B_shoulder` to the flange origin (no limits)."""
 
     # -- shared ------------------------------------------------------------------------------
+    def fk_batch(self, Q) -> np.ndarray:
+        """Flange poses ``X_BF`` as (n, 4, 4) for ``Q`` (n, 6) [rad]."""
+        return to_matrix4(*self.flange_rows(Q))
+
+    def fk_points(self, Q, p_FQ) -> np.ndarray:
+        """Positions ``p_BQ`` (n, 3) [m] of the point ``p_FQ`` (3,) [m] fixed in F, for ``Q``
+        (n, 6) [rad]."""
+        R, p = self.flange_rows(Q)
+        x, y, z = (float(v) for v in p_FQ)
+        return np.stack([p[i] + R[i][0] * x + R[i][1] * y + R[i][2] * z for i in range(3)],
+                        axis=1)
+
     def fk(self, q) -> RigidTransform:
         """Flange pose ``X_BF`` at ``q`` [rad], (6,)."""
         T = self.fk_matrix(q)
@@ -121,13 +137,13 @@ class ArmKinematics(ABC):
         is closest to ``q_ref`` (default: closest to 0); solutions that fit no representative are
         dropped. With ``q_ref`` the list is sorted by ``‖q − q_ref‖``.
         """
-        out = []
-        for sol in self.ik_raw(X_BF, q_ref):
-            q = self.wrap_to_limits(sol.q, q_ref)
-            if q is not None:
-                out.append(IKSolution(q, sol.branch))
-        if q_ref is not None:
-            ref = as_q(q_ref)
+        ref = None if q_ref is None else as_q(q_ref)
+        batch = self.ik_batch(as_poses(X_BF), ref)
+        slots = np.flatnonzero(batch.valid[0])
+        Q, ok = wrap_to_limits_batch(batch.q[0, slots], self.lower, self.upper, ref)
+        out = [IKSolution(Q[i], BRANCHES[batch.branch[0, k]])
+               for i, k in enumerate(slots) if ok[i]]
+        if ref is not None:
             out.sort(key=lambda s: float(np.linalg.norm(s.q - ref)))
         return out
 

@@ -1,5 +1,5 @@
 """Helpers shared by the solver families: IK records, branch names, angle wrapping, input checks
-and the elementwise 3×3 algebra their single chains are written in.
+and the elementwise helpers their chains are written in (floats or arrays).
 
 Frames: B base, F flange. Units: m, rad.
 """
@@ -148,58 +148,38 @@ def wrap_to_limits(q, lower, upper, q_ref=None, tol: float = 1e-9) -> np.ndarray
     ``q_ref`` (default: the representative closest to 0) is chosen. ``tol`` [rad] of slack is
     allowed at each limit (the result is clipped onto the limit).
     """
-    q = np.asarray(q, dtype=float)
+    out, ok = wrap_to_limits_batch(np.asarray(q, dtype=float)[None], lower, upper, q_ref, tol)
+    return out[0] if ok[0] else None
+
+
+def wrap_to_limits_batch(Q: np.ndarray, lower, upper, q_ref=None, tol: float = 1e-9,
+                         ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`wrap_to_limits` of every row of ``Q`` (m, n) [rad] at once: ``(wrapped (m, n),
+    ok (m,))``, rows with ``ok`` False (no representative fits) unspecified.
+
+    Of the representatives ``q + 2πk`` inside the limits, the nearest to ``q_ref`` is one of
+    the two bracketing it (clipped into the fitting range of k; on a tie the lower k).
+    """
     lower = np.asarray(lower, dtype=float)
     upper = np.asarray(upper, dtype=float)
-    ref = np.zeros_like(q) if q_ref is None else np.asarray(q_ref, dtype=float)
-    out = np.empty_like(q)
-    for i in range(q.size):
-        k_lo = math.ceil((lower[i] - tol - q[i]) / TWO_PI)
-        k_hi = math.floor((upper[i] + tol - q[i]) / TWO_PI)
-        if k_hi < k_lo:
-            return None
-        candidates = q[i] + TWO_PI * np.arange(k_lo, k_hi + 1)
-        best = candidates[np.argmin(np.abs(candidates - ref[i]))]
-        out[i] = min(upper[i], max(lower[i], best))
-    return out
+    ref = 0.0 if q_ref is None else np.asarray(q_ref, dtype=float)
+    k_lo = np.ceil((lower - tol - Q) / TWO_PI)
+    k_hi = np.floor((upper + tol - Q) / TWO_PI)
+    ok = np.all(k_hi >= k_lo, axis=-1)
+    k0 = np.floor((ref - Q) / TWO_PI)
+    below = Q + TWO_PI * np.clip(k0, k_lo, k_hi)
+    above = Q + TWO_PI * np.clip(k0 + 1.0, k_lo, k_hi)
+    best = np.where(np.abs(above - ref) < np.abs(below - ref), above, below)
+    return np.clip(best, lower, upper), ok
 
 
-# --------------------------------------------------------- elementwise 3×3 algebra
+# ------------------------------------------------------ elementwise chain helpers
 # A matrix is a tuple of 3 rows of 3 entries, a vector a tuple of 3 entries; entries are floats
 # (one configuration, fast scalar arithmetic) or equal-shape arrays (a batch), so each family
 # writes its chain once for both.
-def mat_mul(A, B):
-    """``A @ B`` for row-tuple 3×3 matrices of floats or arrays."""
-    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = A
-    (b00, b01, b02), (b10, b11, b12), (b20, b21, b22) = B
-    return ((a00 * b00 + a01 * b10 + a02 * b20, a00 * b01 + a01 * b11 + a02 * b21,
-             a00 * b02 + a01 * b12 + a02 * b22),
-            (a10 * b00 + a11 * b10 + a12 * b20, a10 * b01 + a11 * b11 + a12 * b21,
-             a10 * b02 + a11 * b12 + a12 * b22),
-            (a20 * b00 + a21 * b10 + a22 * b20, a20 * b01 + a21 * b11 + a22 * b21,
-             a20 * b02 + a21 * b12 + a22 * b22))
-
-
-def mat_vec(A, v):
-    """``A @ v`` for a row-tuple 3×3 matrix and a 3-tuple of floats or arrays."""
-    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = A
-    return (a00 * v[0] + a01 * v[1] + a02 * v[2], a10 * v[0] + a11 * v[1] + a12 * v[2],
-            a20 * v[0] + a21 * v[1] + a22 * v[2])
-
-
 def column(A, j: int):
     """Column ``j`` of a row-tuple 3×3 matrix."""
     return (A[0][j], A[1][j], A[2][j])
-
-
-def rz(c, s):
-    """Rotation about z from its cosine ``c`` and sine ``s``."""
-    return ((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0))
-
-
-def ry(c, s):
-    """Rotation about y from its cosine ``c`` and sine ``s``."""
-    return ((c, 0.0, s), (0.0, 1.0, 0.0), (-s, 0.0, c))
 
 
 def jacobian(axes, points, p_BF) -> np.ndarray:

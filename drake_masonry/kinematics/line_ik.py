@@ -1,7 +1,9 @@
-"""Dense IK along a straight flange line: the line's poses from Drake's
-``PiecewisePose.MakeLinear`` (linear position, quaternion slerp: the controller's MoveL
-interpolation), Newton steps on the analytic Jacobian from sample to sample, failing on a
-branch flip or a singularity.
+"""Dense IK along a straight flange line: the line's poses (linear position, rotation at a
+constant rate about the fixed axis of the shortest turn: the quaternion slerp of Drake's
+``PiecewisePose.MakeLinear`` and the controller's MoveL interpolation), solved for every sample
+at once by the batched analytic IK on the start's branch; Newton steps on the analytic Jacobian
+from sample to sample where that fails (to report why), failing on a branch flip or a
+singularity.
 
 Frames: B base, F flange. Units: m, rad.
 """
@@ -13,6 +15,7 @@ from pydrake.math import RigidTransform
 from pydrake.trajectories import PiecewisePose
 
 from drake_masonry.kinematics.base import ArmKinematics
+from drake_masonry.kinematics.common import TWO_PI, wrap_pi
 
 
 # ------------------------------------------------------------------------ LinearMove IK
@@ -47,25 +50,110 @@ def newton_ik(arm: ArmKinematics, X_BF_goal: RigidTransform, q_seed: np.ndarray,
     return None
 
 
+def line_poses(X_BF_start: RigidTransform, X_BF_end: RigidTransform, fs) -> np.ndarray:
+    """Flange poses ``X_BF`` (m, 4, 4) at fractions ``fs`` (m,) ∈ [0, 1] of the straight line:
+    ``p = p0 + f (p1 − p0)``, ``R = R0 · exp(f θ [k]×)`` with ``(k, θ)`` the angle-axis of
+    ``R0ᵀ R1`` (θ ≤ π; equal to Drake's slerp of the shortest quaternion arc)."""
+    fs = np.asarray(fs, float)
+    p0, p1 = X_BF_start.translation(), X_BF_end.translation()
+    R0 = X_BF_start.rotation().matrix()
+    aa = (X_BF_start.rotation().inverse() @ X_BF_end.rotation()).ToAngleAxis()
+    kx, ky, kz = aa.axis()
+    K = np.array([[0.0, -kz, ky], [kz, 0.0, -kx], [-ky, kx, 0.0]])
+    phi = fs * aa.angle()
+    R_rel = (np.eye(3) + np.sin(phi)[:, None, None] * K
+             + (1.0 - np.cos(phi))[:, None, None] * (K @ K))
+    T = np.zeros((len(fs), 4, 4))
+    T[:, :3, :3] = R0 @ R_rel
+    T[:, :3, 3] = p0 + fs[:, None] * (p1 - p0)
+    T[:, 3, 3] = 1.0
+    return T
+
+
 def line_ik(arm: ArmKinematics, X_BF_start: RigidTransform, X_BF_end: RigidTransform,
             q_start: np.ndarray, tcp_step: float = 0.01, max_joint_step: float = 0.05,
             ) -> np.ndarray:
     """Dense IK ``(k, 6)`` [rad] of the straight flange line, starting exactly at ``q_start``.
 
     Samples every ``tcp_step`` [m] of flange travel (and every 0.05 rad of rotation), refined
-    where a joint would move more than ``max_joint_step`` [rad] between samples. The
-    collision check then runs along the joint-space polyline through these samples; its
-    deviation from the exact line IK is second order in the spacing (measured < 3e-5 m at
-    10 mm, see ``tests/scene/test_sweep.py``). Raises :class:`LineIKError` on a branch change, a
-    joint limit or a singularity.
+    (midpoints inserted) where a joint would move more than ``max_joint_step`` [rad] between
+    samples. Each sample is the analytic solution on ``q_start``'s branch, each angle the
+    representative nearest the previous sample's (so a joint may pass ±π continuously): the
+    solution Newton steps from sample to sample converge to. Where that does not give a
+    continuous path within the limits (near a singularity, out of reach), the Newton stepping
+    runs instead and reports why. The collision check then runs along the joint-space polyline
+    through these samples; its deviation from the exact line IK is second order in the spacing
+    (measured < 3e-5 m at 10 mm, see ``tests/scene/test_sweep.py``). Raises
+    :class:`LineIKError` on a branch change, a joint limit or a singularity.
     """
     p0, p1 = X_BF_start.translation(), X_BF_end.translation()
     length = float(np.linalg.norm(p1 - p0))
     ang = float((X_BF_start.rotation().inverse() @ X_BF_end.rotation()).ToAngleAxis().angle())
     n = max(1, int(np.ceil(max(length / tcp_step, ang / 0.05))))
-    fs = list(np.linspace(0.0, 1.0, n + 1))
+    fs = np.linspace(0.0, 1.0, n + 1)
+    q_start = np.asarray(q_start, float)
+    path = _analytic_line(arm, X_BF_start, X_BF_end, fs, q_start, max_joint_step)
+    if path is not None:
+        return path
+    return _newton_line(arm, X_BF_start, X_BF_end, list(fs), q_start, max_joint_step)
+
+
+def _branch_solutions(arm: ArmKinematics, X_BF: np.ndarray, code: int,
+                      q_ref: np.ndarray) -> np.ndarray:
+    """The analytic solution (m, 6) [rad] in (-π, π] on branch ``code`` of each pose ``X_BF``
+    (m, 4, 4); NaN where the pose has none."""
+    batch = arm.ik_batch(X_BF, q_ref)
+    match = batch.valid & (batch.branch == code)
+    q = batch.q[np.arange(len(X_BF)), np.argmax(match, axis=1)]
+    q[~match.any(axis=1)] = np.nan
+    return q
+
+
+def _unwrapped(Q: np.ndarray) -> np.ndarray:
+    """``Q`` (k, 6) [rad] with each angle of rows 1… shifted by 2π multiples to the
+    representative nearest the previous row's (row 0 kept)."""
+    steps = wrap_pi(np.diff(Q, axis=0))
+    guess = Q[0] + np.cumsum(steps, axis=0)  # continuous, up to rounding
+    out = Q.copy()
+    out[1:] += TWO_PI * np.round((guess - Q[1:]) / TWO_PI)
+    return out
+
+
+def _analytic_line(arm: ArmKinematics, X_BF_start: RigidTransform, X_BF_end: RigidTransform,
+                   fs: np.ndarray, q_start: np.ndarray, max_joint_step: float,
+                   ) -> np.ndarray | None:
+    """The path of :func:`line_ik` from the batched analytic IK (refined by midpoints in
+    passes, which gives the same fractions as refining sample by sample); None where it is not
+    a continuous path on ``q_start``'s branch within the limits (the caller then steps)."""
+    code = int(arm.branch_codes(q_start))
+    F = fs
+    Q = np.vstack([q_start, _branch_solutions(
+        arm, line_poses(X_BF_start, X_BF_end, F[1:]), code, q_start)])
+    while True:
+        if np.isnan(Q).any():
+            return None
+        path = _unwrapped(Q)
+        bad = np.flatnonzero(np.max(np.abs(np.diff(path, axis=0)), axis=1) > max_joint_step)
+        if not bad.size:
+            break
+        if np.any(F[bad + 1] - F[bad] < 1e-5):
+            return None
+        mid = 0.5 * (F[bad] + F[bad + 1])
+        F = np.insert(F, bad + 1, mid)
+        Q = np.insert(Q, bad + 1, _branch_solutions(
+            arm, line_poses(X_BF_start, X_BF_end, mid), code, q_start), axis=0)
+    inside = np.all(path[1:] >= arm.lower) and np.all(path[1:] <= arm.upper)
+    if not inside or int(arm.branch_codes(path[-1])) != code:
+        return None
+    return path
+
+
+def _newton_line(arm: ArmKinematics, X_BF_start: RigidTransform, X_BF_end: RigidTransform,
+                 fs: list, q_start: np.ndarray, max_joint_step: float) -> np.ndarray:
+    """The path of :func:`line_ik` by Newton steps from sample to sample (fractions ``fs``,
+    refined in place), raising :class:`LineIKError` where it cannot be followed."""
     line = PiecewisePose.MakeLinear([0.0, 1.0], [X_BF_start, X_BF_end])
-    qs = [np.asarray(q_start, float)]
+    qs = [q_start]
     fs_done = [0.0]
     branch0 = arm.branch_of(q_start)
     i = 1

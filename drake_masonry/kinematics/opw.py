@@ -22,11 +22,7 @@ from drake_masonry.kinematics.common import (
     branch_code,
     column,
     cos_sin,
-    mat_mul,
-    mat_vec,
     reference_angles,
-    ry,
-    rz,
     to_matrix4,
     wrap_pi,
 )
@@ -107,44 +103,57 @@ class OPWKinematics(ArmKinematics):
         return np.asarray(p.sign_corrections, float) * Q - np.asarray(p.offsets, float)
 
     def _chain(self, theta):
-        """Rotations R_0c (arm), R_04, R_0e (flange), shoulder, elbow, wrist centre c and flange
-        origin u, all in B (floats for one configuration, arrays for a batch)."""
+        """Flange rotation rows R_BF and origin u, the axes of joints 4 and 5 (z of R_0c, y of
+        R_04), shoulder, elbow and wrist centre c, all in B (floats for one configuration,
+        arrays for a batch). ``R_BF = Rz(θ1) Ry(β) W`` with β = θ2 + θ3 and W = Rz(θ4) Ry(θ5)
+        Rz(θ6) the ZYZ wrist, multiplied out."""
         p = self.params
         ct, st = cos_sin(theta)
+        c1, s1, c4, s4, c5, s5, c6, s6 = ct[0], st[0], ct[3], st[3], ct[4], st[4], ct[5], st[5]
         k = math.hypot(p.a2, p.c3)
         cpsi, spsi = p.c3 / k, p.a2 / k  # ψ3 = atan2(a2, c3)
-        c23 = ct[1] * ct[2] - st[1] * st[2]
-        s23 = st[1] * ct[2] + ct[1] * st[2]
-        cu, su = c23 * cpsi - s23 * spsi, s23 * cpsi + c23 * spsi  # of θ2 + θ3 + ψ3
-        Rz1 = rz(ct[0], st[0])
-        shoulder = mat_vec(Rz1, (p.a1, p.b, p.c1))
-        elbow = mat_vec(Rz1, (p.a1 + p.c2 * st[1], p.b, p.c1 + p.c2 * ct[1]))
-        c = mat_vec(Rz1, (p.a1 + p.c2 * st[1] + k * su, p.b, p.c1 + p.c2 * ct[1] + k * cu))
-        R_0c = mat_mul(Rz1, ry(c23, s23))
-        R_04 = mat_mul(R_0c, rz(ct[3], st[3]))
-        R_0e = mat_mul(mat_mul(R_04, ry(ct[4], st[4])), rz(ct[5], st[5]))
-        u = (c[0] + p.c4 * R_0e[0][2], c[1] + p.c4 * R_0e[1][2], c[2] + p.c4 * R_0e[2][2])
-        return R_0c, R_04, R_0e, shoulder, elbow, c, u
+        cb = ct[1] * ct[2] - st[1] * st[2]
+        sb = st[1] * ct[2] + ct[1] * st[2]
+        cu, su = cb * cpsi - sb * spsi, sb * cpsi + cb * spsi  # of θ2 + θ3 + ψ3
+        c5c6, c5s6 = c5 * c6, c5 * s6
+        W = ((c4 * c5c6 - s4 * s6, -c4 * c5s6 - s4 * c6, c4 * s5),
+             (s4 * c5c6 + c4 * s6, c4 * c6 - s4 * c5s6, s4 * s5),
+             (-s5 * c6, s5 * s6, c5))
+        M0 = tuple(cb * W[0][j] + sb * W[2][j] for j in range(3))  # rows of Ry(β) W
+        M2 = tuple(cb * W[2][j] - sb * W[0][j] for j in range(3))
+        R = (tuple(c1 * M0[j] - s1 * W[1][j] for j in range(3)),
+             tuple(s1 * M0[j] + c1 * W[1][j] for j in range(3)), M2)
+
+        def in_B(x, z):  # Rz(θ1) (x, b, z)
+            return (c1 * x - s1 * p.b, s1 * x + c1 * p.b, z)
+
+        shoulder = in_B(p.a1, p.c1)
+        elbow = in_B(p.a1 + p.c2 * st[1], p.c1 + p.c2 * ct[1])
+        c = in_B(p.a1 + p.c2 * st[1] + k * su, p.c1 + p.c2 * ct[1] + k * cu)
+        u = (c[0] + p.c4 * R[0][2], c[1] + p.c4 * R[1][2], c[2] + p.c4 * R[2][2])
+        z4 = (c1 * sb, s1 * sb, cb)
+        y5 = (-c1 * cb * s4 - s1 * c4, c1 * c4 - s1 * cb * s4, sb * s4)
+        return R, u, z4, y5, shoulder, elbow, c
 
     def fk_matrix(self, q) -> np.ndarray:
-        _, _, R_0e, _, _, _, u = self._chain(self._theta(as_q(q)))
-        return to_matrix4(R_0e, u)
+        R, u, *_ = self._chain(self._theta(as_q(q)))
+        return to_matrix4(R, u)
 
     def joint_frames(self, q):
         """Axis points: base origin, shoulder (axis 2), elbow (axis 3), wrist centre (4–6)."""
         theta = self._theta(as_q(q))
-        R_0c, R_04, R_0e, shoulder, elbow, c, u = self._chain(theta)
+        R, u, z4, y5, shoulder, elbow, c = self._chain(theta)
         y1 = (-math.sin(theta[0]), math.cos(theta[0]), 0.0)
         sg = self.params.sign_corrections
         axes = [tuple(sg[i] * v for v in axis) for i, axis in enumerate(
-            ((0.0, 0.0, 1.0), y1, y1, column(R_0c, 2), column(R_04, 1), column(R_0e, 2)))]
+            ((0.0, 0.0, 1.0), y1, y1, z4, y5, column(R, 2)))]
         points = ((0.0, 0.0, 0.0), shoulder, elbow, c, c, c)
-        return to_matrix4(R_0e, u), axes, points
+        return to_matrix4(R, u), axes, points
 
-    def fk_batch(self, Q) -> np.ndarray:
+    def flange_rows(self, Q):
         Q = np.atleast_2d(np.asarray(Q, float))
-        _, _, R_0e, _, _, _, u = self._chain(self._theta(Q))
-        return to_matrix4(R_0e, u)
+        R, p, *_ = self._chain(self._theta(Q))
+        return R, p
 
     # -- branches ----------------------------------------------------------------------------
     def branch_codes(self, Q) -> np.ndarray:

@@ -39,8 +39,7 @@ class CellTcp:
         return self.X_WB @ self.X_BT(q)
 
     def p_WT(self, Q) -> np.ndarray:
-        X = self.arm.fk_batch(np.atleast_2d(np.asarray(Q, float)))  # (n, 4, 4) X_BF
-        p_BT = np.einsum("nij,j->ni", X[:, :3, :3], self.X_FT.translation()) + X[:, :3, 3]
+        p_BT = self.arm.fk_points(Q, self.X_FT.translation())
         return p_BT @ self.X_WB.rotation().matrix().T + self.X_WB.translation()
 
     def tcp_velocity(self, q, qd) -> np.ndarray:

@@ -1,5 +1,5 @@
-"""Universal Robots arms: standard DH chain (one implementation for one configuration and for
-batches), the closed-form inverse of every branch over arrays of poses, branch labels in closed
+"""Universal Robots arms: the standard DH chain in closed form (one implementation for one
+configuration and for batches), the closed-form inverse of every branch over arrays of poses, branch labels in closed
 form, and the published DH tables of the e-Series and UR20/UR30.
 
 Frames: B base (DH frame 0, the controller's Base), F flange (DH frame 6, UR tool0). Units: m, rad.
@@ -77,10 +77,9 @@ def check_ur_structure(dh: DHParameters) -> None:
 class URKinematics(ArmKinematics):
     """A UR-type arm (standard DH, three parallel axes, offset wrist) with its limits.
 
-    The chain (:meth:`fk_matrix`, :meth:`joint_frames`, :meth:`fk_batch`) runs once per joint
-    on columns of the current DH frame: with ``u = x cθ + y sθ`` and ``w = y cθ − x sθ`` the
-    next frame is ``(u, w cα + z sα, z cα − w sα, p + a u + d z)`` — floats for one
-    configuration, (n,) arrays for a batch.
+    The chain (:meth:`fk_matrix`, :meth:`joint_frames`, :meth:`flange_rows`) is the DH product
+    multiplied out for the UR structure, written once on floats for one configuration and on
+    (n,) arrays for a batch.
     """
 
     params: DHParameters = field(default=UR10E_DH)
@@ -94,27 +93,39 @@ class URKinematics(ArmKinematics):
         return np.asarray(dh.sign, float) * Q + np.asarray(dh.theta_offset, float)
 
     def _chain(self, theta, record: bool):
-        """Rotation rows, origin, and (if ``record``) joint axes and points of the flange."""
+        """Rotation rows, origin, and (if ``record``) joint axes and points of the flange.
+
+        Closed form of the UR structure (α = (π/2, 0, 0, π/2, −π/2, 0), a1 = a4 = a5 = a6 = 0,
+        d2 = d3 = 0): frame 1 has x1 = (c1, s1, 0), z1 = (s1, −c1, 0); axes 2–4 are z1, so
+        frame 4 follows from θ234 = θ2 + θ3 + θ4 alone; frames 5 and 6 turn about z4 and z5.
+        """
         dh = self.params
-        ct, st = cos_sin(theta)
-        x0, x1, x2, y0, y1, y2 = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0
-        z0, z1, z2, p0, p1, p2 = 0.0, 0.0, 1.0, 0.0, 0.0, 0.0
-        axes, points = [], []
-        for i in range(6):
-            if record:
-                sg = dh.sign[i]
-                axes.append((sg * z0, sg * z1, sg * z2))
-                points.append((p0, p1, p2))
-            c, s = ct[i], st[i]
-            ca, sa, a, d = math.cos(dh.alpha[i]), math.sin(dh.alpha[i]), dh.a[i], dh.d[i]
-            u0, u1, u2 = x0 * c + y0 * s, x1 * c + y1 * s, x2 * c + y2 * s
-            w0, w1, w2 = y0 * c - x0 * s, y1 * c - x1 * s, y2 * c - x2 * s
-            p0, p1, p2 = p0 + a * u0 + d * z0, p1 + a * u1 + d * z1, p2 + a * u2 + d * z2
-            x0, x1, x2 = u0, u1, u2
-            y0, y1, y2, z0, z1, z2 = (w0 * ca + z0 * sa, w1 * ca + z1 * sa, w2 * ca + z2 * sa,
-                                      z0 * ca - w0 * sa, z1 * ca - w1 * sa, z2 * ca - w2 * sa)
-        R = ((x0, y0, z0), (x1, y1, z1), (x2, y2, z2))
-        return R, (p0, p1, p2), axes, points
+        t = np.array(theta, float)
+        t[..., 2] += t[..., 1]  # θ23
+        t[..., 3] += t[..., 2]  # θ234
+        (c1, c2, c23, c234, c5, c6), (s1, s2, s23, s234, s5, s6) = cos_sin(t)
+        d1, a2, a3, d4, d5, d6 = dh.d[0], dh.a[1], dh.a[2], dh.d[3], dh.d[4], dh.d[5]
+        r = a2 * c2 + a3 * c23  # reach of origin 3 along x1 in the arm plane
+        p3 = (r * c1 + d4 * s1, r * s1 - d4 * c1, d1 + a2 * s2 + a3 * s23)  # origin 4
+        z4 = (c1 * s234, s1 * s234, -c234)
+        x4 = (c1 * c234, s1 * c234, s234)
+        x5 = (c5 * x4[0] + s5 * s1, c5 * x4[1] - s5 * c1, c5 * x4[2])
+        z5 = (c5 * s1 - s5 * x4[0], -c5 * c1 - s5 * x4[1], -s5 * x4[2])
+        p5 = (p3[0] + d5 * z4[0], p3[1] + d5 * z4[1], p3[2] + d5 * z4[2])
+        p = (p5[0] + d6 * z5[0], p5[1] + d6 * z5[1], p5[2] + d6 * z5[2])
+        x6 = tuple(c6 * x5[i] - s6 * z4[i] for i in range(3))
+        y6 = tuple(-s6 * x5[i] - c6 * z4[i] for i in range(3))
+        R = tuple((x6[i], y6[i], z5[i]) for i in range(3))
+        if not record:
+            return R, p, None, None
+        z1 = (s1, -c1, 0.0)
+        p2 = (a2 * c2 * c1, a2 * c2 * s1, d1 + a2 * s2)
+        p3_ = (r * c1, r * s1, p3[2])
+        sg = dh.sign
+        axes = [tuple(sg[i] * v for v in z) for i, z in enumerate(
+            ((0.0, 0.0, 1.0), z1, z1, z1, z4, z5))]
+        points = [(0.0, 0.0, 0.0), (0.0, 0.0, d1), p2, p3_, p3, p5]
+        return R, p, axes, points
 
     def fk_matrix(self, q) -> np.ndarray:
         R, p, _, _ = self._chain(self._theta(as_q(q)), record=False)
@@ -125,10 +136,10 @@ class URKinematics(ArmKinematics):
         R, p, axes, points = self._chain(self._theta(as_q(q)), record=True)
         return to_matrix4(R, p), axes, points
 
-    def fk_batch(self, Q) -> np.ndarray:
+    def flange_rows(self, Q):
         Q = np.atleast_2d(np.asarray(Q, float))
-        R, p, _, _ = self._chain(self._theta(Q), record=False)
-        return to_matrix4(R, p)
+        R, p, *_ = self._chain(self._theta(Q), record=False)
+        return R, p
 
     # -- branches ----------------------------------------------------------------------------
     def branch_codes(self, Q) -> np.ndarray:

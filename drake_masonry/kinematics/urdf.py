@@ -122,7 +122,10 @@ def _vec(v) -> str:
 
 
 def _rpy(R: np.ndarray) -> str:
-    return _vec(RollPitchYaw(RotationMatrix(R)).vector())
+    """Roll-pitch-yaw [rad]; an angle within 1e-12 of ±π is written as +π (its sign would only
+    follow the round-off of the chain)."""
+    rpy = RollPitchYaw(RotationMatrix(R)).vector()
+    return _vec([math.pi if abs(abs(a) - math.pi) < 1e-12 else a for a in rpy])
 
 
 def _inertial(shapes: list[Cylinder], origin: np.ndarray, mass: float) -> str:
@@ -138,7 +141,8 @@ def _inertial(shapes: list[Cylinder], origin: np.ndarray, mass: float) -> str:
         R = s.rotation()
         dp = p - com
         inertia += R @ I_C @ R.T + m * (dp @ dp * np.eye(3) - np.outer(dp, dp))
-    (ixx, ixy, ixz), (_, iyy, iyz), (_, _, izz) = inertia
+    inertia[np.abs(inertia) < 1e-12 * np.abs(inertia).max()] = 0.0  # round-off of the chain
+    (ixx, ixy, ixz), (_, iyy, iyz), (_, _, izz) = inertia + 0.0  # no "-0"
     return (f'    <inertial>\n      <origin xyz="{_vec(com - origin)}" rpy="0 0 0"/>\n'
             f'      <mass value="{_num(mass)}"/>\n'
             f'      <inertia ixx="{ixx:.6g}" ixy="{ixy:.6g}" ixz="{ixz:.6g}" iyy="{iyy:.6g}" '

@@ -71,7 +71,7 @@
     <inertial>
       <origin xyz="0.791489454419 0 0" rpy="0 0 0"/>
       <mass value="303.781288666"/>
-      <inertia ixx="4.75121" ixy="0" ixz="-6.46881e-15" iyy="47.5191" iyz="0" izz="48.1793"/>
+      <inertia ixx="4.75121" ixy="0" ixz="0" iyy="47.5191" iyz="0" izz="48.1793"/>
     </inertial>
     <visual name="link_2_visual_0">
       <origin xyz="0.575 0 0" rpy="0 1.57079632679 0"/>
@@ -126,7 +126,7 @@
     <inertial>
       <origin xyz="-0.547488584475 0 0" rpy="0 0 0"/>
       <mass value="68.9563334733"/>
-      <inertia ixx="0.547613" ixy="0" ixz="-3.10214e-16" iyy="2.1399" iyz="0" izz="2.1399"/>
+      <inertia ixx="0.547613" ixy="0" ixz="0" iyy="2.1399" iyz="0" izz="2.1399"/>
     </inertial>
     <visual name="link_4_visual_0">
       <origin xyz="-0.547488584475 0 0" rpy="0 1.57079632679 0"/>

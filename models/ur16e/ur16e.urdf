@@ -62,7 +62,7 @@
     <inertial>
       <origin xyz="-0.312049378397 0 0" rpy="0 0 0"/>
       <mass value="11.0137109557"/>
-      <inertia ixx="0.0214171" ixy="0" ixz="2.15704e-32" iyy="0.292431" iyz="0" izz="0.295177"/>
+      <inertia ixx="0.0214171" ixy="0" ixz="0" iyy="0.292431" iyz="0" izz="0.295177"/>
     </inertial>
     <visual name="link_2_visual_0">
       <origin xyz="-0.2392 0 0" rpy="0 -1.57079632679 0"/>
@@ -94,7 +94,7 @@
     <inertial>
       <origin xyz="-0.219130434783 0 0" rpy="0 0 0"/>
       <mass value="4.93018523397"/>
-      <inertia ixx="0.00534237" ixy="0" ixz="-7.70372e-34" iyy="0.0718859" iyz="0" izz="0.0722364"/>
+      <inertia ixx="0.00534237" ixy="0" ixz="0" iyy="0.0718859" iyz="0" izz="0.0722364"/>
     </inertial>
     <visual name="link_3_visual_0">
       <origin xyz="-0.18 0 0" rpy="0 -1.57079632679 0"/>
@@ -158,15 +158,15 @@
     <inertial>
       <origin xyz="0 0 -0.0856255003574" rpy="0 0 0"/>
       <mass value="2.24912906815"/>
-      <inertia ixx="0.00530561" ixy="-6.93066e-33" ixz="2.31112e-33" iyy="0.00514284" iyz="-2.05484e-19" izz="0.00244002"/>
+      <inertia ixx="0.00530561" ixy="0" ixz="0" iyy="0.00514284" iyz="0" izz="0.00244002"/>
     </inertial>
     <visual name="link_5_visual_0">
-      <origin xyz="0 0 -0.059925" rpy="-3.14159265359 0 -3.14159265359"/>
+      <origin xyz="0 0 -0.059925" rpy="3.14159265359 0 3.14159265359"/>
       <geometry><cylinder radius="0.045" length="0.11985"/></geometry>
       <material name="link_5_colour"><color rgba="0.45 0.62 0.80 1"/></material>
     </visual>
     <collision name="link_5_collision_0">
-      <origin xyz="0 0 -0.059925" rpy="-3.14159265359 0 -3.14159265359"/>
+      <origin xyz="0 0 -0.059925" rpy="3.14159265359 0 3.14159265359"/>
       <geometry><cylinder radius="0.045" length="0.11985"/></geometry>
     </collision>
     <visual name="link_5_visual_1">
@@ -190,7 +190,7 @@
     <inertial>
       <origin xyz="0 -0.058275 0" rpy="0 0 0"/>
       <mass value="0.986989739593"/>
-      <inertia ixx="0.00151206" ixy="-3.0414e-33" ixz="7.60349e-34" iyy="0.000789592" iyz="4.30127e-20" izz="0.00151206"/>
+      <inertia ixx="0.00151206" ixy="0" ixz="0" iyy="0.000789592" iyz="0" izz="0.00151206"/>
     </inertial>
     <visual name="link_6_visual_0">
       <origin xyz="0 -0.058275 0" rpy="0.785398163397 1.57079632679 -0.785398163397"/>

@@ -62,7 +62,7 @@
     <inertial>
       <origin xyz="-0.536236333637 0 0" rpy="0 0 0"/>
       <mass value="23.1950391314"/>
-      <inertia ixx="0.0761745" ixy="0" ixz="1.84889e-32" iyy="1.9253" iyz="0" izz="1.93349"/>
+      <inertia ixx="0.0761745" ixy="0" ixz="0" iyy="1.9253" iyz="0" izz="1.93349"/>
     </inertial>
     <visual name="link_2_visual_0">
       <origin xyz="-0.431 0 0" rpy="0 -1.57079632679 0"/>
@@ -94,7 +94,7 @@
     <inertial>
       <origin xyz="-0.420556000512 0 0" rpy="0 0 0"/>
       <mass value="11.7307747198"/>
-      <inertia ixx="0.0220292" ixy="0" ixz="9.24446e-33" iyy="0.654295" iyz="0" izz="0.655341"/>
+      <inertia ixx="0.0220292" ixy="0" ixz="0" iyy="0.654295" iyz="0" izz="0.655341"/>
     </inertial>
     <visual name="link_3_visual_0">
       <origin xyz="-0.36435 0 0" rpy="0 -1.57079632679 0"/>
@@ -126,7 +126,7 @@
     <inertial>
       <origin xyz="0 -0.137996399002 0" rpy="0 0 0"/>
       <mass value="4.36525494547"/>
-      <inertia ixx="0.0253723" ixy="-1.54074e-32" ixz="0" iyy="0.00829391" iyz="0" izz="0.0248867"/>
+      <inertia ixx="0.0253723" ixy="0" ixz="0" iyy="0.00829391" iyz="0" izz="0.0248867"/>
     </inertial>
     <visual name="link_4_visual_0">
       <origin xyz="0 -0.1005 0" rpy="0.785398163397 1.57079632679 -0.785398163397"/>
@@ -158,15 +158,15 @@
     <inertial>
       <origin xyz="0 0 -0.113810114367" rpy="0 0 0"/>
       <mass value="3.79751569342"/>
-      <inertia ixx="0.0158262" ixy="-1.00375e-32" ixz="1.2326e-32" iyy="0.0153406" iyz="-2.5175e-18" izz="0.00727837"/>
+      <inertia ixx="0.0158262" ixy="0" ixz="0" iyy="0.0153406" iyz="0" izz="0.00727837"/>
     </inertial>
     <visual name="link_5_visual_0">
-      <origin xyz="0 0 -0.07965" rpy="-3.14159265359 0 -3.14159265359"/>
+      <origin xyz="0 0 -0.07965" rpy="3.14159265359 0 3.14159265359"/>
       <geometry><cylinder radius="0.0598122653317" length="0.1593"/></geometry>
       <material name="link_5_colour"><color rgba="0.45 0.62 0.80 1"/></material>
     </visual>
     <collision name="link_5_collision_0">
-      <origin xyz="0 0 -0.07965" rpy="-3.14159265359 0 -3.14159265359"/>
+      <origin xyz="0 0 -0.07965" rpy="3.14159265359 0 3.14159265359"/>
       <geometry><cylinder radius="0.0598122653317" length="0.1593"/></geometry>
     </collision>
     <visual name="link_5_visual_1">
@@ -190,7 +190,7 @@
     <inertial>
       <origin xyz="0 -0.07715 0" rpy="0 0 0"/>
       <mass value="1.65986874553"/>
-      <inertia ixx="0.00446622" ixy="0" ixz="0" iyy="0.00234595" iyz="1.90698e-19" izz="0.00446622"/>
+      <inertia ixx="0.00446622" ixy="0" ixz="0" iyy="0.00234595" iyz="0" izz="0.00446622"/>
     </inertial>
     <visual name="link_6_visual_0">
       <origin xyz="0 -0.07715 0" rpy="0.785398163397 1.57079632679 -0.785398163397"/>

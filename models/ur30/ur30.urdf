@@ -94,7 +94,7 @@
     <inertial>
       <origin xyz="-0.304432598505 0 0" rpy="0 0 0"/>
       <mass value="9.76537598468"/>
-      <inertia ixx="0.018646" ixy="0" ixz="2.92741e-32" iyy="0.276239" iyz="0" izz="0.277417"/>
+      <inertia ixx="0.018646" ixy="0" ixz="0" iyy="0.276239" iyz="0" izz="0.277417"/>
     </inertial>
     <visual name="link_3_visual_0">
       <origin xyz="-0.25185 0 0" rpy="0 -1.57079632679 0"/>
@@ -126,7 +126,7 @@
     <inertial>
       <origin xyz="0 -0.137996399002 0" rpy="0 0 0"/>
       <mass value="4.9182213105"/>
-      <inertia ixx="0.0285863" ixy="0" ixz="0" iyy="0.00934454" iyz="1.15556e-33" izz="0.0280393"/>
+      <inertia ixx="0.0285863" ixy="0" ixz="0" iyy="0.00934454" iyz="0" izz="0.0280393"/>
     </inertial>
     <visual name="link_4_visual_0">
       <origin xyz="0 -0.1005 0" rpy="0.785398163397 1.57079632679 -0.785398163397"/>
@@ -158,15 +158,15 @@
     <inertial>
       <origin xyz="0 0 -0.113810114367" rpy="0 0 0"/>
       <mass value="4.27856398851"/>
-      <inertia ixx="0.017831" ixy="0" ixz="0" iyy="0.0172839" iyz="-2.83641e-18" izz="0.00820035"/>
+      <inertia ixx="0.017831" ixy="0" ixz="0" iyy="0.0172839" iyz="0" izz="0.00820035"/>
     </inertial>
     <visual name="link_5_visual_0">
-      <origin xyz="0 0 -0.07965" rpy="-3.14159265359 0 -3.14159265359"/>
+      <origin xyz="0 0 -0.07965" rpy="3.14159265359 0 3.14159265359"/>
       <geometry><cylinder radius="0.0598122653317" length="0.1593"/></geometry>
       <material name="link_5_colour"><color rgba="0.45 0.62 0.80 1"/></material>
     </visual>
     <collision name="link_5_collision_0">
-      <origin xyz="0 0 -0.07965" rpy="-3.14159265359 0 -3.14159265359"/>
+      <origin xyz="0 0 -0.07965" rpy="3.14159265359 0 3.14159265359"/>
       <geometry><cylinder radius="0.0598122653317" length="0.1593"/></geometry>
     </collision>
     <visual name="link_5_visual_1">
@@ -190,7 +190,7 @@
     <inertial>
       <origin xyz="0 -0.07715 0" rpy="0 0 0"/>
       <mass value="1.87013174234"/>
-      <inertia ixx="0.00503198" ixy="0" ixz="0" iyy="0.00264312" iyz="2.14854e-19" izz="0.00503198"/>
+      <inertia ixx="0.00503198" ixy="0" ixz="0" iyy="0.00264312" iyz="0" izz="0.00503198"/>
     </inertial>
     <visual name="link_6_visual_0">
       <origin xyz="0 -0.07715 0" rpy="0.785398163397 1.57079632679 -0.785398163397"/>

@@ -62,7 +62,7 @@
     <inertial>
       <origin xyz="-0.168034837827 0 0" rpy="0 0 0"/>
       <mass value="3.10510143758"/>
-      <inertia ixx="0.00323049" ixy="0" ixz="3.85186e-34" iyy="0.0223673" iyz="0" izz="0.0228571"/>
+      <inertia ixx="0.00323049" ixy="0" ixz="0" iyy="0.0223673" iyz="0" izz="0.0228571"/>
     </inertial>
     <visual name="link_2_visual_0">
       <origin xyz="-0.121775 0 0" rpy="0 -1.57079632679 0"/>
@@ -94,7 +94,7 @@
     <inertial>
       <origin xyz="-0.133291420957 0 0" rpy="0 0 0"/>
       <mass value="1.50526971901"/>
-      <inertia ixx="0.00083545" ixy="0" ixz="2.40741e-33" iyy="0.00796787" iyz="0" izz="0.00803039"/>
+      <inertia ixx="0.00083545" ixy="0" ixz="0" iyy="0.00796787" iyz="0" izz="0.00803039"/>
     </inertial>
     <visual name="link_3_visual_0">
       <origin xyz="-0.1066 0 0" rpy="0 -1.57079632679 0"/>

@@ -62,7 +62,7 @@
     <inertial>
       <origin xyz="-0.274298542836 0 0" rpy="0 0 0"/>
       <mass value="6.68754635667"/>
-      <inertia ixx="0.00890909" ixy="0" ixz="-1.54074e-33" iyy="0.138995" iyz="0" izz="0.140097"/>
+      <inertia ixx="0.00890909" ixy="0" ixz="0" iyy="0.138995" iyz="0" izz="0.140097"/>
     </inertial>
     <visual name="link_2_visual_0">
       <origin xyz="-0.2125 0 0" rpy="0 -1.57079632679 0"/>
