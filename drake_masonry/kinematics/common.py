@@ -193,13 +193,25 @@ def jacobian(axes, points, p_BF) -> np.ndarray:
     return np.array(cols).T
 
 
-def cos_sin(theta) -> tuple[list, list]:
-    """Per-joint cosines and sines of ``theta``: (6,) → lists of floats; (n, 6) → of (n,) arrays."""
-    theta = np.asarray(theta, float)
-    if theta.ndim == 1:
-        t = theta.tolist()
-        return [math.cos(x) for x in t], [math.sin(x) for x in t]
-    return list(np.cos(theta).T), list(np.sin(theta).T)
+def joint_rows(q, scale, shift):
+    """Model angles ``θ = scale · q + shift`` [rad] row by row, for controller angles ``q``
+    [rad] and per-joint ``scale`` (±1) and ``shift`` [rad] (6-tuples): (6,) → a list of 6
+    floats; (n, 6) → a contiguous (6, n) array (a fresh copy either way, so a chain may
+    overwrite rows with sums of angles)."""
+    q = np.asarray(q, float)
+    if q.ndim == 1:
+        return [a * x + b for a, x, b in zip(scale, q.tolist(), shift)]
+    rows = np.array(q.T, order="C")
+    rows *= np.asarray(scale, float)[:, None]
+    rows += np.asarray(shift, float)[:, None]
+    return rows
+
+
+def cos_sin(rows) -> tuple[list, list]:
+    """Cosines and sines of :func:`joint_rows` output: lists of floats, or (6, n) arrays."""
+    if isinstance(rows, list):
+        return [math.cos(x) for x in rows], [math.sin(x) for x in rows]
+    return np.cos(rows), np.sin(rows)
 
 
 def to_matrix4(R, p) -> np.ndarray:

@@ -86,16 +86,33 @@ def line_ik(arm: ArmKinematics, X_BF_start: RigidTransform, X_BF_end: RigidTrans
     (measured < 3e-5 m at 10 mm, see ``tests/scene/test_sweep.py``). Raises
     :class:`LineIKError` on a branch change, a joint limit or a singularity.
     """
-    p0, p1 = X_BF_start.translation(), X_BF_end.translation()
-    length = float(np.linalg.norm(p1 - p0))
-    ang = float((X_BF_start.rotation().inverse() @ X_BF_end.rotation()).ToAngleAxis().angle())
-    n = max(1, int(np.ceil(max(length / tcp_step, ang / 0.05))))
-    fs = np.linspace(0.0, 1.0, n + 1)
+    fs = _fractions(X_BF_start, X_BF_end, tcp_step)
     q_start = np.asarray(q_start, float)
     path = _analytic_line(arm, X_BF_start, X_BF_end, fs, q_start, max_joint_step)
     if path is not None:
         return path
     return _newton_line(arm, X_BF_start, X_BF_end, list(fs), q_start, max_joint_step)
+
+
+def newton_line_ik(arm: ArmKinematics, X_BF_start: RigidTransform, X_BF_end: RigidTransform,
+                   q_start: np.ndarray, tcp_step: float = 0.01, max_joint_step: float = 0.05,
+                   ) -> np.ndarray:
+    """:func:`line_ik` by Newton steps from sample to sample only (each seeded by a quadratic
+    predictor): the same samples, each within the Newton tolerance (1e-10 m, 1e-10 rad) of
+    the analytic one; the reference the batched path is tested and benchmarked against."""
+    fs = list(_fractions(X_BF_start, X_BF_end, tcp_step))
+    return _newton_line(arm, X_BF_start, X_BF_end, fs, np.asarray(q_start, float),
+                        max_joint_step)
+
+
+def _fractions(X_BF_start: RigidTransform, X_BF_end: RigidTransform, tcp_step: float,
+               ) -> np.ndarray:
+    """Uniform sample fractions (n + 1,) of the line: ≤ ``tcp_step`` [m] and ≤ 0.05 rad apart."""
+    p0, p1 = X_BF_start.translation(), X_BF_end.translation()
+    length = float(np.linalg.norm(p1 - p0))
+    ang = float((X_BF_start.rotation().inverse() @ X_BF_end.rotation()).ToAngleAxis().angle())
+    n = max(1, int(np.ceil(max(length / tcp_step, ang / 0.05))))
+    return np.linspace(0.0, 1.0, n + 1)
 
 
 def _branch_solutions(arm: ArmKinematics, X_BF: np.ndarray, code: int,

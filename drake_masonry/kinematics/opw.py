@@ -22,6 +22,7 @@ from drake_masonry.kinematics.common import (
     branch_code,
     column,
     cos_sin,
+    joint_rows,
     reference_angles,
     to_matrix4,
     wrap_pi,
@@ -102,6 +103,11 @@ class OPWKinematics(ArmKinematics):
         p = self.params
         return np.asarray(p.sign_corrections, float) * Q - np.asarray(p.offsets, float)
 
+    def _rows(self, Q):
+        """Model angles of ``Q`` (6,) or (n, 6) [rad] row by row (see ``joint_rows``)."""
+        p = self.params
+        return joint_rows(Q, p.sign_corrections, tuple(-x for x in p.offsets))
+
     def _chain(self, theta):
         """Flange rotation rows R_BF and origin u, the axes of joints 4 and 5 (z of R_0c, y of
         R_04), shoulder, elbow and wrist centre c, all in B (floats for one configuration,
@@ -136,12 +142,12 @@ class OPWKinematics(ArmKinematics):
         return R, u, z4, y5, shoulder, elbow, c
 
     def fk_matrix(self, q) -> np.ndarray:
-        R, u, *_ = self._chain(self._theta(as_q(q)))
+        R, u, *_ = self._chain(self._rows(as_q(q)))
         return to_matrix4(R, u)
 
     def joint_frames(self, q):
         """Axis points: base origin, shoulder (axis 2), elbow (axis 3), wrist centre (4–6)."""
-        theta = self._theta(as_q(q))
+        theta = self._rows(as_q(q))
         R, u, z4, y5, shoulder, elbow, c = self._chain(theta)
         y1 = (-math.sin(theta[0]), math.cos(theta[0]), 0.0)
         sg = self.params.sign_corrections
@@ -152,7 +158,7 @@ class OPWKinematics(ArmKinematics):
 
     def flange_rows(self, Q):
         Q = np.atleast_2d(np.asarray(Q, float))
-        R, p, *_ = self._chain(self._theta(Q))
+        R, p, *_ = self._chain(self._rows(Q))
         return R, p
 
     # -- branches ----------------------------------------------------------------------------

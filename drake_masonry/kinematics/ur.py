@@ -22,6 +22,7 @@ from drake_masonry.kinematics.common import (
     batch_result,
     branch_code,
     cos_sin,
+    joint_rows,
     pose_components,
     reference_angles,
     to_matrix4,
@@ -92,7 +93,11 @@ class URKinematics(ArmKinematics):
         dh = self.params
         return np.asarray(dh.sign, float) * Q + np.asarray(dh.theta_offset, float)
 
-    def _chain(self, theta, record: bool):
+    def _rows(self, Q):
+        """DH angles of ``Q`` (6,) or (n, 6) [rad] row by row (see ``joint_rows``)."""
+        return joint_rows(Q, self.params.sign, self.params.theta_offset)
+
+    def _chain(self, t, record: bool):
         """Rotation rows, origin, and (if ``record``) joint axes and points of the flange.
 
         Closed form of the UR structure (α = (π/2, 0, 0, π/2, −π/2, 0), a1 = a4 = a5 = a6 = 0,
@@ -100,9 +105,8 @@ class URKinematics(ArmKinematics):
         frame 4 follows from θ234 = θ2 + θ3 + θ4 alone; frames 5 and 6 turn about z4 and z5.
         """
         dh = self.params
-        t = np.array(theta, float)
-        t[..., 2] += t[..., 1]  # θ23
-        t[..., 3] += t[..., 2]  # θ234
+        t[2] = t[2] + t[1]  # θ23
+        t[3] = t[3] + t[2]  # θ234
         (c1, c2, c23, c234, c5, c6), (s1, s2, s23, s234, s5, s6) = cos_sin(t)
         d1, a2, a3, d4, d5, d6 = dh.d[0], dh.a[1], dh.a[2], dh.d[3], dh.d[4], dh.d[5]
         r = a2 * c2 + a3 * c23  # reach of origin 3 along x1 in the arm plane
@@ -128,17 +132,17 @@ class URKinematics(ArmKinematics):
         return R, p, axes, points
 
     def fk_matrix(self, q) -> np.ndarray:
-        R, p, _, _ = self._chain(self._theta(as_q(q)), record=False)
+        R, p, _, _ = self._chain(self._rows(as_q(q)), record=False)
         return to_matrix4(R, p)
 
     def joint_frames(self, q):
         """Axis points are the DH origins 0…5 (origin i−1 lies on axis i)."""
-        R, p, axes, points = self._chain(self._theta(as_q(q)), record=True)
+        R, p, axes, points = self._chain(self._rows(as_q(q)), record=True)
         return to_matrix4(R, p), axes, points
 
     def flange_rows(self, Q):
         Q = np.atleast_2d(np.asarray(Q, float))
-        R, p, *_ = self._chain(self._theta(Q), record=False)
+        R, p, *_ = self._chain(self._rows(Q), record=False)
         return R, p
 
     # -- branches ----------------------------------------------------------------------------

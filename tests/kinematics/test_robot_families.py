@@ -91,6 +91,34 @@ def test_fk_matches_independent_computation(name):
         assert dp < 1e-12 and angle < 1e-12
 
 
+def reference_fk(name, q) -> np.ndarray:
+    return dh_fk(q, UR_TABLE[name]) if name in UR_TABLE else opw_fk(q, OPW_TABLE[name])
+
+
+@pytest.mark.parametrize("name", UR_ARMS + OPW_ARMS)
+def test_batch_fk_points_and_jacobian_match_independent_computation(name):
+    """The closed-form chain on batches (fk_batch, fk_points) agrees with the independent
+    products to 1e-12 m / 1e-12; the Jacobian with central differences of them."""
+    dut = arm_kinematics(name)
+    Q = np.random.default_rng(12).uniform(-2 * math.pi, 2 * math.pi, size=(200, 6))
+    T_ref = np.array([reference_fk(name, q) for q in Q])
+    np.testing.assert_allclose(dut.fk_batch(Q), T_ref, rtol=0, atol=1e-12)
+    p_FQ = np.array([0.03, -0.02, 0.25])
+    np.testing.assert_allclose(dut.fk_points(Q, p_FQ), T_ref[:, :3, :3] @ p_FQ + T_ref[:, :3, 3],
+                               rtol=0, atol=1e-12)
+    h = 1e-6
+    for q, T_q in zip(Q[:20], T_ref[:20], strict=True):
+        T, J = dut.fk_jacobian(q)
+        np.testing.assert_allclose(T, T_q, rtol=0, atol=1e-12)
+        for i in range(6):
+            dq = np.zeros(6)
+            dq[i] = h
+            T_a, T_b = reference_fk(name, q + dq), reference_fk(name, q - dq)
+            W = (T_a[:3, :3] - T_b[:3, :3]) / (2 * h) @ T_q[:3, :3].T  # [ω]×
+            np.testing.assert_allclose(J[:3, i], [W[2, 1], W[0, 2], W[1, 0]], atol=1e-8)
+            np.testing.assert_allclose(J[3:, i], (T_a[:3, 3] - T_b[:3, 3]) / (2 * h), atol=1e-8)
+
+
 @pytest.mark.parametrize("name", UR_ARMS)
 def test_ur_zero_pose_and_peer_fk(name):
     d1, a2, a3, d4, d5, d6 = UR_TABLE[name]
