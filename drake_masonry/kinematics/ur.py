@@ -63,6 +63,9 @@ UR_DH = {
 }
 UR10E_DH = UR_DH["ur10e"]
 
+_PLUS_MINUS = np.array([1.0, -1.0])[:, None]  # (2, 1): a branch axis of two signs
+_ZERO_PI = np.array([0.0, math.pi])[:, None]  # (2, 1): a branch axis of angle and angle + π
+
 
 def check_ur_structure(dh: DHParameters) -> None:
     """:class:`InputError` unless ``dh`` has the UR structure the closed-form inverse needs."""
@@ -205,11 +208,12 @@ class URKinematics(ArmKinematics):
         phi = np.arctan2(p5[1], p5[0])
         cpsi = np.clip(d4 / r, -1.0, 1.0)
         psi = np.arccos(cpsi)
-        theta1 = np.stack([phi + psi, phi - psi]) + math.pi / 2  # (2, n)
+        pm = _PLUS_MINUS  # the two slots of an axis (×1 and ×−1 are exact)
+        theta1 = phi + pm * psi + math.pi / 2  # (2, n)
         # cos/sin of θ1 = φ ± ψ + π/2 from cos/sin of φ and ψ
         cphi, sphi, spsi = p5[0] / r, p5[1] / r, np.sqrt(1.0 - cpsi * cpsi)
-        s1 = np.stack([cphi * cpsi - sphi * spsi, cphi * cpsi + sphi * spsi])
-        c1 = -np.stack([sphi * cpsi + cphi * spsi, sphi * cpsi - cphi * spsi])
+        s1 = cphi * cpsi - pm * (sphi * spsi)
+        c1 = -(sphi * cpsi + pm * (cphi * spsi))
         ca, sa = math.cos(dh.alpha[0]), math.sin(dh.alpha[0])
         # Frame 1 in B: x1 = (c1, s1, 0), y1 = (-s1 cα, c1 cα, sα), z1 = (s1 sα, -c1 sα, cα).
         frame1 = ((c1, s1, 0.0), (-s1 * ca, c1 * ca, sa), (s1 * sa, -c1 * sa, ca))
@@ -227,7 +231,7 @@ class URKinematics(ArmKinematics):
             theta6 = np.where(singular, t6_ref, theta6)
             c6 = np.where(singular, np.cos(t6_ref), c6)
             s6 = np.where(singular, np.sin(t6_ref), s6)
-        sign = np.array([1.0, -1.0])[:, None]  # the two signs of s5: axis 1 of (2, 2, n)
+        sign = pm  # the two signs of s5: axis 1 of (2, 2, n)
         # Frame 4 from R46 = Rz(θ5) Rx(-π/2) Rz(θ6): x4 = c5 c6 n − c5 s6 o − s5 a,
         # z4 = −s6 n − c6 o, origin p5 − d5 z4; (x, y) = origin 4 in frame 1 minus origin 1.
         e2, e3 = sign * (s6 * d5)[:, None], sign * (c6 * d5)[:, None]  # (2, 2, n)
@@ -240,13 +244,13 @@ class URKinematics(ArmKinematics):
         c3 = np.clip(c3, -1.0, 1.0)
         s3 = np.sqrt(1.0 - c3 * c3)  # sin of acos3
         inner = np.arctan2(a3 * s3, a2 + a3 * c3)
-        theta2 = np.arctan2(y, x)[:, :, None] - np.stack([inner, -inner], axis=2)
-        theta3 = np.stack([acos3, -acos3], axis=2)  # (2, 2, 2, n)
-        theta4 = np.stack([theta234, theta234 + math.pi], axis=1)[:, :, None] - theta2
+        theta2 = np.arctan2(y, x)[:, :, None] - pm * inner[:, :, None]
+        theta3 = pm * acos3[:, :, None]  # (2, 2, 2, n)
+        theta4 = (theta234[:, None] + _ZERO_PI)[:, :, None] - theta2
         theta4 -= theta3
         for j, theta_j in enumerate((theta1[:, None, None], theta2, theta3, theta4,
                                      (sign * theta5[:, None])[:, :, None],
-                                     np.stack([theta6, theta6 + math.pi], axis=1)[:, :, None])):
+                                     (theta6[:, None] + _ZERO_PI)[:, :, None])):
             self._to_q(j, theta_j, q[j])
         ok = np.broadcast_to((reach_ok & ok3)[:, :, None], theta3.shape)
         front = -(c1 * p5[0] + s1 * p5[1]) >= 0.0
@@ -254,7 +258,7 @@ class URKinematics(ArmKinematics):
         off5 = dh.theta_offset[4]
         flip = dh.sign[4] * (sign * h[:, None] * math.cos(off5)
                              - c5[:, None] * math.sin(off5)) < 0.0
-        return ok, front, -a2 * a3 * np.stack([s3, -s3], axis=2), flip
+        return ok, front, -a2 * a3 * (pm * s3[:, :, None]), flip
 
     # -- workspace ---------------------------------------------------------------------------
     @property
