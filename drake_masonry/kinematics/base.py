@@ -34,7 +34,7 @@ class ArmKinematics(ABC):
     Limits are per joint, shape (6,): position ``lower``/``upper`` [rad], ``velocity_limits``
     [rad/s], ``acceleration_limits`` [rad/s²], ``jerk_limits`` [rad/s³]. ``joint_names`` are the
     URDF joint names (``joint_1`` … ``joint_6``). A family implements the chain
-    (:meth:`fk_matrix`, :meth:`flange_rows`, :meth:`joint_frames`), the batched inverse
+    (:meth:`fk_matrix`, :meth:`flange_rows`, :meth:`fk_points`, :meth:`joint_frames`), the batched inverse
     (:meth:`ik_batch`) and :meth:`branch_codes`; everything else is shared.
     """
 
@@ -52,6 +52,11 @@ class ArmKinematics(ABC):
         """Flange poses for ``Q`` (n, 6) [rad] as ``(R_BF, p_BF)``: rotation rows (3 tuples of
         3 (n,) arrays) and origin (3 (n,) arrays [m]), the chain's own output (no (n, 4, 4)
         array is assembled)."""
+
+    @abstractmethod
+    def fk_points(self, Q, p_FQ) -> np.ndarray:
+        """Positions ``p_BQ`` (n, 3) [m] of the point ``p_FQ`` (3,) [m] fixed in F, for ``Q``
+        (n, 6) [rad]: the chain folded onto the one point (no flange rotation is formed)."""
 
     @abstractmethod
     def fk_matrix(self, q) -> np.ndarray:
@@ -90,14 +95,6 @@ class ArmKinematics(ABC):
     def fk_batch(self, Q) -> np.ndarray:
         """Flange poses ``X_BF`` as (n, 4, 4) for ``Q`` (n, 6) [rad]."""
         return to_matrix4(*self.flange_rows(Q))
-
-    def fk_points(self, Q, p_FQ) -> np.ndarray:
-        """Positions ``p_BQ`` (n, 3) [m] of the point ``p_FQ`` (3,) [m] fixed in F, for ``Q``
-        (n, 6) [rad]."""
-        R, p = self.flange_rows(Q)
-        x, y, z = (float(v) for v in p_FQ)
-        return np.stack([p[i] + R[i][0] * x + R[i][1] * y + R[i][2] * z for i in range(3)],
-                        axis=1)
 
     def fk(self, q) -> RigidTransform:
         """Flange pose ``X_BF`` at ``q`` [rad], (6,)."""

@@ -202,8 +202,10 @@ def joint_rows(q, scale, shift):
     if q.ndim == 1:
         return [a * x + b for a, x, b in zip(scale, q.tolist(), shift)]
     rows = np.array(q.T, order="C")
-    rows *= np.asarray(scale, float)[:, None]
-    rows += np.asarray(shift, float)[:, None]
+    if any(a != 1 for a in scale):
+        rows *= np.asarray(scale, float)[:, None]
+    if any(b != 0 for b in shift):
+        rows += np.asarray(shift, float)[:, None]
     return rows
 
 

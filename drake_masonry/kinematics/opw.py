@@ -161,6 +161,29 @@ class OPWKinematics(ArmKinematics):
         R, p, *_ = self._chain(self._rows(Q))
         return R, p
 
+    def fk_points(self, Q, p_FQ) -> np.ndarray:
+        """``p = Rz(θ1) (c_arm + Ry(β) Rz(θ4) Ry(θ5) Rz(θ6) (x, y, z + c4))`` with ``c_arm`` the
+        wrist centre in the arm plane (before the turn about axis 1)."""
+        p = self.params
+        ct, st = cos_sin(self._rows(np.atleast_2d(np.asarray(Q, float))))
+        x, y, z = (float(v) for v in p_FQ)
+        z += p.c4
+        k = math.hypot(p.a2, p.c3)
+        cpsi, spsi = p.c3 / k, p.a2 / k
+        cb = ct[1] * ct[2] - st[1] * st[2]
+        sb = st[1] * ct[2] + ct[1] * st[2]
+        v6x, v6y = ct[5] * x - st[5] * y, st[5] * x + ct[5] * y  # Rz(θ6)
+        v5x, v5z = ct[4] * v6x + st[4] * z, ct[4] * z - st[4] * v6x  # Ry(θ5)
+        v4x, v4y = ct[3] * v5x - st[3] * v6y, st[3] * v5x + ct[3] * v6y  # Rz(θ4)
+        cu, su = cb * cpsi - sb * spsi, sb * cpsi + cb * spsi  # of θ2 + θ3 + ψ3
+        ax = p.a1 + p.c2 * st[1] + k * su + cb * v4x + sb * v5z  # arm plane, + Ry(β)
+        ay = p.b + v4y
+        out = np.empty((len(cb), 3))
+        out[:, 0] = ct[0] * ax - st[0] * ay
+        out[:, 1] = st[0] * ax + ct[0] * ay
+        out[:, 2] = p.c1 + p.c2 * ct[1] + k * cu + cb * v5z - sb * v4x
+        return out
+
     # -- branches ----------------------------------------------------------------------------
     def branch_codes(self, Q) -> np.ndarray:
         """Closed form: along h = x1 the wrist centre lies at ``a1 + c2 sθ2 + k sin(θ2 + θ3 +

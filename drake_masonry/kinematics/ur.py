@@ -148,6 +148,28 @@ class URKinematics(ArmKinematics):
         R, p, *_ = self._chain(self._rows(Q), record=False)
         return R, p
 
+    def fk_points(self, Q, p_FQ) -> np.ndarray:
+        """With (x4, y4 = z1, z4) frame 4: ``p = origin 4 + A x4 + B y4 + C z4`` where ``(α, β)
+        = Rz(θ6) (x, y)`` of ``p_FQ``, ``γ = d6 + z``, ``A = α c5 − γ s5``, ``B = α s5 + γ c5``,
+        ``C = d5 − β``; split into the arm plane's radial ``u`` and lateral ``w`` parts."""
+        dh = self.params
+        t = self._rows(np.atleast_2d(np.asarray(Q, float)))
+        t[2] += t[1]  # θ23
+        t[3] += t[2]  # θ234
+        (c1, c2, c23, c234, c5, c6), (s1, s2, s23, s234, s5, s6) = cos_sin(t)
+        x, y, z = (float(v) for v in p_FQ)
+        d1, a2, a3, d4, d5, d6 = dh.d[0], dh.a[1], dh.a[2], dh.d[3], dh.d[4], dh.d[5]
+        alpha, gamma = c6 * x - s6 * y, d6 + z
+        C = d5 - (s6 * x + c6 * y)
+        A = alpha * c5 - gamma * s5
+        u = a2 * c2 + a3 * c23 + A * c234 + C * s234
+        w = d4 + alpha * s5 + gamma * c5
+        out = np.empty((len(c1), 3))
+        out[:, 0] = u * c1 + w * s1
+        out[:, 1] = u * s1 - w * c1
+        out[:, 2] = d1 + a2 * s2 + a3 * s23 + A * s234 - C * c234
+        return out
+
     # -- branches ----------------------------------------------------------------------------
     def branch_codes(self, Q) -> np.ndarray:
         """Closed form: with h = −x1 (the arm's direction at q = 0), the wrist centre (DH origin 5)
