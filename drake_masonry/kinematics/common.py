@@ -71,7 +71,7 @@ def as_q(q) -> np.ndarray:
     q = np.asarray(q, dtype=float).reshape(-1)
     if q.shape != (6,):
         raise InputError(f"joint vector must have 6 entries, got {q.shape[0]}")
-    if not np.all(np.isfinite(q)):
+    if not np.isfinite(q).all():
         raise InputError(f"joint vector must be finite, got {q.tolist()}")
     return q
 
@@ -177,6 +177,13 @@ def wrap_to_limits_batch(Q: np.ndarray, lower, upper, q_ref=None, tol: float = 1
 # A matrix is a tuple of 3 rows of 3 entries, a vector a tuple of 3 entries; entries are floats
 # (one configuration, fast scalar arithmetic) or equal-shape arrays (a batch), so each family
 # writes its chain once for both.
+def signed_axes(signs, axes) -> list:
+    """Joint axes (3-tuples) turned like q: each multiplied by its ±1 sign (kept when +1)."""
+    if all(g == 1 for g in signs):
+        return list(axes)
+    return [tuple(g * v for v in axis) for g, axis in zip(signs, axes)]
+
+
 def column(A, j: int):
     """Column ``j`` of a row-tuple 3×3 matrix."""
     return (A[0][j], A[1][j], A[2][j])

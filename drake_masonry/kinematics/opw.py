@@ -24,6 +24,7 @@ from drake_masonry.kinematics.common import (
     cos_sin,
     joint_rows,
     reference_angles,
+    signed_axes,
     to_matrix4,
     wrap_pi,
 )
@@ -150,9 +151,8 @@ class OPWKinematics(ArmKinematics):
         theta = self._rows(as_q(q))
         R, u, z4, y5, shoulder, elbow, c = self._chain(theta)
         y1 = (-math.sin(theta[0]), math.cos(theta[0]), 0.0)
-        sg = self.params.sign_corrections
-        axes = [tuple(sg[i] * v for v in axis) for i, axis in enumerate(
-            ((0.0, 0.0, 1.0), y1, y1, z4, y5, column(R, 2)))]
+        axes = signed_axes(self.params.sign_corrections,
+                           ((0.0, 0.0, 1.0), y1, y1, z4, y5, column(R, 2)))
         points = ((0.0, 0.0, 0.0), shoulder, elbow, c, c, c)
         return to_matrix4(R, u), axes, points
 

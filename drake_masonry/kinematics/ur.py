@@ -25,6 +25,7 @@ from drake_masonry.kinematics.common import (
     joint_rows,
     pose_components,
     reference_angles,
+    signed_axes,
     to_matrix4,
     wrap_pi,
 )
@@ -120,17 +121,15 @@ class URKinematics(ArmKinematics):
         z5 = (c5 * s1 - s5 * x4[0], -c5 * c1 - s5 * x4[1], -s5 * x4[2])
         p5 = (p3[0] + d5 * z4[0], p3[1] + d5 * z4[1], p3[2] + d5 * z4[2])
         p = (p5[0] + d6 * z5[0], p5[1] + d6 * z5[1], p5[2] + d6 * z5[2])
-        x6 = tuple(c6 * x5[i] - s6 * z4[i] for i in range(3))
-        y6 = tuple(-s6 * x5[i] - c6 * z4[i] for i in range(3))
-        R = tuple((x6[i], y6[i], z5[i]) for i in range(3))
+        R = ((c6 * x5[0] - s6 * z4[0], -s6 * x5[0] - c6 * z4[0], z5[0]),  # (x6, y6, z6 = z5)
+             (c6 * x5[1] - s6 * z4[1], -s6 * x5[1] - c6 * z4[1], z5[1]),
+             (c6 * x5[2] - s6 * z4[2], -s6 * x5[2] - c6 * z4[2], z5[2]))
         if not record:
             return R, p, None, None
         z1 = (s1, -c1, 0.0)
         p2 = (a2 * c2 * c1, a2 * c2 * s1, d1 + a2 * s2)
         p3_ = (r * c1, r * s1, p3[2])
-        sg = dh.sign
-        axes = [tuple(sg[i] * v for v in z) for i, z in enumerate(
-            ((0.0, 0.0, 1.0), z1, z1, z1, z4, z5))]
+        axes = signed_axes(dh.sign, ((0.0, 0.0, 1.0), z1, z1, z1, z4, z5))
         points = [(0.0, 0.0, 0.0), (0.0, 0.0, d1), p2, p3_, p3, p5]
         return R, p, axes, points
 
