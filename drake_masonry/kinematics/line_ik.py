@@ -2,8 +2,8 @@
 constant rate about the fixed axis of the shortest turn: the quaternion slerp of Drake's
 ``PiecewisePose.MakeLinear`` and the controller's MoveL interpolation), solved for every sample
 at once by the batched analytic IK on the start's branch; Newton steps on the analytic Jacobian
-from sample to sample where that fails (to report why), failing on a branch flip or a
-singularity.
+from sample to sample where that gives no continuous path, failing on a branch flip, a joint
+limit or a singularity.
 
 Frames: B base, F flange. Units: m, rad.
 """
@@ -81,7 +81,7 @@ def line_ik(arm: ArmKinematics, X_BF_start: RigidTransform, X_BF_end: RigidTrans
     representative nearest the previous sample's (so a joint may pass ±π continuously): the
     solution Newton steps from sample to sample converge to. Where that does not give a
     continuous path within the limits (near a singularity, out of reach), the Newton stepping
-    runs instead and reports why. The collision check then runs along the joint-space polyline
+    (:func:`newton_line_ik`) runs instead: its path, or its error naming the reason. The collision check then runs along the joint-space polyline
     through these samples; its deviation from the exact line IK is second order in the spacing
     (measured < 3e-5 m at 10 mm, see ``tests/scene/test_sweep.py``). Raises
     :class:`LineIKError` on a branch change, a joint limit or a singularity.
