@@ -1,5 +1,5 @@
 """Helpers shared by the solver families: IK records, branch names, angle wrapping, input checks
-and the elementwise 3×3 algebra their single chains are written in.
+and the elementwise helpers their chains are written in (floats or arrays).
 
 Frames: B base, F flange. Units: m, rad.
 """
@@ -71,7 +71,7 @@ def as_q(q) -> np.ndarray:
     q = np.asarray(q, dtype=float).reshape(-1)
     if q.shape != (6,):
         raise InputError(f"joint vector must have 6 entries, got {q.shape[0]}")
-    if not np.all(np.isfinite(q)):
+    if not np.isfinite(q).all():
         raise InputError(f"joint vector must be finite, got {q.tolist()}")
     return q
 
@@ -148,58 +148,45 @@ def wrap_to_limits(q, lower, upper, q_ref=None, tol: float = 1e-9) -> np.ndarray
     ``q_ref`` (default: the representative closest to 0) is chosen. ``tol`` [rad] of slack is
     allowed at each limit (the result is clipped onto the limit).
     """
-    q = np.asarray(q, dtype=float)
+    out, ok = wrap_to_limits_batch(np.asarray(q, dtype=float)[None], lower, upper, q_ref, tol)
+    return out[0] if ok[0] else None
+
+
+def wrap_to_limits_batch(Q: np.ndarray, lower, upper, q_ref=None, tol: float = 1e-9,
+                         ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`wrap_to_limits` of every row of ``Q`` (m, n) [rad] at once: ``(wrapped (m, n),
+    ok (m,))``, rows with ``ok`` False (no representative fits) unspecified.
+
+    Of the representatives ``q + 2πk`` inside the limits, the nearest to ``q_ref`` is one of
+    the two bracketing it (clipped into the fitting range of k; on a tie the lower k).
+    """
     lower = np.asarray(lower, dtype=float)
     upper = np.asarray(upper, dtype=float)
-    ref = np.zeros_like(q) if q_ref is None else np.asarray(q_ref, dtype=float)
-    out = np.empty_like(q)
-    for i in range(q.size):
-        k_lo = math.ceil((lower[i] - tol - q[i]) / TWO_PI)
-        k_hi = math.floor((upper[i] + tol - q[i]) / TWO_PI)
-        if k_hi < k_lo:
-            return None
-        candidates = q[i] + TWO_PI * np.arange(k_lo, k_hi + 1)
-        best = candidates[np.argmin(np.abs(candidates - ref[i]))]
-        out[i] = min(upper[i], max(lower[i], best))
-    return out
+    ref = 0.0 if q_ref is None else np.asarray(q_ref, dtype=float)
+    k_lo = np.ceil((lower - tol - Q) / TWO_PI)
+    k_hi = np.floor((upper + tol - Q) / TWO_PI)
+    ok = np.all(k_hi >= k_lo, axis=-1)
+    k0 = np.floor((ref - Q) / TWO_PI)
+    below = Q + TWO_PI * np.clip(k0, k_lo, k_hi)
+    above = Q + TWO_PI * np.clip(k0 + 1.0, k_lo, k_hi)
+    best = np.where(np.abs(above - ref) < np.abs(below - ref), above, below)
+    return np.clip(best, lower, upper), ok
 
 
-# --------------------------------------------------------- elementwise 3×3 algebra
+# ------------------------------------------------------ elementwise chain helpers
 # A matrix is a tuple of 3 rows of 3 entries, a vector a tuple of 3 entries; entries are floats
 # (one configuration, fast scalar arithmetic) or equal-shape arrays (a batch), so each family
 # writes its chain once for both.
-def mat_mul(A, B):
-    """``A @ B`` for row-tuple 3×3 matrices of floats or arrays."""
-    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = A
-    (b00, b01, b02), (b10, b11, b12), (b20, b21, b22) = B
-    return ((a00 * b00 + a01 * b10 + a02 * b20, a00 * b01 + a01 * b11 + a02 * b21,
-             a00 * b02 + a01 * b12 + a02 * b22),
-            (a10 * b00 + a11 * b10 + a12 * b20, a10 * b01 + a11 * b11 + a12 * b21,
-             a10 * b02 + a11 * b12 + a12 * b22),
-            (a20 * b00 + a21 * b10 + a22 * b20, a20 * b01 + a21 * b11 + a22 * b21,
-             a20 * b02 + a21 * b12 + a22 * b22))
-
-
-def mat_vec(A, v):
-    """``A @ v`` for a row-tuple 3×3 matrix and a 3-tuple of floats or arrays."""
-    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = A
-    return (a00 * v[0] + a01 * v[1] + a02 * v[2], a10 * v[0] + a11 * v[1] + a12 * v[2],
-            a20 * v[0] + a21 * v[1] + a22 * v[2])
+def signed_axes(signs, axes) -> list:
+    """Joint axes (3-tuples) turned like q: each multiplied by its ±1 sign (kept when +1)."""
+    if all(g == 1 for g in signs):
+        return list(axes)
+    return [tuple(g * v for v in axis) for g, axis in zip(signs, axes)]
 
 
 def column(A, j: int):
     """Column ``j`` of a row-tuple 3×3 matrix."""
     return (A[0][j], A[1][j], A[2][j])
-
-
-def rz(c, s):
-    """Rotation about z from its cosine ``c`` and sine ``s``."""
-    return ((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0))
-
-
-def ry(c, s):
-    """Rotation about y from its cosine ``c`` and sine ``s``."""
-    return ((c, 0.0, s), (0.0, 1.0, 0.0), (-s, 0.0, c))
 
 
 def jacobian(axes, points, p_BF) -> np.ndarray:
@@ -213,13 +200,27 @@ def jacobian(axes, points, p_BF) -> np.ndarray:
     return np.array(cols).T
 
 
-def cos_sin(theta) -> tuple[list, list]:
-    """Per-joint cosines and sines of ``theta``: (6,) → lists of floats; (n, 6) → of (n,) arrays."""
-    theta = np.asarray(theta, float)
-    if theta.ndim == 1:
-        t = theta.tolist()
-        return [math.cos(x) for x in t], [math.sin(x) for x in t]
-    return list(np.cos(theta).T), list(np.sin(theta).T)
+def joint_rows(q, scale, shift):
+    """Model angles ``θ = scale · q + shift`` [rad] row by row, for controller angles ``q``
+    [rad] and per-joint ``scale`` (±1) and ``shift`` [rad] (6-tuples): (6,) → a list of 6
+    floats; (n, 6) → a contiguous (6, n) array (a fresh copy either way, so a chain may
+    overwrite rows with sums of angles)."""
+    q = np.asarray(q, float)
+    if q.ndim == 1:
+        return [a * x + b for a, x, b in zip(scale, q.tolist(), shift)]
+    rows = np.array(q.T, order="C")
+    if any(a != 1 for a in scale):
+        rows *= np.asarray(scale, float)[:, None]
+    if any(b != 0 for b in shift):
+        rows += np.asarray(shift, float)[:, None]
+    return rows
+
+
+def cos_sin(rows) -> tuple[list, list]:
+    """Cosines and sines of :func:`joint_rows` output: lists of floats, or (6, n) arrays."""
+    if isinstance(rows, list):
+        return [math.cos(x) for x in rows], [math.sin(x) for x in rows]
+    return np.cos(rows), np.sin(rows)
 
 
 def to_matrix4(R, p) -> np.ndarray:

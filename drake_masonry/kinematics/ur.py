@@ -1,5 +1,5 @@
-"""Universal Robots arms: standard DH chain (one implementation for one configuration and for
-batches), the closed-form inverse of every branch over arrays of poses, branch labels in closed
+"""Universal Robots arms: the standard DH chain in closed form (one implementation for one
+configuration and for batches), the closed-form inverse of every branch over arrays of poses, branch labels in closed
 form, and the published DH tables of the e-Series and UR20/UR30.
 
 Frames: B base (DH frame 0, the controller's Base), F flange (DH frame 6, UR tool0). Units: m, rad.
@@ -22,8 +22,10 @@ from drake_masonry.kinematics.common import (
     batch_result,
     branch_code,
     cos_sin,
+    joint_rows,
     pose_components,
     reference_angles,
+    signed_axes,
     to_matrix4,
     wrap_pi,
 )
@@ -62,6 +64,9 @@ UR_DH = {
 }
 UR10E_DH = UR_DH["ur10e"]
 
+_PLUS_MINUS = np.array([1.0, -1.0])[:, None]  # (2, 1): a branch axis of two signs
+_ZERO_PI = np.array([0.0, math.pi])[:, None]  # (2, 1): a branch axis of angle and angle + π
+
 
 def check_ur_structure(dh: DHParameters) -> None:
     """:class:`InputError` unless ``dh`` has the UR structure the closed-form inverse needs."""
@@ -77,10 +82,9 @@ def check_ur_structure(dh: DHParameters) -> None:
 class URKinematics(ArmKinematics):
     """A UR-type arm (standard DH, three parallel axes, offset wrist) with its limits.
 
-    The chain (:meth:`fk_matrix`, :meth:`joint_frames`, :meth:`fk_batch`) runs once per joint
-    on columns of the current DH frame: with ``u = x cθ + y sθ`` and ``w = y cθ − x sθ`` the
-    next frame is ``(u, w cα + z sα, z cα − w sα, p + a u + d z)`` — floats for one
-    configuration, (n,) arrays for a batch.
+    The chain (:meth:`fk_matrix`, :meth:`joint_frames`, :meth:`flange_rows`) is the DH product
+    multiplied out for the UR structure, written once on floats for one configuration and on
+    (n,) arrays for a batch.
     """
 
     params: DHParameters = field(default=UR10E_DH)
@@ -93,42 +97,77 @@ class URKinematics(ArmKinematics):
         dh = self.params
         return np.asarray(dh.sign, float) * Q + np.asarray(dh.theta_offset, float)
 
-    def _chain(self, theta, record: bool):
-        """Rotation rows, origin, and (if ``record``) joint axes and points of the flange."""
+    def _rows(self, Q):
+        """DH angles of ``Q`` (6,) or (n, 6) [rad] row by row (see ``joint_rows``)."""
+        return joint_rows(Q, self.params.sign, self.params.theta_offset)
+
+    def _chain(self, t, record: bool):
+        """Rotation rows, origin, and (if ``record``) joint axes and points of the flange.
+
+        Closed form of the UR structure (α = (π/2, 0, 0, π/2, −π/2, 0), a1 = a4 = a5 = a6 = 0,
+        d2 = d3 = 0): frame 1 has x1 = (c1, s1, 0), z1 = (s1, −c1, 0); axes 2–4 are z1, so
+        frame 4 follows from θ234 = θ2 + θ3 + θ4 alone; frames 5 and 6 turn about z4 and z5.
+        """
         dh = self.params
-        ct, st = cos_sin(theta)
-        x0, x1, x2, y0, y1, y2 = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0
-        z0, z1, z2, p0, p1, p2 = 0.0, 0.0, 1.0, 0.0, 0.0, 0.0
-        axes, points = [], []
-        for i in range(6):
-            if record:
-                sg = dh.sign[i]
-                axes.append((sg * z0, sg * z1, sg * z2))
-                points.append((p0, p1, p2))
-            c, s = ct[i], st[i]
-            ca, sa, a, d = math.cos(dh.alpha[i]), math.sin(dh.alpha[i]), dh.a[i], dh.d[i]
-            u0, u1, u2 = x0 * c + y0 * s, x1 * c + y1 * s, x2 * c + y2 * s
-            w0, w1, w2 = y0 * c - x0 * s, y1 * c - x1 * s, y2 * c - x2 * s
-            p0, p1, p2 = p0 + a * u0 + d * z0, p1 + a * u1 + d * z1, p2 + a * u2 + d * z2
-            x0, x1, x2 = u0, u1, u2
-            y0, y1, y2, z0, z1, z2 = (w0 * ca + z0 * sa, w1 * ca + z1 * sa, w2 * ca + z2 * sa,
-                                      z0 * ca - w0 * sa, z1 * ca - w1 * sa, z2 * ca - w2 * sa)
-        R = ((x0, y0, z0), (x1, y1, z1), (x2, y2, z2))
-        return R, (p0, p1, p2), axes, points
+        t[2] = t[2] + t[1]  # θ23
+        t[3] = t[3] + t[2]  # θ234
+        (c1, c2, c23, c234, c5, c6), (s1, s2, s23, s234, s5, s6) = cos_sin(t)
+        d1, a2, a3, d4, d5, d6 = dh.d[0], dh.a[1], dh.a[2], dh.d[3], dh.d[4], dh.d[5]
+        r = a2 * c2 + a3 * c23  # reach of origin 3 along x1 in the arm plane
+        p3 = (r * c1 + d4 * s1, r * s1 - d4 * c1, d1 + a2 * s2 + a3 * s23)  # origin 4
+        z4 = (c1 * s234, s1 * s234, -c234)
+        x4 = (c1 * c234, s1 * c234, s234)
+        x5 = (c5 * x4[0] + s5 * s1, c5 * x4[1] - s5 * c1, c5 * x4[2])
+        z5 = (c5 * s1 - s5 * x4[0], -c5 * c1 - s5 * x4[1], -s5 * x4[2])
+        p5 = (p3[0] + d5 * z4[0], p3[1] + d5 * z4[1], p3[2] + d5 * z4[2])
+        p = (p5[0] + d6 * z5[0], p5[1] + d6 * z5[1], p5[2] + d6 * z5[2])
+        R = ((c6 * x5[0] - s6 * z4[0], -s6 * x5[0] - c6 * z4[0], z5[0]),  # (x6, y6, z6 = z5)
+             (c6 * x5[1] - s6 * z4[1], -s6 * x5[1] - c6 * z4[1], z5[1]),
+             (c6 * x5[2] - s6 * z4[2], -s6 * x5[2] - c6 * z4[2], z5[2]))
+        if not record:
+            return R, p, None, None
+        z1 = (s1, -c1, 0.0)
+        p2 = (a2 * c2 * c1, a2 * c2 * s1, d1 + a2 * s2)
+        p3_ = (r * c1, r * s1, p3[2])
+        axes = signed_axes(dh.sign, ((0.0, 0.0, 1.0), z1, z1, z1, z4, z5))
+        points = [(0.0, 0.0, 0.0), (0.0, 0.0, d1), p2, p3_, p3, p5]
+        return R, p, axes, points
 
     def fk_matrix(self, q) -> np.ndarray:
-        R, p, _, _ = self._chain(self._theta(as_q(q)), record=False)
+        R, p, _, _ = self._chain(self._rows(as_q(q)), record=False)
         return to_matrix4(R, p)
 
     def joint_frames(self, q):
         """Axis points are the DH origins 0…5 (origin i−1 lies on axis i)."""
-        R, p, axes, points = self._chain(self._theta(as_q(q)), record=True)
+        R, p, axes, points = self._chain(self._rows(as_q(q)), record=True)
         return to_matrix4(R, p), axes, points
 
-    def fk_batch(self, Q) -> np.ndarray:
+    def flange_rows(self, Q):
         Q = np.atleast_2d(np.asarray(Q, float))
-        R, p, _, _ = self._chain(self._theta(Q), record=False)
-        return to_matrix4(R, p)
+        R, p, *_ = self._chain(self._rows(Q), record=False)
+        return R, p
+
+    def fk_points(self, Q, p_FQ) -> np.ndarray:
+        """With (x4, y4 = z1, z4) frame 4: ``p = origin 4 + A x4 + B y4 + C z4`` where ``(α, β)
+        = Rz(θ6) (x, y)`` of ``p_FQ``, ``γ = d6 + z``, ``A = α c5 − γ s5``, ``B = α s5 + γ c5``,
+        ``C = d5 − β``; split into the arm plane's radial ``u`` and lateral ``w`` parts."""
+        dh = self.params
+        t = self._rows(np.atleast_2d(np.asarray(Q, float)))
+        t[2] += t[1]  # θ23
+        t[3] += t[2]  # θ234
+        (c1, c2, c23, c234, c5, c6), (s1, s2, s23, s234, s5, s6) = cos_sin(t)
+        x, y, z = (float(v) for v in p_FQ)
+        d1, a2, a3, d4, d5, d6 = dh.d[0], dh.a[1], dh.a[2], dh.d[3], dh.d[4], dh.d[5]
+        alpha, gamma = c6 * x - s6 * y, d6 + z
+        C = d5 - (s6 * x + c6 * y)
+        A = alpha * c5 - gamma * s5
+        u = a2 * c2 + a3 * c23 + A * c234 + C * s234
+        w = d4 + alpha * s5 + gamma * c5
+        out = np.empty((len(c1), 3))
+        out[:, 0] = u * c1 + w * s1
+        out[:, 1] = u * s1 - w * c1
+        out[:, 2] = d1 + a2 * s2 + a3 * s23 + A * s234 - C * c234
+        return out
 
     # -- branches ----------------------------------------------------------------------------
     def branch_codes(self, Q) -> np.ndarray:
@@ -190,11 +229,12 @@ class URKinematics(ArmKinematics):
         phi = np.arctan2(p5[1], p5[0])
         cpsi = np.clip(d4 / r, -1.0, 1.0)
         psi = np.arccos(cpsi)
-        theta1 = np.stack([phi + psi, phi - psi]) + math.pi / 2  # (2, n)
+        pm = _PLUS_MINUS  # the two slots of an axis (×1 and ×−1 are exact)
+        theta1 = phi + pm * psi + math.pi / 2  # (2, n)
         # cos/sin of θ1 = φ ± ψ + π/2 from cos/sin of φ and ψ
         cphi, sphi, spsi = p5[0] / r, p5[1] / r, np.sqrt(1.0 - cpsi * cpsi)
-        s1 = np.stack([cphi * cpsi - sphi * spsi, cphi * cpsi + sphi * spsi])
-        c1 = -np.stack([sphi * cpsi + cphi * spsi, sphi * cpsi - cphi * spsi])
+        s1 = cphi * cpsi - pm * (sphi * spsi)
+        c1 = -(sphi * cpsi + pm * (cphi * spsi))
         ca, sa = math.cos(dh.alpha[0]), math.sin(dh.alpha[0])
         # Frame 1 in B: x1 = (c1, s1, 0), y1 = (-s1 cα, c1 cα, sα), z1 = (s1 sα, -c1 sα, cα).
         frame1 = ((c1, s1, 0.0), (-s1 * ca, c1 * ca, sa), (s1 * sa, -c1 * sa, ca))
@@ -212,7 +252,7 @@ class URKinematics(ArmKinematics):
             theta6 = np.where(singular, t6_ref, theta6)
             c6 = np.where(singular, np.cos(t6_ref), c6)
             s6 = np.where(singular, np.sin(t6_ref), s6)
-        sign = np.array([1.0, -1.0])[:, None]  # the two signs of s5: axis 1 of (2, 2, n)
+        sign = pm  # the two signs of s5: axis 1 of (2, 2, n)
         # Frame 4 from R46 = Rz(θ5) Rx(-π/2) Rz(θ6): x4 = c5 c6 n − c5 s6 o − s5 a,
         # z4 = −s6 n − c6 o, origin p5 − d5 z4; (x, y) = origin 4 in frame 1 minus origin 1.
         e2, e3 = sign * (s6 * d5)[:, None], sign * (c6 * d5)[:, None]  # (2, 2, n)
@@ -225,13 +265,13 @@ class URKinematics(ArmKinematics):
         c3 = np.clip(c3, -1.0, 1.0)
         s3 = np.sqrt(1.0 - c3 * c3)  # sin of acos3
         inner = np.arctan2(a3 * s3, a2 + a3 * c3)
-        theta2 = np.arctan2(y, x)[:, :, None] - np.stack([inner, -inner], axis=2)
-        theta3 = np.stack([acos3, -acos3], axis=2)  # (2, 2, 2, n)
-        theta4 = np.stack([theta234, theta234 + math.pi], axis=1)[:, :, None] - theta2
+        theta2 = np.arctan2(y, x)[:, :, None] - pm * inner[:, :, None]
+        theta3 = pm * acos3[:, :, None]  # (2, 2, 2, n)
+        theta4 = (theta234[:, None] + _ZERO_PI)[:, :, None] - theta2
         theta4 -= theta3
         for j, theta_j in enumerate((theta1[:, None, None], theta2, theta3, theta4,
                                      (sign * theta5[:, None])[:, :, None],
-                                     np.stack([theta6, theta6 + math.pi], axis=1)[:, :, None])):
+                                     (theta6[:, None] + _ZERO_PI)[:, :, None])):
             self._to_q(j, theta_j, q[j])
         ok = np.broadcast_to((reach_ok & ok3)[:, :, None], theta3.shape)
         front = -(c1 * p5[0] + s1 * p5[1]) >= 0.0
@@ -239,7 +279,7 @@ class URKinematics(ArmKinematics):
         off5 = dh.theta_offset[4]
         flip = dh.sign[4] * (sign * h[:, None] * math.cos(off5)
                              - c5[:, None] * math.sin(off5)) < 0.0
-        return ok, front, -a2 * a3 * np.stack([s3, -s3], axis=2), flip
+        return ok, front, -a2 * a3 * (pm * s3[:, :, None]), flip
 
     # -- workspace ---------------------------------------------------------------------------
     @property
