@@ -75,7 +75,7 @@ def test_bench_line_move(arm):
         plant, frame_T, q_seed, helpers.LINE_DP_W), 1)
     print(f"\ndense IK of a 0.3 m line, {len(path_q)} samples: {t_ik * 1e3:.0f} ms")
     path = spline_path(path_q, tcp)
-    dev_q, dev_tcp = path_deviation(path.q_of_s, path.breaks, path_q, tcp, n_per_seg=8)
+    dev_q, dev_tcp = path_deviation(path.cubic, path_q, tcp, n_per_seg=8)
     print(f"cubic spline vs sample polyline: {dev_q:.2e} rad, TCP {dev_tcp * 1e3:.2e} mm")
     for n_seg in (None, 150, 300):
         if n_seg is None:

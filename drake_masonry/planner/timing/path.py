@@ -15,6 +15,58 @@ from drake_masonry.planner.timing.limits import TcpModel
 
 
 @dataclass(frozen=True)
+class CubicSegments:
+    """A piecewise cubic ``q(s)`` by its segment coefficients, evaluated vectorised (Horner):
+    on segment ``i``, ``q(s) = Σ_j c_j (s − breaks[i])^j``.
+
+    ``table`` rows: ``c0, c1, c2, c3`` and the derivative coefficients ``2 c2, 3 c3, 6 c3``
+    (so ``q'`` and ``q''`` are two more Horner steps); one gather per evaluation.
+    """
+
+    breaks: np.ndarray  # (k,) [-] increasing
+    table: np.ndarray  # (7, rows, k − 1) coefficients per segment [rad]
+
+    @classmethod
+    def hermite(cls, breaks: np.ndarray, q: np.ndarray, dq: np.ndarray) -> CubicSegments:
+        """The cubic Hermite through values ``q`` and slopes ``dq`` ``(k, rows)`` at
+        ``breaks`` ``(k,)``: every cubic is fixed by its end values and slopes, so with the
+        slopes of a Drake spline it is that spline (to rounding)."""
+        h = np.diff(breaks)
+        q, dq = q.T, dq.T
+        delta = (q[:, 1:] - q[:, :-1]) / h
+        m0, m1 = dq[:, :-1], dq[:, 1:]
+        c2 = (3.0 * delta - 2.0 * m0 - m1) / h
+        c3 = (m0 + m1 - 2.0 * delta) / h ** 2
+        return cls(np.asarray(breaks, float),
+                   np.stack([q[:, :-1], m0, c2, c3, 2.0 * c2, 3.0 * c3, 6.0 * c3]))
+
+    @classmethod
+    def line(cls, breaks: np.ndarray, q: np.ndarray) -> CubicSegments:
+        """The straight segment through the two rows of ``q`` ``(2, rows)`` at ``breaks``."""
+        slope = (q[1] - q[0]) / (breaks[1] - breaks[0])
+        zero = np.zeros_like(slope)
+        return cls(np.asarray(breaks, float),
+                   np.stack([q[0], slope] + [zero] * 5)[:, :, None])
+
+    def _segments(self, s: np.ndarray, rows: int) -> tuple[np.ndarray, np.ndarray]:
+        """``(u, c)``: ``s`` ``(n,)`` local to its segment and the first ``rows`` rows of
+        the segment's coefficients ``(rows, ·, n)``."""
+        i = np.clip(np.searchsorted(self.breaks, s, side="right") - 1, 0, len(self.breaks) - 2)
+        return s - self.breaks[i], np.take(self.table[:rows], i, axis=2)
+
+    def positions(self, s: np.ndarray) -> np.ndarray:
+        """``q(s)`` ``(n, rows)`` at ``s`` ``(n,)`` (the end segments extended beyond)."""
+        u, (c0, c1, c2, c3) = self._segments(s, 4)
+        return (c0 + u * (c1 + u * (c2 + u * c3))).T
+
+    def derivatives(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(q, q', q'')`` ``(n, rows)`` at ``s`` ``(n,)`` (derivatives by ``s``)."""
+        u, (c0, c1, c2, c3, c2x2, c3x3, c3x6) = self._segments(s, 7)
+        return ((c0 + u * (c1 + u * (c2 + u * c3))).T, (c1 + u * (c2x2 + u * c3x3)).T,
+                (c2x2 + u * c3x6).T)
+
+
+@dataclass(frozen=True)
 class SplinePath:
     """``q(s)``, ``s ∈ [0, 1]``, through every IK sample (see :func:`spline_path`)."""
 
@@ -23,38 +75,46 @@ class SplinePath:
     breaks: np.ndarray  # (k,) [-] s of each sample (normalised joint-space chord length)
     deviation_q: float  # [rad] max |q(s) − linear interpolation of the samples|
     deviation_tcp: float  # [m] max TCP distance from the chord between adjacent samples
+    cubic: CubicSegments  # q_of_s by segment coefficients (fast vectorised evaluation)
 
 
 def spline_path(path_q: np.ndarray, tcp: TcpModel) -> SplinePath:
     """C2 cubic spline (not-a-knot ends; a straight segment for 2 samples) through the samples
     ``path_q`` ``(k, 6)`` [rad] (distinct consecutive samples) over ``s ∈ [0, 1]``
     proportional to the cumulative joint-space chord length, with its deviation from the
-    sample polyline (:func:`path_deviation`, 4 points per segment)."""
+    sample polyline (:func:`path_deviation`, 4 points per segment).
+
+    Drake builds the spline; its slopes at the samples give the segment coefficients that
+    the timing evaluates (:class:`CubicSegments`, equal to Drake's ``vector_values`` to
+    rounding, without a per-sample call)."""
     chord = np.linalg.norm(np.diff(path_q, axis=0), axis=1)
     s = np.concatenate(([0.0], np.cumsum(chord))) / chord.sum()
     if len(path_q) == 2:
         q_of_s = PiecewisePolynomial.FirstOrderHold(s, path_q.T)
+        cubic = CubicSegments.line(s, path_q)
     else:
         q_of_s = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(s, path_q.T, False)
-    dev_q, dev_tcp = path_deviation(q_of_s, s, path_q, tcp)
-    return SplinePath(q_of_s, path_q, s, dev_q, dev_tcp)
+        cubic = CubicSegments.hermite(s, path_q, q_of_s.MakeDerivative(1).vector_values(s).T)
+    dev_q, dev_tcp = path_deviation(cubic, path_q, tcp)
+    return SplinePath(q_of_s, path_q, s, dev_q, dev_tcp, cubic)
 
 
-def path_deviation(q_of_s: PiecewisePolynomial, breaks: np.ndarray, path_q: np.ndarray,
-                   tcp: TcpModel, n_per_seg: int = 4) -> tuple[float, float]:
-    """Max deviation of the spline ``q_of_s`` from the sample polyline at ``n_per_seg − 1``
+def path_deviation(cubic: CubicSegments, path_q: np.ndarray, tcp: TcpModel,
+                   n_per_seg: int = 4) -> tuple[float, float]:
+    """Max deviation of the spline ``cubic`` from the sample polyline at ``n_per_seg − 1``
     interior points of each segment: in joint space [rad] (against linear interpolation of
     the samples) and of the TCP [m] (distance from the chord between the TCP positions of
-    the two adjacent samples). ``breaks`` ``(k,)``: s of the samples ``path_q`` ``(k, 6)``."""
+    the two adjacent samples). ``path_q`` ``(k, 6)``: the samples at ``cubic.breaks``."""
+    breaks = cubic.breaks
     u = (np.arange(1, n_per_seg) / n_per_seg)[None, :]  # interior fractions of a segment
     s = (breaks[:-1, None] + u * np.diff(breaks)[:, None]).reshape(-1)
     seg = np.repeat(np.arange(len(breaks) - 1), n_per_seg - 1)
     uu = np.tile(u[0], len(breaks) - 1)
-    q_spline = q_of_s.vector_values(s).T
+    q_spline = cubic.positions(s)
     q_lin = path_q[seg] + uu[:, None] * (path_q[seg + 1] - path_q[seg])
     dev_q = float(np.abs(q_spline - q_lin).max())
-    p_samples = tcp.p_WT(path_q)
-    p = tcp.p_WT(q_spline)
+    p = tcp.p_WT(np.vstack([path_q, q_spline]))  # one FK call: the samples, then the spline
+    p_samples, p = p[:len(path_q)], p[len(path_q):]
     a, b = p_samples[seg], p_samples[seg + 1]
     ab = b - a
     L2 = np.maximum((ab * ab).sum(axis=1), 1e-300)

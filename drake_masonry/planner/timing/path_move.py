@@ -169,16 +169,16 @@ def ruckig_path_timing(path: SplinePath, limits: JointLimits, tcp: TcpModel,
     """A jerk-limited 1-DOF Ruckig profile of ``s`` along the spline, with limits of
     ``ṡ, s̈, s⃛`` from the path's derivative bounds and the TCP target ``v_tcp_target``
     [m/s] (conservative; :func:`time_path` then time-scales on the verified ratios)."""
-    q_of_s = path.q_of_s
+    breaks = path.breaks
     # Samples: ARC_SAMPLES_PER_SEGMENT per spline segment (uniform in s, ≤ 2001) plus every
     # break, where |q''| of the cubic (piecewise linear q'') has its maxima.
-    breaks = np.asarray(q_of_s.get_segment_times())
     n = int(min(2000, ARC_SAMPLES_PER_SEGMENT * (len(breaks) - 1)))
-    s = np.linspace(q_of_s.start_time(), q_of_s.end_time(), max(n, 16) + 1)
-    sb = np.union1d(s, breaks)
-    d1 = np.abs(q_of_s.MakeDerivative(1).vector_values(sb)).max(axis=1)  # (6,) max |q'(s)|
-    d2 = np.abs(q_of_s.MakeDerivative(2).vector_values(sb)).max(axis=1)  # (6,) max |q''(s)|
-    p = tcp.p_WT(q_of_s.vector_values(s).T)
+    s = np.linspace(breaks[0], breaks[-1], max(n, 16) + 1)
+    q, d1, d2 = path.cubic.derivatives(s)
+    _, d1b, d2b = path.cubic.derivatives(breaks)
+    d1 = np.maximum(np.abs(d1).max(axis=0), np.abs(d1b).max(axis=0))  # (6,) max |q'(s)|
+    d2 = np.maximum(np.abs(d2).max(axis=0), np.abs(d2b).max(axis=0))  # (6,) max |q''(s)|
+    p = tcp.p_WT(q)
     dp = np.linalg.norm(np.diff(p, axis=0), axis=1).max() / (s[1] - s[0])  # max ‖dp/ds‖ [m]
     eps = 1e-12
     sd_max = float(np.min(limits.velocity / np.maximum(d1, eps)))
@@ -188,8 +188,8 @@ def ruckig_path_timing(path: SplinePath, limits: JointLimits, tcp: TcpModel,
     sd_max = min(sd_max, float(np.min(np.sqrt(0.5 * limits.acceleration / np.maximum(d2, eps)))))
     sdd_max = float(np.min((limits.acceleration - d2 * sd_max ** 2) / np.maximum(d1, eps)))
     sddd_max = float(np.min(limits.jerk / np.maximum(d1, eps)))
-    # s runs from q_of_s.start_time() = 0 (see spline_path) to q_of_s.end_time().
-    rt = ruckig_1dof(q_of_s.end_time() - q_of_s.start_time(), sd_max, sdd_max, sddd_max)
+    # s runs from breaks[0] = 0 (see spline_path) to breaks[-1].
+    rt = ruckig_1dof(breaks[-1] - breaks[0], sd_max, sdd_max, sddd_max)
     return PathTrajectory(path, RuckigTrajectory(rt, limits), "ruckig")
 
 

@@ -30,7 +30,7 @@ class JointTrajectory(abc.ABC):
 
     @abc.abstractmethod
     def _eval(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(q, qd, qdd)`` at sorted times ``t`` (n,) [s] within ``[0, duration]``."""
+        """``(q, qd, qdd)`` at times ``t`` (n,) [s] within ``[0, duration]`` (any order)."""
 
     def evaluate(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(q, qd, qdd)`` at times ``t`` [s] in one pass (shapes as for :meth:`q`)."""
@@ -43,9 +43,15 @@ class JointTrajectory(abc.ABC):
             return q[0], qd[0], qdd[0]
         return q, qd, qdd
 
+    def _eval_q(self, t: np.ndarray) -> np.ndarray:
+        """Positions only at times ``t`` (n,) [s] within ``[0, duration]`` (types that
+        can skip the derivatives override this)."""
+        return self._eval(t)[0]
+
     def q(self, t):
         """Positions [rad] at ``t`` [s]."""
-        return self.evaluate(t)[0]
+        q = self._eval_q(np.clip(np.atleast_1d(np.asarray(t, dtype=float)), 0.0, self.duration))
+        return q[0] if np.ndim(t) == 0 else q
 
     def qd(self, t):
         """Velocities [rad/s] at ``t`` [s]."""
@@ -95,57 +101,73 @@ class PolynomialTrajectory(JointTrajectory):
 
 @dataclass(frozen=True)
 class _Phases:
-    """One DOF's seven phases of constant jerk (Ruckig's representation of a rest-to-rest
-    profile without brake pre-trajectory): phase k starts at ``ts[k]`` [s] in the state
-    ``(p[k], v[k], a[k])`` with jerk ``j[k]``; ``end`` is the state from ``ts[7]`` on."""
+    """The seven phases of constant jerk of every DOF (Ruckig's representation of a
+    rest-to-rest profile without brake pre-trajectory): phase k of DOF d starts at
+    ``ts[d, k]`` [s] in the state ``(p[d, k], v[d, k], a[d, k])`` with jerk ``j[d, k]``;
+    ``end[:, d]`` is the state ``(p, v, a)`` from ``ts[d, 7]`` on."""
 
-    ts: np.ndarray  # (8,) [s]
-    j: np.ndarray  # (7,)
-    a: np.ndarray  # (7,)
-    v: np.ndarray  # (7,)
-    p: np.ndarray  # (7,)
-    end: tuple[float, float, float]  # (p, v, a) at the end
+    ts: np.ndarray  # (m, 8) [s]
+    j: np.ndarray  # (m, 7)
+    a: np.ndarray  # (m, 7)
+    v: np.ndarray  # (m, 7)
+    p: np.ndarray  # (m, 7)
+    end: np.ndarray  # (3, m) (p, v, a) at the end
+    shared: bool  # every DOF has the same phase times (phase synchronisation): one lookup
 
 
-def _phase_tables(traj: ruckig.Trajectory) -> list[_Phases] | None:
+_PHASE = np.arange(7)
+
+
+def _phase_tables(traj: ruckig.Trajectory) -> _Phases | None:
     """The phases of every DOF, or ``None`` if the trajectory is not one section of
     seven-phase profiles without brake (then it is evaluated by ``at_time``)."""
     profiles = traj.profiles
     if len(profiles) != 1 or any(pr.brake.duration > 0.0 for pr in profiles[0]):
         return None
-    return [_Phases(np.concatenate(([0.0], np.cumsum(pr.t))), np.asarray(pr.j),
-                    np.asarray(pr.a[:7]), np.asarray(pr.v[:7]), np.asarray(pr.p[:7]),
-                    (pr.p[7], pr.v[7], pr.a[7])) for pr in profiles[0]]
+    prs = profiles[0]
+    ts = np.array([np.concatenate(([0.0], np.cumsum(pr.t))) for pr in prs])
+    j, a, v, p = (np.array([getattr(pr, f)[:7] for pr in prs]) for f in "javp")
+    end = np.array([(pr.p[7], pr.v[7], pr.a[7]) for pr in prs]).T
+    return _Phases(ts, j, a, v, p, end, bool((ts == ts[0]).all()))
 
 
-def _eval_phases_sorted(ph: _Phases, t: np.ndarray, out: tuple, d: int) -> None:
-    """Sorted samples (the verification grids): each phase is a contiguous run of ``t``, so
-    the phase values are repeated instead of gathered. Writes DOF ``d`` of ``out``."""
-    pos, vel, acc = out
+def _eval_phases(ph: _Phases, t: np.ndarray, derivatives: bool = True) -> tuple:
+    """``(pos, vel, acc)`` ``(n, m)`` at times ``t`` ``(n,)`` [s] in any order (``(pos,)``
+    only if not ``derivatives``). The samples are sorted (the verification grids already
+    are), so each phase is a contiguous run; DOFs that share the phase times are evaluated
+    together."""
+    order = None
+    if len(t) > 1 and not (t[1:] >= t[:-1]).all():
+        order = np.argsort(t, kind="stable")
+        t = t[order]
+    m = len(ph.ts)
+    out = tuple(np.empty((m, len(t))) for _ in range(3 if derivatives else 1))
+    for rows in [slice(None)] if ph.shared else [slice(d, d + 1) for d in range(m)]:
+        _eval_phases_sorted(ph, rows, t, out)
+    if order is not None:
+        unsorted = tuple(np.empty_like(x) for x in out)
+        for x, y in zip(unsorted, out):
+            x[:, order] = y
+        out = unsorted
+    return tuple(x.T for x in out)
+
+
+def _eval_phases_sorted(ph: _Phases, rows: slice, t: np.ndarray, out: tuple) -> None:
+    """Writes DOFs ``rows`` (sharing the phase times) of ``out`` ``(m, n)`` at sorted ``t``."""
+    ts = ph.ts[rows][0]
     # phase k holds ts[k] ≤ t < ts[k+1] (k = 0..6; phase 0 also t < 0), then t ≥ ts[7]: the end
-    bounds = np.searchsorted(t, ph.ts[1:], side="left")  # (7,)
-    counts = np.diff(np.concatenate(([0], bounds)))
+    bounds = np.searchsorted(t, ts[1:], side="left")  # (7,)
     m = int(bounds[-1])  # samples before the end time
-    dt = t[:m] - np.repeat(ph.ts[:7], counts)
-    jk, ak = np.repeat(ph.j, counts), np.repeat(ph.a, counts)
-    vk, pk = np.repeat(ph.v, counts), np.repeat(ph.p, counts)
-    pos[:m, d] = pk + dt * (vk + dt * (ak / 2 + dt * jk / 6))
-    vel[:m, d] = vk + dt * (ak + dt * jk / 2)
-    acc[:m, d] = ak + dt * jk
-    pos[m:, d], vel[m:, d], acc[m:, d] = ph.end
-
-
-def _eval_phases_any(ph: _Phases, t: np.ndarray, out: tuple, d: int) -> None:
-    """Samples in any order: the phase of each sample is looked up. Writes DOF ``d``."""
-    pos, vel, acc = out
-    k = np.clip(np.searchsorted(ph.ts, t, side="right") - 1, 0, 6)
-    dt = t - ph.ts[k]
-    jk, ak, vk, pk = ph.j[k], ph.a[k], ph.v[k], ph.p[k]
-    pos[:, d] = pk + dt * (vk + dt * (ak / 2 + dt * jk / 6))
-    vel[:, d] = vk + dt * (ak + dt * jk / 2)
-    acc[:, d] = ak + dt * jk
-    done = t >= ph.ts[-1]
-    pos[done, d], vel[done, d], acc[done, d] = ph.end
+    k = np.repeat(_PHASE, np.diff(bounds, prepend=0))  # (m,) phase of each sample
+    dt = t[:m] - ts[k]
+    jk, ak, vk, pk = (np.take(x[rows], k, axis=1) for x in (ph.j, ph.a, ph.v, ph.p))
+    djk = dt * jk
+    out[0][rows, :m] = pk + dt * (vk + dt * (ak / 2 + djk / 6))
+    if len(out) == 3:
+        out[1][rows, :m] = vk + dt * (ak + djk / 2)
+        out[2][rows, :m] = ak + djk
+    for x, e in zip(out, ph.end):
+        x[rows, m:] = e[rows, None]
 
 
 class RuckigTrajectory(JointTrajectory):
@@ -168,18 +190,19 @@ class RuckigTrajectory(JointTrajectory):
         self._phases = _phase_tables(traj)
 
     def _eval(self, t):
+        if self._phases is not None:
+            return _eval_phases(self._phases, t)
         n = self.traj.degrees_of_freedom
         out = tuple(np.empty((len(t), n)) for _ in range(3))
-        if self._phases is None:
-            at = self.traj.at_time
-            for i, ti in enumerate(t):
-                out[0][i], out[1][i], out[2][i] = at(float(ti))
-            return out
-        sorted_t = len(t) > 1 and t[0] <= t[-1] and bool((t[1:] >= t[:-1]).all())
-        fill = _eval_phases_sorted if sorted_t else _eval_phases_any
-        for d, ph in enumerate(self._phases):
-            fill(ph, t, out, d)
+        at = self.traj.at_time
+        for i, ti in enumerate(t):
+            out[0][i], out[1][i], out[2][i] = at(float(ti))
         return out
+
+    def _eval_q(self, t):
+        if self._phases is not None:
+            return _eval_phases(self._phases, t, derivatives=False)[0]
+        return self._eval(t)[0]
 
 
 class JointLineTrajectory(JointTrajectory):
@@ -201,10 +224,14 @@ class JointLineTrajectory(JointTrajectory):
         pos, vel, acc = self.s_of_t._eval(t)
         return self.q0 + pos * self.dq, vel * self.dq, acc * self.dq
 
+    def _eval_q(self, t):
+        return self.q0 + self.s_of_t._eval_q(t) * self.dq
+
 
 class PathTrajectory(JointTrajectory):
     """A geometric path ``q(s)`` timed by ``s(t)`` and run ``time_scale`` times as fast:
-    ``q(t) = path.q_of_s(s(time_scale · t))``.
+    ``q(t) = path.q_of_s(s(time_scale · t))``, evaluated from the segment coefficients
+    ``path.cubic`` (the derivatives too: ``qd = q'(s) ṡ``, ``qdd = q''(s) ṡ² + q'(s) s̈``).
 
     ``s_of_t``: TOPP-RA's ``s(t)`` (a :class:`PolynomialTrajectory`) or a 1-DOF
     :class:`RuckigTrajectory` of ``s`` from the path's start (0).
@@ -221,27 +248,34 @@ class PathTrajectory(JointTrajectory):
         self.path, self.s_of_t, self.method = path, s_of_t, method
         self.grid_points, self.time_scale = int(grid_points), float(time_scale)
         self.duration = s_of_t.duration / self.time_scale
-        q_of_s = path.q_of_s
-        self._dpath, self._ddpath = q_of_s.MakeDerivative(1), q_of_s.MakeDerivative(2)
-        self._s_range = (q_of_s.start_time(), q_of_s.end_time())
+        self._s_range = (path.breaks[0], path.breaks[-1])
 
     def scaled(self, k: float) -> PathTrajectory:
         """The same path run ``k`` times as fast (``k > 0``; exact, keeps the path)."""
         return PathTrajectory(self.path, self.s_of_t, self.method, self.grid_points,
                               self.time_scale * k)
 
-    def _eval(self, t):
+    def _s(self, t: np.ndarray, derivatives: bool = True) -> tuple:
+        """``s(k t)`` clipped to the path (and ``ṡ``, ``s̈`` of ``s_of_t``) at ``t`` (n,)."""
         k = self.time_scale
         tb = t if k == 1.0 else np.clip(t * k, 0.0, self.s_of_t.duration)
-        s, sd, sdd = (a[:, 0] for a in self.s_of_t._eval(tb))
-        s = np.clip(s, *self._s_range)
-        dq = self._dpath.vector_values(s).T
-        q = self.path.q_of_s.vector_values(s).T
+        if derivatives:
+            s, sd, sdd = (a[:, 0] for a in self.s_of_t._eval(tb))
+            return np.clip(s, *self._s_range), sd, sdd
+        return (np.clip(self.s_of_t._eval_q(tb)[:, 0], *self._s_range),)
+
+    def _eval(self, t):
+        s, sd, sdd = self._s(t)
+        q, dq, ddq = self.path.cubic.derivatives(s)
         qd = dq * sd[:, None]
-        qdd = self._ddpath.vector_values(s).T * (sd ** 2)[:, None] + dq * sdd[:, None]
+        qdd = ddq * (sd ** 2)[:, None] + dq * sdd[:, None]
+        k = self.time_scale
         if k == 1.0:
             return q, qd, qdd
         return q, qd * k, qdd * k ** 2
+
+    def _eval_q(self, t):
+        return self.path.cubic.positions(self._s(t, derivatives=False)[0])
 
 
 def ruckig_1dof(distance: float, v: float, a: float, j: float) -> ruckig.Trajectory:

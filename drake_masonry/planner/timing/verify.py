@@ -91,27 +91,37 @@ def verify_trajectory(traj: JointTrajectory, limits: JointLimits, tcp: TcpModel,
     # One sample beyond each end: the motion is at rest there (q constant).
     t_ext = np.concatenate(([-h], t, [t[-1] + h]))
     q, qd, qdd = traj.evaluate(t_ext)
-    qd, qdd = qd[1:-1], qdd[1:-1]
-    finite = bool(np.isfinite(q).all() and np.isfinite(qd).all() and np.isfinite(qdd).all())
-    if not finite:
+    # Per-joint extremes (a NaN or inf anywhere shows in them): finiteness, position limits
+    # and the peak rates from 6 values each instead of every sample.
+    q_lo, q_hi = q.min(axis=0), q.max(axis=0)
+    qd_abs = _max_abs(qd[1:-1])
+    qdd_abs = _max_abs(qdd[1:-1])
+    if not np.isfinite(np.concatenate((q_lo, q_hi, qd_abs, qdd_abs))).all():
         return VerifyReport(math.nan, math.nan, math.nan, False, False, len(t), v_tcp_max,
                             math.nan)
     p = tcp.p_WT(q)
     finite = bool(np.isfinite(p).all())
     v = (p[2:] - p[:-2]) / (2.0 * h)  # (n, 3) [m/s] central differences at t
-    speed = np.linalg.norm(v, axis=1)
-    if len(p) >= 4:
-        jerk = np.linalg.norm(np.diff(p, n=3, axis=0), axis=1).max() / h ** 3  # [m/s³]
-    else:
-        jerk = 0.0
+    jerk = _max_norm(np.diff(p, n=3, axis=0)) / h ** 3 if len(p) >= 4 else 0.0  # [m/s³]
     tol = 1e-9  # [rad] rounding slack on position limits
-    within = bool(((q >= limits.lower - tol) & (q <= limits.upper + tol)).all())
+    within = bool((q_lo >= limits.lower - tol).all() and (q_hi <= limits.upper + tol).all())
     return VerifyReport(
-        max_tcp_speed=float(speed.max()),
-        max_joint_speed_ratio=float((np.abs(qd) / limits.velocity).max()),
-        max_joint_accel_ratio=float((np.abs(qdd) / limits.acceleration).max()),
+        max_tcp_speed=_max_norm(v),
+        max_joint_speed_ratio=float((qd_abs / limits.velocity).max()),
+        max_joint_accel_ratio=float((qdd_abs / limits.acceleration).max()),
         within_position_limits=within, finite=finite, n_samples=len(t), v_tcp_max=v_tcp_max,
         speed_error_bound=float(h ** 2 / 6.0 * jerk))
+
+
+def _max_abs(x: np.ndarray) -> np.ndarray:
+    """``max_t |x[t, i]|`` ``(m,)`` of ``x`` ``(n, m)`` (NaN if any sample of column i is)."""
+    return np.maximum(x.max(axis=0), -x.min(axis=0))
+
+
+def _max_norm(x: np.ndarray) -> float:
+    """``max_t ‖x[t]‖`` of ``x`` ``(n, 3)``: the root of the largest squared norm (the same
+    float as the largest of the norms; NaN if any sample is)."""
+    return float(np.sqrt((x[:, 0] * x[:, 0] + x[:, 1] * x[:, 1] + x[:, 2] * x[:, 2]).max()))
 
 
 def verify(timing: Timing, limits: JointLimits, tcp, v_tcp_max: float = TCP_SPEED_CAP,
