@@ -31,12 +31,15 @@ from drake_masonry.planner.timing.verify import (
     VerifyReport,
     make_timing,
     sample_times,
+    sample_trajectory,
     static_timing,
+    verify_samples,
     verify_trajectory,
 )
 from drake_masonry.spec.errors import PlanningError
 
 COARSE_DT = 0.01  # [s] sampling period of the TCP-cap scaling iterations
+LINE_CHECK_DT = 1e-3  # [s] sampling period of the check that Ruckig kept the joint line
 
 
 def time_joint_move(q0: np.ndarray, q1: np.ndarray, limits: JointLimits, tcp,
@@ -69,13 +72,13 @@ def time_joint_move(q0: np.ndarray, q1: np.ndarray, limits: JointLimits, tcp,
         return static_timing(q0, 0.0, options)
     scalar = options.joint_synchronization == "scalar"
     lim = limits
-    traj = joint_line_trajectory(q0, q1, lim, scalar)
+    line = _joint_line(q0, q1, lim, scalar, keep_samples=False)
     v_target = options.tcp_speed_target
-    if _max_tcp_speed(traj, limits, tcp, options) > v_target:
+    if _max_tcp_speed(line[0], limits, tcp, options) > v_target:
         # Too fast for the TCP cap: cruise the path parameter at v_target / G instead.
         lim = _cap_path_speed(q0, q1, limits, tcp, v_target)
-        traj = joint_line_trajectory(q0, q1, lim, scalar)
-    traj, report = _scale_to_target(traj, lim, q0, q1, limits, tcp, options)
+        line = _joint_line(q0, q1, lim, scalar)
+    traj, report = _scale_to_target(line, lim, q0, q1, limits, tcp, options)
     if not report.ok:
         raise PlanningError(f"time_joint_move: the timed move does not verify: {report}")
     return make_timing(traj, report, options)
@@ -93,7 +96,7 @@ def _max_tcp_speed(traj: JointTrajectory, limits: JointLimits, tcp: TcpModel,
     return report.max_tcp_speed
 
 
-def _scale_to_target(traj: JointTrajectory, lim: JointLimits, q0, q1, limits: JointLimits,
+def _scale_to_target(line: tuple, lim: JointLimits, q0, q1, limits: JointLimits,
                      tcp: TcpModel, options: TimingOptions
                      ) -> tuple[JointTrajectory, VerifyReport]:
     """Recomputes the move under limits scaled by (k, k², k³) until its sampled TCP speed is
@@ -101,15 +104,17 @@ def _scale_to_target(traj: JointTrajectory, lim: JointLimits, q0, q1, limits: Jo
 
     The scaling iterations sample at a coarse period (the gap between target and cap absorbs
     the coarse sampling); the result is then verified at ``verify_dt`` and, should it still
-    exceed the target, scaled again on the fine samples. ``lim``: the limits ``traj`` was
-    computed with; ``limits``: the joint limits it is verified against.
+    exceed the target, scaled again on the fine samples. ``line``: ``(trajectory, its
+    samples every LINE_CHECK_DT or None)`` as from :func:`_joint_line`, the trajectory
+    computed with ``lim``; ``limits``: the joint limits it is verified against.
     """
     scalar = options.joint_synchronization == "scalar"
     v_target, verify_dt = options.tcp_speed_target, options.verify_dt
+    traj = line[0]
     dt = _coarse_dt(traj, options)
     report = None
     for _ in range(options.max_iterations):
-        report = verify_trajectory(traj, limits, tcp, options.tcp_speed_max, dt)
+        report = _verify_line(line, limits, tcp, options.tcp_speed_max, dt)
         if not report.finite:
             raise PlanningError("time_joint_move: non-finite samples in the trajectory")
         if report.max_tcp_speed <= v_target:
@@ -119,31 +124,56 @@ def _scale_to_target(traj: JointTrajectory, lim: JointLimits, q0, q1, limits: Jo
             continue
         # Exact time scaling; the small margin absorbs the sampling phase of the new grid.
         lim = lim.scaled(v_target / report.max_tcp_speed * (1.0 - 1e-4))
-        traj = joint_line_trajectory(q0, q1, lim, scalar)
+        line = _joint_line(q0, q1, lim, scalar)
+        traj = line[0]
     if report is None or dt != verify_dt or report.max_tcp_speed > v_target:
-        report = verify_trajectory(traj, limits, tcp, options.tcp_speed_max, verify_dt)
+        report = _verify_line(line, limits, tcp, options.tcp_speed_max, verify_dt)
     return traj, report
+
+
+def _verify_line(line: tuple, limits: JointLimits, tcp: TcpModel, v_tcp_max: float,
+                 dt: float) -> VerifyReport:
+    """The report of ``line[0]`` sampled every ``dt`` [s]: from the samples the joint-line
+    check took (``line[1]``) when they are at that period, else sampled now."""
+    traj, samples = line
+    if samples is None or dt != LINE_CHECK_DT:
+        samples = sample_trajectory(traj, dt)
+    return verify_samples(samples, limits, tcp, v_tcp_max)
 
 
 def joint_line_trajectory(q0: np.ndarray, q1: np.ndarray, limits: JointLimits,
                           scalar: bool = False) -> RuckigTrajectory | JointLineTrajectory:
     """Time-optimal (for ``limits``, no TCP cap) rest-to-rest straight line ``q0 → q1``
     (``(6,)`` [rad]) in joint space: phase-synchronised Ruckig where it stays on the line
-    within 1e-9 rad at 1 ms samples, else (or if ``scalar``) the 1-DOF profile of ``s``."""
+    within 1e-9 rad at LINE_CHECK_DT (1 ms) samples, else (or if ``scalar``) the 1-DOF
+    profile of ``s``."""
+    return _joint_line(q0, q1, limits, scalar, keep_samples=False)[0]
+
+
+def _joint_line(q0: np.ndarray, q1: np.ndarray, limits: JointLimits, scalar: bool,
+                keep_samples: bool = True) -> tuple:
+    """:func:`joint_line_trajectory` and, if ``keep_samples`` and it is the
+    phase-synchronised profile, the samples every LINE_CHECK_DT its line check took (with
+    velocities and accelerations, for the verification at that period; else ``None``)."""
     dq = q1 - q0
     if not scalar:
         traj = _ruckig_phase(q0, q1, limits)
         if traj is not None:
             rt = RuckigTrajectory(traj, limits)
-            if joint_line_deviation(rt.q(sample_times(rt.duration, 1e-3)), q0, dq) <= 1e-9:
-                return rt
+            if keep_samples:
+                samples = sample_trajectory(rt, LINE_CHECK_DT)
+                q = samples.q  # the samples and the end points once more (at rest beyond)
+            else:
+                samples, q = None, rt.q(sample_times(rt.duration, LINE_CHECK_DT))
+            if joint_line_deviation(q, q0, dq) <= 1e-9:
+                return rt, samples
     # Scalar path s ∈ [0, 1]: q = q0 + s dq, limits of s = min_i limit_i / |dq_i|.
     moving = np.abs(dq) > 0.0
     ad = np.abs(dq[moving])
     traj = ruckig_1dof(1.0, float((limits.velocity[moving] / ad).min()),
                        float((limits.acceleration[moving] / ad).min()),
                        float((limits.jerk[moving] / ad).min()))
-    return JointLineTrajectory(RuckigTrajectory(traj, limits), q0, dq)
+    return JointLineTrajectory(RuckigTrajectory(traj, limits), q0, dq), None
 
 
 def _ruckig_phase(q0, q1, limits: JointLimits) -> ruckig.Trajectory | None:
@@ -169,8 +199,10 @@ def _ruckig_phase(q0, q1, limits: JointLimits) -> ruckig.Trajectory | None:
 
 def joint_line_deviation(q: np.ndarray, q0: np.ndarray, dq: np.ndarray) -> float:
     """Max distance [rad] of samples ``q`` ``(n, 6)`` from the segment ``q0 → q0 + dq``."""
-    s = np.clip((q - q0) @ dq / (dq @ dq), 0.0, 1.0)
-    return float(np.abs(q - q0 - s[:, None] * dq).max())
+    d = q - q0
+    s = np.clip(d @ dq / (dq @ dq), 0.0, 1.0)
+    d -= s[:, None] * dq
+    return float(np.abs(d).max())
 
 
 def joint_line_gain(q0: np.ndarray, q1: np.ndarray, tcp, step: float = 0.005,

@@ -49,21 +49,41 @@ class CubicSegments:
                    np.stack([q[0], slope] + [zero] * 5)[:, :, None])
 
     def _segments(self, s: np.ndarray, rows: int) -> tuple[np.ndarray, np.ndarray]:
-        """``(u, c)``: ``s`` ``(n,)`` local to its segment and the first ``rows`` rows of
-        the segment's coefficients ``(rows, ·, n)``."""
-        i = np.clip(np.searchsorted(self.breaks, s, side="right") - 1, 0, len(self.breaks) - 2)
-        return s - self.breaks[i], np.take(self.table[:rows], i, axis=2)
+        """``(u, c)``: ``s`` ``(n,)`` local to its segment (segment i holds
+        ``breaks[i] ≤ s < breaks[i+1]``, the end segments beyond) and the first ``rows`` rows
+        of each sample's segment coefficients ``(rows, ·, n)``. Sorted ``s`` (the samples of
+        a timed path) are runs per segment: the coefficients are repeated, not gathered."""
+        b = self.breaks
+        if len(s) > 1 and (s[1:] >= s[:-1]).all():
+            edges = np.concatenate(([0], np.searchsorted(s, b[1:-1], side="left"), [len(s)]))
+            counts = np.diff(edges)
+            return s - np.repeat(b[:-1], counts), np.repeat(self.table[:rows], counts, axis=2)
+        i = np.clip(np.searchsorted(b, s, side="right") - 1, 0, len(b) - 2)
+        return s - b[i], np.take(self.table[:rows], i, axis=2)
 
     def positions(self, s: np.ndarray) -> np.ndarray:
         """``q(s)`` ``(n, rows)`` at ``s`` ``(n,)`` (the end segments extended beyond)."""
-        u, (c0, c1, c2, c3) = self._segments(s, 4)
-        return (c0 + u * (c1 + u * (c2 + u * c3))).T
+        u, c = self._segments(s, 4)
+        return _horner(u, c[3], c[2], c[1], c[0]).T
 
     def derivatives(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(q, q', q'')`` ``(n, rows)`` at ``s`` ``(n,)`` (derivatives by ``s``)."""
+        return tuple(x.T for x in self.derivatives_by_row(s))
+
+    def derivatives_by_row(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """As :meth:`derivatives`, each ``(rows, n)`` (one row per joint, contiguous)."""
         u, (c0, c1, c2, c3, c2x2, c3x3, c3x6) = self._segments(s, 7)
-        return ((c0 + u * (c1 + u * (c2 + u * c3))).T, (c1 + u * (c2x2 + u * c3x3)).T,
-                (c2x2 + u * c3x6).T)
+        return _horner(u, c3, c2, c1, c0), _horner(u, c3x3, c2x2, c1), _horner(u, c3x6, c2x2)
+
+
+def _horner(u: np.ndarray, *c: np.ndarray) -> np.ndarray:
+    """``(…(c[0] u + c[1]) u + …) + c[-1]`` elementwise, in place in one new array."""
+    x = c[0] * u
+    for ci in c[1:-1]:
+        x += ci
+        x *= u
+    x += c[-1]
+    return x
 
 
 @dataclass(frozen=True)

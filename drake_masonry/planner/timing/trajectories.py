@@ -36,7 +36,8 @@ class JointTrajectory(abc.ABC):
         """``(q, qd, qdd)`` at times ``t`` [s] in one pass (shapes as for :meth:`q`)."""
         ta = np.atleast_1d(np.asarray(t, dtype=float))
         q, qd, qdd = self._eval(np.clip(ta, 0.0, self.duration))
-        outside = (ta < 0.0) | (ta > self.duration)  # at rest outside [0, duration]
+        # at rest outside [0, duration] (the verification's first and last sample)
+        outside = np.flatnonzero((ta < 0.0) | (ta > self.duration))
         qd[outside] = 0.0
         qdd[outside] = 0.0
         if np.ndim(t) == 0:
@@ -115,20 +116,18 @@ class _Phases:
     shared: bool  # every DOF has the same phase times (phase synchronisation): one lookup
 
 
-_PHASE = np.arange(7)
-
-
 def _phase_tables(traj: ruckig.Trajectory) -> _Phases | None:
     """The phases of every DOF, or ``None`` if the trajectory is not one section of
     seven-phase profiles without brake (then it is evaluated by ``at_time``)."""
     profiles = traj.profiles
     if len(profiles) != 1 or any(pr.brake.duration > 0.0 for pr in profiles[0]):
         return None
-    prs = profiles[0]
-    ts = np.array([np.concatenate(([0.0], np.cumsum(pr.t))) for pr in prs])
-    j, a, v, p = (np.array([getattr(pr, f)[:7] for pr in prs]) for f in "javp")
-    end = np.array([(pr.p[7], pr.v[7], pr.a[7]) for pr in prs]).T
-    return _Phases(ts, j, a, v, p, end, bool((ts == ts[0]).all()))
+    t, j, a, v, p = (np.array(x) for x in zip(*[(pr.t, pr.j, pr.a, pr.v, pr.p)
+                                                 for pr in profiles[0]]))
+    ts = np.zeros((len(t), 8))
+    np.cumsum(t, axis=1, out=ts[:, 1:])
+    return _Phases(ts, j, a[:, :7], v[:, :7], p[:, :7], np.stack((p[:, 7], v[:, 7], a[:, 7])),
+                   bool((ts == ts[0]).all()))
 
 
 def _eval_phases(ph: _Phases, t: np.ndarray, derivatives: bool = True) -> tuple:
@@ -153,19 +152,30 @@ def _eval_phases(ph: _Phases, t: np.ndarray, derivatives: bool = True) -> tuple:
 
 
 def _eval_phases_sorted(ph: _Phases, rows: slice, t: np.ndarray, out: tuple) -> None:
-    """Writes DOFs ``rows`` (sharing the phase times) of ``out`` ``(m, n)`` at sorted ``t``."""
+    """Writes DOFs ``rows`` (sharing the phase times) of ``out`` ``(m, n)`` at sorted ``t``:
+    the phase values repeated over each phase's run of samples, the cubic in place."""
     ts = ph.ts[rows][0]
     # phase k holds ts[k] ≤ t < ts[k+1] (k = 0..6; phase 0 also t < 0), then t ≥ ts[7]: the end
     bounds = np.searchsorted(t, ts[1:], side="left")  # (7,)
     m = int(bounds[-1])  # samples before the end time
-    k = np.repeat(_PHASE, np.diff(bounds, prepend=0))  # (m,) phase of each sample
-    dt = t[:m] - ts[k]
-    jk, ak, vk, pk = (np.take(x[rows], k, axis=1) for x in (ph.j, ph.a, ph.v, ph.p))
-    djk = dt * jk
-    out[0][rows, :m] = pk + dt * (vk + dt * (ak / 2 + djk / 6))
+    counts = bounds.copy()
+    counts[1:] -= bounds[:-1]
+    dt = t[:m] - np.repeat(ts[:7], counts)
+    jk, ak, vk, pk = (np.repeat(x[rows], counts, axis=1) for x in (ph.j, ph.a, ph.v, ph.p))
+    djk = np.multiply(dt, jk, out=jk)  # dt j
+    # pos = p + dt (v + dt (a/2 + dt j/6)); vel = v + dt (a + dt j/2); acc = a + dt j
+    tmp = np.divide(djk, 6)
+    tmp += ak / 2
+    tmp *= dt
+    tmp += vk
+    tmp *= dt
+    np.add(pk, tmp, out=out[0][rows, :m])
     if len(out) == 3:
-        out[1][rows, :m] = vk + dt * (ak + djk / 2)
-        out[2][rows, :m] = ak + djk
+        np.divide(djk, 2, out=tmp)
+        tmp += ak
+        tmp *= dt
+        np.add(vk, tmp, out=out[1][rows, :m])
+        np.add(ak, djk, out=out[2][rows, :m])
     for x, e in zip(out, ph.end):
         x[rows, m:] = e[rows, None]
 
@@ -266,13 +276,14 @@ class PathTrajectory(JointTrajectory):
 
     def _eval(self, t):
         s, sd, sdd = self._s(t)
-        q, dq, ddq = self.path.cubic.derivatives(s)
-        qd = dq * sd[:, None]
-        qdd = ddq * (sd ** 2)[:, None] + dq * sdd[:, None]
+        q, dq, ddq = self.path.cubic.derivatives_by_row(s)  # (6, n) each
         k = self.time_scale
-        if k == 1.0:
-            return q, qd, qdd
-        return q, qd * k, qdd * k ** 2
+        if k != 1.0:
+            sd, sdd = sd * k, sdd * k ** 2
+        qdd = ddq * sd ** 2
+        qdd += dq * sdd
+        dq *= sd
+        return q.T, dq.T, qdd.T
 
     def _eval_q(self, t):
         return self.path.cubic.positions(self._s(t, derivatives=False)[0])

@@ -58,7 +58,9 @@ def sample_times(duration: float, dt: float) -> np.ndarray:
     if duration <= 0.0:
         return np.zeros(1)
     n = max(1, math.ceil(duration / dt - 1e-9))
-    return np.linspace(0.0, duration, n + 1)
+    t = np.arange(n + 1, dtype=float) * (duration / n)  # = np.linspace(0, duration, n + 1)
+    t[-1] = duration
+    return t
 
 
 def _storage_times(duration: float, dt: float) -> np.ndarray:
@@ -82,23 +84,49 @@ def stored_trajectory(timing: Timing) -> JointTrajectory:
         np.asarray(timing.t), np.asarray(timing.q).T, np.asarray(timing.qd).T))
 
 
+@dataclass(frozen=True)
+class Samples:
+    """A trajectory sampled for verification (:func:`sample_trajectory`): uniform times ``t``
+    with step ``h`` and the motion at rest one step beyond each end."""
+
+    t: np.ndarray  # (n,) [s] 0 … duration
+    h: float  # [s] the step
+    q: np.ndarray  # (n + 2, 6) [rad] at −h, t, t[-1] + h
+    qd: np.ndarray  # (n, 6) [rad/s] at t
+    qdd: np.ndarray  # (n, 6) [rad/s²] at t
+
+
+def sample_trajectory(traj: JointTrajectory, dt: float) -> Samples:
+    """``traj`` sampled every ``dt`` [s] or less (:func:`sample_times`) for
+    :func:`verify_samples`."""
+    t = sample_times(traj.duration, dt)
+    h = t[1] - t[0] if len(t) > 1 else dt
+    # One sample beyond each end: the motion is at rest there (q constant).
+    q, qd, qdd = traj.evaluate(np.concatenate(([-h], t, [t[-1] + h])))
+    return Samples(t, float(h), q, qd[1:-1], qdd[1:-1])
+
+
 def verify_trajectory(traj: JointTrajectory, limits: JointLimits, tcp: TcpModel,
                       v_tcp_max: float, dt: float) -> VerifyReport:
     """Samples ``traj`` every ``dt`` [s] and reports against ``limits`` and the cap
     ``v_tcp_max`` [m/s] (see :func:`verify`)."""
-    t = sample_times(traj.duration, dt)
-    h = t[1] - t[0] if len(t) > 1 else dt
-    # One sample beyond each end: the motion is at rest there (q constant).
-    t_ext = np.concatenate(([-h], t, [t[-1] + h]))
-    q, qd, qdd = traj.evaluate(t_ext)
+    return verify_samples(sample_trajectory(traj, dt), limits, tcp, v_tcp_max)
+
+
+def verify_samples(samples: Samples, limits: JointLimits, tcp: TcpModel,
+                   v_tcp_max: float) -> VerifyReport:
+    """The report of a sampled trajectory against ``limits`` and the cap ``v_tcp_max``
+    [m/s] (see :func:`verify`): the TCP speed from central differences of ``tcp.p_WT`` at
+    every sample, the joint rates and position limits at every sample."""
+    q, h = samples.q, samples.h
+    n = len(samples.t)
     # Per-joint extremes (a NaN or inf anywhere shows in them): finiteness, position limits
     # and the peak rates from 6 values each instead of every sample.
     q_lo, q_hi = q.min(axis=0), q.max(axis=0)
-    qd_abs = _max_abs(qd[1:-1])
-    qdd_abs = _max_abs(qdd[1:-1])
+    qd_abs = _max_abs(samples.qd)
+    qdd_abs = _max_abs(samples.qdd)
     if not np.isfinite(np.concatenate((q_lo, q_hi, qd_abs, qdd_abs))).all():
-        return VerifyReport(math.nan, math.nan, math.nan, False, False, len(t), v_tcp_max,
-                            math.nan)
+        return VerifyReport(math.nan, math.nan, math.nan, False, False, n, v_tcp_max, math.nan)
     p = tcp.p_WT(q)
     finite = bool(np.isfinite(p).all())
     v = (p[2:] - p[:-2]) / (2.0 * h)  # (n, 3) [m/s] central differences at t
@@ -109,7 +137,7 @@ def verify_trajectory(traj: JointTrajectory, limits: JointLimits, tcp: TcpModel,
         max_tcp_speed=_max_norm(v),
         max_joint_speed_ratio=float((qd_abs / limits.velocity).max()),
         max_joint_accel_ratio=float((qdd_abs / limits.acceleration).max()),
-        within_position_limits=within, finite=finite, n_samples=len(t), v_tcp_max=v_tcp_max,
+        within_position_limits=within, finite=finite, n_samples=n, v_tcp_max=v_tcp_max,
         speed_error_bound=float(h ** 2 / 6.0 * jerk))
 
 
