@@ -1,7 +1,9 @@
 """Benchmarks of drake_masonry.planner.timing (prints figures; no timed assertions).
 
 Run: ``pytest tests/benchmarks/bench_timing.py -m benchmark -s``. Figures are CPU seconds
-(``time.process_time``), median of the repeats, printed in ms.
+(``time.process_time``), median of the repeats, printed in ms; and the planner's own timing
+calls of nonstandard_28 on the UR10e cell replayed: ``time_path`` / ``time_joint_move`` calls
+per CPU second, with the CPU share of the cell's TCP forward kinematics.
 Frames: W world, T TCP. Units: seconds, radians, metres (printed in ms / mm where said).
 """
 
@@ -19,6 +21,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "planner"))
 import test_timing as helpers  # noqa: E402  (the inline arm and limits of the unit tests)
 from pydrake.multibody.optimization import CalcGridPointsOptions, Toppra
 
+import drake_masonry.planner.planner as planner_mod
+from drake_masonry import PLANNING_DIR
+from drake_masonry.cli.inputs import load_inputs
+from drake_masonry.kinematics.tcp import CellTcp
 from drake_masonry.planner.timing.joint_move import time_joint_move
 from drake_masonry.planner.timing.limits import PlantTcpModel
 from drake_masonry.planner.timing.options import TimingOptions
@@ -98,3 +104,56 @@ def test_bench_line_move(arm):
         print(f"time_path({method:6s}) end to end: {t_med * 1e3:6.1f} ms (median of "
               f"{REPEATS}); duration {dut.duration:.4f} s, max |v_WT| "
               f"{rep.max_tcp_speed:.5f} m/s, accel ratio {rep.max_joint_accel_ratio:.4f}")
+
+
+@pytest.fixture(scope="module")
+def plan_calls():
+    """Every ``time_path`` / ``time_joint_move`` call ``(kind, function, args)`` of one plan
+    of nonstandard_28 on the UR10e cell."""
+    wall, cell = load_inputs(PLANNING_DIR / "walls" / "nonstandard_28.yaml")
+    calls = []
+
+    def record(kind, f):
+        def wrapper(*args):
+            calls.append((kind, f, args))
+            return f(*args)
+        return wrapper
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(planner_mod, "time_path", record("path", time_path))
+        mp.setattr(planner_mod, "time_joint_move", record("joint", time_joint_move))
+        assert planner_mod.Planner(wall, cell).plan().ok
+    return calls
+
+
+def test_bench_plan_timing_calls(plan_calls, monkeypatch):
+    """``time_path`` and ``time_joint_move`` calls per CPU second on the calls one plan of
+    nonstandard_28 makes (best of 3 replays), and how much of it the TCP FK takes."""
+    calls = plan_calls
+    fk = {"cpu": 0.0, "samples": 0}
+    p_WT = CellTcp.p_WT
+
+    def timed_p_WT(self, Q):
+        c0 = time.process_time()
+        p = p_WT(self, Q)
+        fk["cpu"] += time.process_time() - c0
+        fk["samples"] += len(p)
+        return p
+
+    monkeypatch.setattr(CellTcp, "p_WT", timed_p_WT)
+    print(f"\n[bench_timing] {time.strftime('%Y-%m-%d')} 2-core machine, the timing calls of "
+          "one plan of nonstandard_28 (ur10e_cell) replayed, best of 3")
+    for kind in ("path", "joint"):
+        todo = [(f, args) for k, f, args in calls if k == kind]
+        best = (float("inf"), 0.0, 0)
+        for _ in range(3):
+            fk.update(cpu=0.0, samples=0)
+            c0 = time.process_time()
+            for f, args in todo:
+                f(*args)
+            cpu = time.process_time() - c0
+            best = min(best, (cpu, fk["cpu"], fk["samples"]))
+        cpu, fk_cpu, n_fk = best
+        name = "time_path" if kind == "path" else "time_joint_move"
+        print(f"  {name:<15} {len(todo):4d} calls in {cpu:.3f} CPU s: {len(todo) / cpu:6.0f} "
+              f"calls/s; TCP FK {fk_cpu:.3f} s ({fk_cpu / cpu * 100:.0f} %, {n_fk} samples)")

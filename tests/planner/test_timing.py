@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 import pytest
+import ruckig
 from pydrake.math import RotationMatrix
 from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.multibody.parsing import Parser
@@ -27,13 +28,19 @@ from drake_masonry.planner.timing.joint_move import (
 )
 from drake_masonry.planner.timing.limits import TCP_SPEED_CAP, JointLimits, PlantTcpModel
 from drake_masonry.planner.timing.options import TimingOptions
+from drake_masonry.planner.timing.path import spline_path
 from drake_masonry.planner.timing.path_move import time_path
 from drake_masonry.planner.timing.trajectories import (
     JointLineTrajectory,
     PathTrajectory,
     RuckigTrajectory,
 )
-from drake_masonry.planner.timing.verify import sample_times, static_timing, verify
+from drake_masonry.planner.timing.verify import (
+    sample_times,
+    static_timing,
+    verify,
+    verify_trajectory,
+)
 from drake_masonry.spec.errors import InputError, PlanningError
 
 _LINK = """
@@ -484,3 +491,70 @@ def test_fallback_profile_samples_scale_with_the_path(arm, line, monkeypatch):
     report = verify(dut, limits, tcp, 0.25, dt=1e-3)
     assert report.ok and report.n_samples >= dut.duration / 1e-3
     assert dut.verify_dt == 1e-3
+
+
+def _ruckig_move(q0, q1, limits: JointLimits, sync) -> ruckig.Trajectory:
+    """Ruckig's rest-to-rest 6-DOF move ``q0 → q1`` [rad] with synchronisation ``sync``."""
+    inp = ruckig.InputParameter(6)
+    inp.current_position, inp.target_position = q0.tolist(), q1.tolist()
+    inp.current_velocity = inp.current_acceleration = [0.0] * 6
+    inp.target_velocity = inp.target_acceleration = [0.0] * 6
+    inp.max_velocity, inp.max_acceleration = limits.velocity.tolist(), limits.acceleration.tolist()
+    inp.max_jerk, inp.synchronization = limits.jerk.tolist(), sync
+    traj = ruckig.Trajectory(6)
+    assert ruckig.Ruckig(6).calculate(inp, traj) in (ruckig.Result.Working, ruckig.Result.Finished)
+    return traj
+
+
+@pytest.mark.parametrize("sync", [ruckig.Synchronization.Phase, ruckig.Synchronization.Time])
+def test_ruckig_evaluation_equals_at_time(sync):
+    """The vectorised phase evaluation (one phase lookup for phase-synchronised DOFs, one per
+    DOF otherwise) equals Ruckig's ``at_time``, on sorted and shuffled times, and is at rest
+    beyond both ends."""
+    limits = ur10e_limits()
+    traj = _ruckig_move(Q_A, Q_B, limits, sync)
+    dut = RuckigTrajectory(traj, limits)
+    t = np.concatenate((np.linspace(0.0, dut.duration, 1237), np.random.default_rng(3).uniform(
+        0.0, dut.duration, 200)))
+    for times in (np.sort(t), t):
+        q, qd, qdd = dut.evaluate(times)
+        ref = np.array([traj.at_time(float(ti)) for ti in times])  # (n, 3, 6)
+        for got, want, tol in ((q, ref[:, 0], 1e-12), (qd, ref[:, 1], 1e-11),
+                               (qdd, ref[:, 2], 1e-10)):
+            np.testing.assert_allclose(got, want, rtol=0.0, atol=tol)
+        np.testing.assert_array_equal(dut.q(times), q)
+    q, qd, qdd = dut.evaluate(np.array([-0.1, dut.duration + 0.1]))
+    np.testing.assert_allclose(q, [Q_A, Q_B], atol=1e-12)
+    assert not qd.any() and not qdd.any()
+
+
+def test_spline_segments_equal_drakes_spline(arm, line):
+    """``SplinePath.cubic`` (segment coefficients from the slopes of Drake's spline) equals
+    Drake's ``vector_values`` of the spline and its derivatives, sorted or not."""
+    _, _, tcp = arm
+    path_q, _ = line
+    for samples in (path_q, path_q[[0, -1]]):  # the C2 spline, and a straight segment
+        path = spline_path(samples, tcp)
+        s = np.concatenate((np.linspace(0.0, 1.0, 2001), path.breaks))
+        for ss in (np.sort(s), s):
+            q, dq, ddq = path.cubic.derivatives(ss)
+            np.testing.assert_array_equal(path.cubic.positions(ss), q)
+            pp = path.q_of_s
+            for got, want in ((q, pp.vector_values(ss)), (dq, pp.MakeDerivative(1).vector_values(
+                    ss)), (ddq, pp.MakeDerivative(2).vector_values(ss))):
+                np.testing.assert_allclose(got, want.T, rtol=0.0,
+                                           atol=1e-12 * max(1.0, np.abs(want).max()))
+
+
+@pytest.mark.parametrize("verify_dt", [1e-3, 5e-4])
+def test_joint_move_is_verified_on_its_own_samples(arm, verify_dt):
+    """The figures of a joint move are those of a fresh verification of its trajectory at
+    ``verify_dt`` (at 1 ms the samples of the joint-line check are reused: same numbers)."""
+    _, _, tcp = arm
+    limits = ur10e_limits()
+    dut = time_joint_move(Q_A, Q_B, limits, tcp, TimingOptions(verify_dt=verify_dt))
+    report = verify_trajectory(dut.trajectory, limits, tcp, TCP_SPEED_CAP, verify_dt)
+    assert report.ok and dut.verify_dt == verify_dt
+    assert report.n_samples == len(sample_times(dut.duration, verify_dt))
+    assert (dut.max_tcp_speed, dut.max_joint_speed_ratio) == \
+        (report.max_tcp_speed, report.max_joint_speed_ratio)

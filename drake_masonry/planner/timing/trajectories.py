@@ -122,10 +122,11 @@ def _phase_tables(traj: ruckig.Trajectory) -> _Phases | None:
     profiles = traj.profiles
     if len(profiles) != 1 or any(pr.brake.duration > 0.0 for pr in profiles[0]):
         return None
-    t, j, a, v, p = (np.array(x) for x in zip(*[(pr.t, pr.j, pr.a, pr.v, pr.p)
-                                                 for pr in profiles[0]]))
-    ts = np.zeros((len(t), 8))
-    np.cumsum(t, axis=1, out=ts[:, 1:])
+    # per DOF: t (7 durations), j (7), a, v, p (8 each: the phase starts and the end)
+    rows = np.array([pr.t + pr.j + pr.a + pr.v + pr.p for pr in profiles[0]])  # (m, 38)
+    ts = np.zeros((len(rows), 8))
+    np.cumsum(rows[:, :7], axis=1, out=ts[:, 1:])
+    j, a, v, p = rows[:, 7:14], rows[:, 14:22], rows[:, 22:30], rows[:, 30:38]
     return _Phases(ts, j, a[:, :7], v[:, :7], p[:, :7], np.stack((p[:, 7], v[:, 7], a[:, 7])),
                    bool((ts == ts[0]).all()))
 
@@ -145,7 +146,7 @@ def _eval_phases(ph: _Phases, t: np.ndarray, derivatives: bool = True) -> tuple:
         _eval_phases_sorted(ph, rows, t, out)
     if order is not None:
         unsorted = tuple(np.empty_like(x) for x in out)
-        for x, y in zip(unsorted, out):
+        for x, y in zip(unsorted, out, strict=True):
             x[:, order] = y
         out = unsorted
     return tuple(x.T for x in out)
@@ -176,7 +177,7 @@ def _eval_phases_sorted(ph: _Phases, rows: slice, t: np.ndarray, out: tuple) -> 
         tmp *= dt
         np.add(vk, tmp, out=out[1][rows, :m])
         np.add(ak, djk, out=out[2][rows, :m])
-    for x, e in zip(out, ph.end):
+    for x, e in zip(out, ph.end, strict=False):  # out: (pos,) or (pos, vel, acc)
         x[rows, m:] = e[rows, None]
 
 
