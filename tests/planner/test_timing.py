@@ -18,7 +18,7 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.solvers import Solve
 
-import drake_masonry.planner.timing.path_move as path_move
+import drake_masonry.planner.timing.path as timing_path
 from drake_masonry.plan import Timing
 from drake_masonry.planner.timing.joint_move import (
     joint_line_deviation,
@@ -485,7 +485,7 @@ def test_fallback_profile_samples_scale_with_the_path(arm, line, monkeypatch):
     limits = ur10e_limits()
     ruckig = TimingOptions(line_method="ruckig")
     dut = time_path(path_q, limits, tcp, ruckig)
-    monkeypatch.setattr(path_move, "ARC_SAMPLES_PER_SEGMENT", 10_000)  # capped at 2001 samples
+    monkeypatch.setattr(timing_path, "ARC_SAMPLES_PER_SEGMENT", 10_000)  # capped at 2001 samples
     dense = time_path(path_q, limits, tcp, ruckig)
     assert dut.duration == pytest.approx(dense.duration, rel=1e-2)
     report = verify(dut, limits, tcp, 0.25, dt=1e-3)

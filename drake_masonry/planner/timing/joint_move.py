@@ -199,10 +199,10 @@ def _ruckig_phase(q0, q1, limits: JointLimits) -> ruckig.Trajectory | None:
 
 def joint_line_deviation(q: np.ndarray, q0: np.ndarray, dq: np.ndarray) -> float:
     """Max distance [rad] of samples ``q`` ``(n, 6)`` from the segment ``q0 → q0 + dq``."""
-    d = q - q0
-    s = np.clip(d @ dq / (dq @ dq), 0.0, 1.0)
-    d -= s[:, None] * dq
-    return float(np.abs(d).max())
+    d = q.T - q0[:, None]  # (6, n): one row per joint
+    s = np.clip(dq @ d / (dq @ dq), 0.0, 1.0)
+    d -= dq[:, None] * s
+    return float(max(d.max(), -d.min()))
 
 
 def joint_line_gain(q0: np.ndarray, q1: np.ndarray, tcp, step: float = 0.005,

@@ -96,13 +96,25 @@ class SplinePath:
     deviation_q: float  # [rad] max |q(s) − linear interpolation of the samples|
     deviation_tcp: float  # [m] max TCP distance from the chord between adjacent samples
     cubic: CubicSegments  # q_of_s by segment coefficients (fast vectorised evaluation)
+    tcp_gain: float  # [m] max ‖dp_WT/ds‖ over the arc samples (finite differences)
+
+
+ARC_SAMPLES_PER_SEGMENT = 16  # uniform samples of s per spline segment (the arc samples)
+
+
+def arc_samples(breaks: np.ndarray) -> np.ndarray:
+    """``(n + 1,)`` uniform values of ``s`` over the spline: ARC_SAMPLES_PER_SEGMENT per
+    segment of ``breaks``, at least 16 and at most 2000 intervals."""
+    n = int(min(2000, ARC_SAMPLES_PER_SEGMENT * (len(breaks) - 1)))
+    return np.linspace(breaks[0], breaks[-1], max(n, 16) + 1)
 
 
 def spline_path(path_q: np.ndarray, tcp: TcpModel) -> SplinePath:
     """C2 cubic spline (not-a-knot ends; a straight segment for 2 samples) through the samples
     ``path_q`` ``(k, 6)`` [rad] (distinct consecutive samples) over ``s ∈ [0, 1]``
     proportional to the cumulative joint-space chord length, with its deviation from the
-    sample polyline (:func:`path_deviation`, 4 points per segment).
+    sample polyline (:func:`path_deviation`, 4 points per segment) and its TCP gain
+    ``max ‖dp_WT/ds‖`` at the arc samples (:func:`arc_samples`).
 
     Drake builds the spline; its slopes at the samples give the segment coefficients that
     the timing evaluates (:class:`CubicSegments`, equal to Drake's ``vector_values`` to
@@ -115,8 +127,15 @@ def spline_path(path_q: np.ndarray, tcp: TcpModel) -> SplinePath:
     else:
         q_of_s = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(s, path_q.T, False)
         cubic = CubicSegments.hermite(s, path_q, q_of_s.MakeDerivative(1).vector_values(s).T)
-    dev_q, dev_tcp = path_deviation(cubic, path_q, tcp)
-    return SplinePath(q_of_s, path_q, s, dev_q, dev_tcp, cubic)
+    # One FK call: the samples, the deviation's interior points, the arc samples.
+    s_dev, seg, u = _interior_points(s, 4)
+    s_arc = arc_samples(s)
+    q_dev = cubic.positions(s_dev)
+    p = tcp.p_WT(np.vstack([path_q, q_dev, cubic.positions(s_arc)]))
+    k, m = len(path_q), len(s_dev)
+    dev_q, dev_tcp = _deviations(path_q, q_dev, p[:k], p[k:k + m], seg, u)
+    gain = np.linalg.norm(np.diff(p[k + m:], axis=0), axis=1).max() / (s_arc[1] - s_arc[0])
+    return SplinePath(q_of_s, path_q, s, dev_q, dev_tcp, cubic, float(gain))
 
 
 def path_deviation(cubic: CubicSegments, path_q: np.ndarray, tcp: TcpModel,
@@ -125,16 +144,28 @@ def path_deviation(cubic: CubicSegments, path_q: np.ndarray, tcp: TcpModel,
     interior points of each segment: in joint space [rad] (against linear interpolation of
     the samples) and of the TCP [m] (distance from the chord between the TCP positions of
     the two adjacent samples). ``path_q`` ``(k, 6)``: the samples at ``cubic.breaks``."""
-    breaks = cubic.breaks
+    s, seg, u = _interior_points(cubic.breaks, n_per_seg)
+    q_spline = cubic.positions(s)
+    p = tcp.p_WT(np.vstack([path_q, q_spline]))  # one FK call: the samples, then the spline
+    return _deviations(path_q, q_spline, p[:len(path_q)], p[len(path_q):], seg, u)
+
+
+def _interior_points(breaks: np.ndarray, n_per_seg: int) -> tuple:
+    """``(s, seg, u)``: the ``n_per_seg − 1`` interior points of every segment, their
+    segment index and fraction of it."""
     u = (np.arange(1, n_per_seg) / n_per_seg)[None, :]  # interior fractions of a segment
     s = (breaks[:-1, None] + u * np.diff(breaks)[:, None]).reshape(-1)
     seg = np.repeat(np.arange(len(breaks) - 1), n_per_seg - 1)
-    uu = np.tile(u[0], len(breaks) - 1)
-    q_spline = cubic.positions(s)
-    q_lin = path_q[seg] + uu[:, None] * (path_q[seg + 1] - path_q[seg])
+    return s, seg, np.tile(u[0], len(breaks) - 1)
+
+
+def _deviations(path_q: np.ndarray, q_spline: np.ndarray, p_samples: np.ndarray,
+                p: np.ndarray, seg: np.ndarray, u: np.ndarray) -> tuple[float, float]:
+    """``(deviation_q, deviation_tcp)`` of :func:`path_deviation` from the spline's points
+    ``q_spline`` and the TCP positions ``p_samples`` (of ``path_q``) and ``p`` (of
+    ``q_spline``) [m]."""
+    q_lin = path_q[seg] + u[:, None] * (path_q[seg + 1] - path_q[seg])
     dev_q = float(np.abs(q_spline - q_lin).max())
-    p = tcp.p_WT(np.vstack([path_q, q_spline]))  # one FK call: the samples, then the spline
-    p_samples, p = p[:len(path_q)], p[len(path_q):]
     a, b = p_samples[seg], p_samples[seg + 1]
     ab = b - a
     L2 = np.maximum((ab * ab).sum(axis=1), 1e-300)

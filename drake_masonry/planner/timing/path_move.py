@@ -41,7 +41,7 @@ from drake_masonry.planner.timing.limits import (
     check_q,
 )
 from drake_masonry.planner.timing.options import TimingOptions
-from drake_masonry.planner.timing.path import SplinePath, spline_path
+from drake_masonry.planner.timing.path import SplinePath, arc_samples, spline_path
 from drake_masonry.planner.timing.trajectories import (
     PathTrajectory,
     PolynomialTrajectory,
@@ -87,7 +87,7 @@ def time_path(path_q: np.ndarray, limits: JointLimits, tcp,
     if traj is None and options.line_method == "toppra":
         raise PlanningError("time_path: TOPP-RA found no feasible parameterisation")
     if traj is None:
-        traj = ruckig_path_timing(path, limits, tcp, options.tcp_speed_target)
+        traj = ruckig_path_timing(path, limits, options.tcp_speed_target)
     traj, report = _scale_until_verified(traj, limits, tcp, options)
     return make_timing(traj, report, options)
 
@@ -161,25 +161,20 @@ def _toppra_timing(path: SplinePath, limits: JointLimits, tcp: PlantTcpModel,
     return PathTrajectory(path, PolynomialTrajectory(s_traj), "toppra", grid_points=len(grid))
 
 
-ARC_SAMPLES_PER_SEGMENT = 16  # samples of the spline per segment for the profile's limits
-
-
-def ruckig_path_timing(path: SplinePath, limits: JointLimits, tcp: TcpModel,
+def ruckig_path_timing(path: SplinePath, limits: JointLimits,
                        v_tcp_target: float) -> PathTrajectory:
     """A jerk-limited 1-DOF Ruckig profile of ``s`` along the spline, with limits of
-    ``ṡ, s̈, s⃛`` from the path's derivative bounds and the TCP target ``v_tcp_target``
-    [m/s] (conservative; :func:`time_path` then time-scales on the verified ratios)."""
+    ``ṡ, s̈, s⃛`` from the path's derivative bounds (at the arc samples and the breaks),
+    its TCP gain ``path.tcp_gain`` and the TCP target ``v_tcp_target`` [m/s]
+    (conservative; :func:`time_path` then time-scales on the verified ratios)."""
     breaks = path.breaks
-    # Samples: ARC_SAMPLES_PER_SEGMENT per spline segment (uniform in s, ≤ 2001) plus every
-    # break, where |q''| of the cubic (piecewise linear q'') has its maxima.
-    n = int(min(2000, ARC_SAMPLES_PER_SEGMENT * (len(breaks) - 1)))
-    s = np.linspace(breaks[0], breaks[-1], max(n, 16) + 1)
-    q, d1, d2 = path.cubic.derivatives(s)
+    # The arc samples (uniform in s) plus every break, where |q''| of the cubic (piecewise
+    # linear q'') has its maxima.
+    _, d1, d2 = path.cubic.derivatives(arc_samples(breaks))
     _, d1b, d2b = path.cubic.derivatives(breaks)
     d1 = np.maximum(np.abs(d1).max(axis=0), np.abs(d1b).max(axis=0))  # (6,) max |q'(s)|
     d2 = np.maximum(np.abs(d2).max(axis=0), np.abs(d2b).max(axis=0))  # (6,) max |q''(s)|
-    p = tcp.p_WT(q)
-    dp = np.linalg.norm(np.diff(p, axis=0), axis=1).max() / (s[1] - s[0])  # max ‖dp/ds‖ [m]
+    dp = path.tcp_gain  # max ‖dp/ds‖ [m]
     eps = 1e-12
     sd_max = float(np.min(limits.velocity / np.maximum(d1, eps)))
     if dp > eps:
