@@ -33,7 +33,6 @@ from drake_masonry.planner.timing.verify import (
     sample_times,
     sample_trajectory,
     static_timing,
-    verify_samples,
     verify_trajectory,
 )
 from drake_masonry.spec.errors import PlanningError
@@ -136,9 +135,8 @@ def _verify_line(line: tuple, limits: JointLimits, tcp: TcpModel, v_tcp_max: flo
     """The report of ``line[0]`` sampled every ``dt`` [s]: from the samples the joint-line
     check took (``line[1]``) when they are at that period, else sampled now."""
     traj, samples = line
-    if samples is None or dt != LINE_CHECK_DT:
-        samples = sample_trajectory(traj, dt)
-    return verify_samples(samples, limits, tcp, v_tcp_max)
+    return verify_trajectory(traj, limits, tcp, v_tcp_max, dt,
+                             samples if dt == LINE_CHECK_DT else None)
 
 
 def joint_line_trajectory(q0: np.ndarray, q1: np.ndarray, limits: JointLimits,

@@ -107,49 +107,42 @@ def sample_trajectory(traj: JointTrajectory, dt: float) -> Samples:
 
 
 def verify_trajectory(traj: JointTrajectory, limits: JointLimits, tcp: TcpModel,
-                      v_tcp_max: float, dt: float) -> VerifyReport:
+                      v_tcp_max: float, dt: float, samples: Samples | None = None
+                      ) -> VerifyReport:
     """Samples ``traj`` every ``dt`` [s] and reports against ``limits`` and the cap
-    ``v_tcp_max`` [m/s] (see :func:`verify`)."""
-    return verify_samples(sample_trajectory(traj, dt), limits, tcp, v_tcp_max)
+    ``v_tcp_max`` [m/s] (see :func:`verify`): the TCP speed from central differences of
+    ``tcp.p_WT`` at every sample, the joint rates and position limits at every sample.
 
-
-def verify_samples(samples: Samples, limits: JointLimits, tcp: TcpModel,
-                   v_tcp_max: float) -> VerifyReport:
-    """The report of a sampled trajectory against ``limits`` and the cap ``v_tcp_max``
-    [m/s] (see :func:`verify`): the TCP speed from central differences of ``tcp.p_WT`` at
-    every sample, the joint rates and position limits at every sample."""
-    q, h = samples.q, samples.h
-    n = len(samples.t)
+    ``samples``: ``sample_trajectory(traj, dt)`` if the caller already took them (the joint
+    moves' line check does, at 1 ms), so they are not evaluated twice."""
+    if samples is None:
+        samples = sample_trajectory(traj, dt)
+    q, h, n = samples.q, samples.h, len(samples.t)
     # Per-joint extremes (a NaN or inf anywhere shows in them): finiteness, position limits
     # and the peak rates from 6 values each instead of every sample.
     q_lo, q_hi = q.min(axis=0), q.max(axis=0)
-    qd_abs = _max_abs(samples.qd)
-    qdd_abs = _max_abs(samples.qdd)
+    qd_abs = np.maximum(samples.qd.max(axis=0), -samples.qd.min(axis=0))
+    qdd_abs = np.maximum(samples.qdd.max(axis=0), -samples.qdd.min(axis=0))
     if not np.isfinite(np.concatenate((q_lo, q_hi, qd_abs, qdd_abs))).all():
         return VerifyReport(math.nan, math.nan, math.nan, False, False, n, v_tcp_max, math.nan)
     p = tcp.p_WT(q)
     finite = bool(np.isfinite(p).all())
     v = (p[2:] - p[:-2]) / (2.0 * h)  # (n, 3) [m/s] central differences at t
-    jerk = _max_norm(np.diff(p, n=3, axis=0)) / h ** 3 if len(p) >= 4 else 0.0  # [m/s³]
+    # max ‖x‖ as the root of the largest squared norm: the same float, one root
+    speed = float(np.sqrt((v * v).sum(axis=1).max()))
+    if len(p) >= 4:
+        d3 = np.diff(p, n=3, axis=0)
+        jerk = float(np.sqrt((d3 * d3).sum(axis=1).max())) / h ** 3  # [m/s³]
+    else:
+        jerk = 0.0
     tol = 1e-9  # [rad] rounding slack on position limits
     within = bool((q_lo >= limits.lower - tol).all() and (q_hi <= limits.upper + tol).all())
     return VerifyReport(
-        max_tcp_speed=_max_norm(v),
+        max_tcp_speed=speed,
         max_joint_speed_ratio=float((qd_abs / limits.velocity).max()),
         max_joint_accel_ratio=float((qdd_abs / limits.acceleration).max()),
         within_position_limits=within, finite=finite, n_samples=n, v_tcp_max=v_tcp_max,
         speed_error_bound=float(h ** 2 / 6.0 * jerk))
-
-
-def _max_abs(x: np.ndarray) -> np.ndarray:
-    """``max_t |x[t, i]|`` ``(m,)`` of ``x`` ``(n, m)`` (NaN if any sample of column i is)."""
-    return np.maximum(x.max(axis=0), -x.min(axis=0))
-
-
-def _max_norm(x: np.ndarray) -> float:
-    """``max_t ‖x[t]‖`` of ``x`` ``(n, 3)``: the root of the largest squared norm (the same
-    float as the largest of the norms; NaN if any sample is)."""
-    return float(np.sqrt((x[:, 0] * x[:, 0] + x[:, 1] * x[:, 1] + x[:, 2] * x[:, 2]).max()))
 
 
 def verify(timing: Timing, limits: JointLimits, tcp, v_tcp_max: float = TCP_SPEED_CAP,
