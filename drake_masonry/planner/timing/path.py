@@ -55,8 +55,10 @@ class CubicSegments:
         a timed path) are runs per segment: the coefficients are repeated, not gathered."""
         b = self.breaks
         if len(s) > 1 and (s[1:] >= s[:-1]).all():
-            edges = np.concatenate(([0], np.searchsorted(s, b[1:-1], side="left"), [len(s)]))
-            counts = np.diff(edges)
+            edges = np.empty(len(b), dtype=np.intp)
+            edges[0], edges[-1] = 0, len(s)
+            edges[1:-1] = np.searchsorted(s, b[1:-1], side="left")
+            counts = edges[1:] - edges[:-1]
             return s - np.repeat(b[:-1], counts), np.repeat(self.table[:rows], counts, axis=2)
         i = np.clip(np.searchsorted(b, s, side="right") - 1, 0, len(b) - 2)
         return s - b[i], np.take(self.table[:rows], i, axis=2)
