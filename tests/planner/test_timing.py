@@ -37,6 +37,7 @@ from drake_masonry.planner.timing.trajectories import (
 )
 from drake_masonry.planner.timing.verify import (
     sample_times,
+    sample_trajectory,
     static_timing,
     verify,
     verify_trajectory,
@@ -558,3 +559,20 @@ def test_joint_move_is_verified_on_its_own_samples(arm, verify_dt):
     assert report.n_samples == len(sample_times(dut.duration, verify_dt))
     assert (dut.max_tcp_speed, dut.max_joint_speed_ratio) == \
         (report.max_tcp_speed, report.max_joint_speed_ratio)
+
+
+def test_verification_uses_given_samples_only_on_its_own_grid(arm):
+    """Samples handed to ``verify_trajectory`` are used only if they are the trajectory's
+    own grid at the requested period: a 1 ms sampling asked to verify at 0.5 ms, or of
+    another trajectory, is sampled afresh (never a coarser or foreign verification)."""
+    _, _, tcp = arm
+    limits = ur10e_limits()
+    traj = joint_line_trajectory(Q_A, Q_B, limits)
+    other = joint_line_trajectory(Q_A, Q_A + 0.5 * (Q_B - Q_A), limits)
+    fine = verify_trajectory(traj, limits, tcp, TCP_SPEED_CAP, 5e-4)
+    for samples in (sample_trajectory(traj, 1e-3), sample_trajectory(other, 5e-4)):
+        dut = verify_trajectory(traj, limits, tcp, TCP_SPEED_CAP, 5e-4, samples)
+        assert dut == fine and dut.n_samples == len(sample_times(traj.duration, 5e-4))
+    own = verify_trajectory(traj, limits, tcp, TCP_SPEED_CAP, 1e-3,
+                            sample_trajectory(traj, 1e-3))
+    assert own == verify_trajectory(traj, limits, tcp, TCP_SPEED_CAP, 1e-3)

@@ -109,11 +109,12 @@ def _scale_to_target(line: tuple, lim: JointLimits, q0, q1, limits: JointLimits,
     """
     scalar = options.joint_synchronization == "scalar"
     v_target, verify_dt = options.tcp_speed_target, options.verify_dt
-    traj = line[0]
+    traj, samples = line
     dt = _coarse_dt(traj, options)
     report = None
     for _ in range(options.max_iterations):
-        report = _verify_line(line, limits, tcp, options.tcp_speed_max, dt)
+        # (the line check's samples are used only where they are this period's grid)
+        report = verify_trajectory(traj, limits, tcp, options.tcp_speed_max, dt, samples)
         if not report.finite:
             raise PlanningError("time_joint_move: non-finite samples in the trajectory")
         if report.max_tcp_speed <= v_target:
@@ -123,20 +124,10 @@ def _scale_to_target(line: tuple, lim: JointLimits, q0, q1, limits: JointLimits,
             continue
         # Exact time scaling; the small margin absorbs the sampling phase of the new grid.
         lim = lim.scaled(v_target / report.max_tcp_speed * (1.0 - 1e-4))
-        line = _joint_line(q0, q1, lim, scalar)
-        traj = line[0]
+        traj, samples = _joint_line(q0, q1, lim, scalar)
     if report is None or dt != verify_dt or report.max_tcp_speed > v_target:
-        report = _verify_line(line, limits, tcp, options.tcp_speed_max, verify_dt)
+        report = verify_trajectory(traj, limits, tcp, options.tcp_speed_max, verify_dt, samples)
     return traj, report
-
-
-def _verify_line(line: tuple, limits: JointLimits, tcp: TcpModel, v_tcp_max: float,
-                 dt: float) -> VerifyReport:
-    """The report of ``line[0]`` sampled every ``dt`` [s]: from the samples the joint-line
-    check took (``line[1]``) when they are at that period, else sampled now."""
-    traj, samples = line
-    return verify_trajectory(traj, limits, tcp, v_tcp_max, dt,
-                             samples if dt == LINE_CHECK_DT else None)
 
 
 def joint_line_trajectory(q0: np.ndarray, q1: np.ndarray, limits: JointLimits,

@@ -55,12 +55,17 @@ class VerifyReport:
 
 def sample_times(duration: float, dt: float) -> np.ndarray:
     """``(n,)`` uniform times [s] from 0 to ``duration`` inclusive with step ≤ ``dt`` [s]."""
-    if duration <= 0.0:
+    n = _intervals(duration, dt)
+    if n == 0:
         return np.zeros(1)
-    n = max(1, math.ceil(duration / dt - 1e-9))
     t = np.arange(n + 1, dtype=float) * (duration / n)  # = np.linspace(0, duration, n + 1)
     t[-1] = duration
     return t
+
+
+def _intervals(duration: float, dt: float) -> int:
+    """The number of steps of :func:`sample_times` (0 for a zero duration)."""
+    return 0 if duration <= 0.0 else max(1, math.ceil(duration / dt - 1e-9))
 
 
 def _storage_times(duration: float, dt: float) -> np.ndarray:
@@ -98,7 +103,7 @@ class Samples:
 
 def sample_trajectory(traj: JointTrajectory, dt: float) -> Samples:
     """``traj`` sampled every ``dt`` [s] or less (:func:`sample_times`) for
-    :func:`verify_samples`."""
+    :func:`verify_trajectory`."""
     t = sample_times(traj.duration, dt)
     h = t[1] - t[0] if len(t) > 1 else dt
     # One sample beyond each end: the motion is at rest there (q constant).
@@ -114,8 +119,10 @@ def verify_trajectory(traj: JointTrajectory, limits: JointLimits, tcp: TcpModel,
     ``tcp.p_WT`` at every sample, the joint rates and position limits at every sample.
 
     ``samples``: ``sample_trajectory(traj, dt)`` if the caller already took them (the joint
-    moves' line check does, at 1 ms), so they are not evaluated twice."""
-    if samples is None:
+    moves' line check does, at 1 ms), so they are not evaluated twice; samples on any other
+    grid than this duration's at ``dt`` are not used (``traj`` is sampled instead)."""
+    if samples is None or not (len(samples.t) == _intervals(traj.duration, dt) + 1
+                               and samples.t[-1] == traj.duration):
         samples = sample_trajectory(traj, dt)
     q, h, n = samples.q, samples.h, len(samples.t)
     # Per-joint extremes (a NaN or inf anywhere shows in them): finiteness, position limits
