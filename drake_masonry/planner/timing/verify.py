@@ -135,11 +135,13 @@ def verify_trajectory(traj: JointTrajectory, limits: JointLimits, tcp: TcpModel,
     p = tcp.p_WT(q)
     finite = bool(np.isfinite(p).all())
     v = (p[2:] - p[:-2]) / (2.0 * h)  # (n, 3) [m/s] central differences at t
-    # max ‖x‖ as the root of the largest squared norm: the same float, one root
-    speed = float(np.sqrt((v * v).sum(axis=1).max()))
+    # max ‖x‖ as the root of the largest squared norm summed by columns: the same float as
+    # the largest np.linalg.norm(x, axis=1), one root, no reduction over rows of 3
+    speed = float(np.sqrt((v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2]).max()))
     if len(p) >= 4:
         d3 = np.diff(p, n=3, axis=0)
-        jerk = float(np.sqrt((d3 * d3).sum(axis=1).max())) / h ** 3  # [m/s³]
+        jerk = float(np.sqrt((d3[:, 0] * d3[:, 0] + d3[:, 1] * d3[:, 1]
+                              + d3[:, 2] * d3[:, 2]).max())) / h ** 3  # [m/s³]
     else:
         jerk = 0.0
     tol = 1e-9  # [rad] rounding slack on position limits
