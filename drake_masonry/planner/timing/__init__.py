@@ -15,7 +15,10 @@ The API is a few nouns: a :class:`~drake_masonry.planner.timing.options.TimingOp
   only for a TCP model that is an arm-only Drake plant (``PlantTcpModel``); the planner
   passes its analytic TCP model, so its LinearMoves are always Ruckig-timed.
 - Every result is sampled every ``TimingOptions.verify_dt`` (1 ms):
-  :func:`~drake_masonry.planner.timing.verify.verify`.
+  :func:`~drake_masonry.planner.timing.verify.verify`. The trajectories evaluate position,
+  velocity and acceleration in one vectorised pass over all samples (Ruckig's phases, the
+  spline's segment coefficients); a joint move's 1 ms line check and its 1 ms verification
+  share one evaluation.
 
 Frames: W world, T TCP. Units: s, rad, m; speeds m/s and rad/s.
 """

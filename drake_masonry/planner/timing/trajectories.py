@@ -133,9 +133,9 @@ def _phase_tables(traj: ruckig.Trajectory) -> _Phases | None:
 
 def _eval_phases(ph: _Phases, t: np.ndarray, derivatives: bool = True) -> tuple:
     """``(pos, vel, acc)`` ``(n, m)`` at times ``t`` ``(n,)`` [s] in any order (``(pos,)``
-    only if not ``derivatives``). The samples are sorted (the verification grids already
-    are), so each phase is a contiguous run; DOFs that share the phase times are evaluated
-    together."""
+    only if not ``derivatives``). Out-of-order samples are sorted first (the verification
+    grids already are), so each phase is a contiguous run of samples; DOFs that share the
+    phase times are evaluated together, one row per DOF."""
     order = None
     if len(t) > 1 and not (t[1:] >= t[:-1]).all():
         order = np.argsort(t, kind="stable")
@@ -185,9 +185,9 @@ class RuckigTrajectory(JointTrajectory):
     """A Ruckig trajectory of ``traj.degrees_of_freedom`` DOF, as Ruckig computed it (a 6-DOF
     phase-synchronised joint move, or a 1-DOF profile of a path parameter).
 
-    Evaluated vectorised from the jerk-constant phases of each DOF's profile (identical to
-    ``Trajectory.at_time``); anything but one section of brake-free profiles falls back to
-    ``at_time`` per sample.
+    Evaluated vectorised from the jerk-constant phases of each DOF's profile (equal to
+    ``Trajectory.at_time`` to rounding); anything but one section of brake-free profiles
+    falls back to ``at_time`` per sample.
     """
 
     method = "ruckig"
