@@ -15,6 +15,80 @@ from drake_masonry.planner.timing.limits import TcpModel
 
 
 @dataclass(frozen=True)
+class CubicSegments:
+    """A piecewise cubic ``q(s)`` by its segment coefficients, evaluated vectorised (Horner):
+    on segment ``i``, ``q(s) = Σ_j c_j (s − breaks[i])^j``.
+
+    ``table`` rows: ``c0, c1, c2, c3`` and the derivative coefficients ``2 c2, 3 c3, 6 c3``
+    (so ``q'`` and ``q''`` are two more Horner steps); one gather per evaluation.
+    """
+
+    breaks: np.ndarray  # (k,) [-] increasing
+    table: np.ndarray  # (7, rows, k − 1) coefficients per segment [rad]
+
+    @classmethod
+    def hermite(cls, breaks: np.ndarray, q: np.ndarray, dq: np.ndarray) -> CubicSegments:
+        """The cubic Hermite through values ``q`` and slopes ``dq`` ``(k, rows)`` at
+        ``breaks`` ``(k,)``: every cubic is fixed by its end values and slopes, so with the
+        slopes of a Drake spline it is that spline (to rounding)."""
+        h = np.diff(breaks)
+        q, dq = q.T, dq.T
+        delta = (q[:, 1:] - q[:, :-1]) / h
+        m0, m1 = dq[:, :-1], dq[:, 1:]
+        c2 = (3.0 * delta - 2.0 * m0 - m1) / h
+        c3 = (m0 + m1 - 2.0 * delta) / h ** 2
+        return cls(np.asarray(breaks, float),
+                   np.stack([q[:, :-1], m0, c2, c3, 2.0 * c2, 3.0 * c3, 6.0 * c3]))
+
+    @classmethod
+    def line(cls, breaks: np.ndarray, q: np.ndarray) -> CubicSegments:
+        """The straight segment through the two rows of ``q`` ``(2, rows)`` at ``breaks``."""
+        slope = (q[1] - q[0]) / (breaks[1] - breaks[0])
+        zero = np.zeros_like(slope)
+        return cls(np.asarray(breaks, float),
+                   np.stack([q[0], slope] + [zero] * 5)[:, :, None])
+
+    def _segments(self, s: np.ndarray, rows: int) -> tuple[np.ndarray, np.ndarray]:
+        """``(u, c)``: ``s`` ``(n,)`` local to its segment (segment i holds
+        ``breaks[i] ≤ s < breaks[i+1]``, the end segments beyond) and the first ``rows`` rows
+        of each sample's segment coefficients ``(rows, ·, n)``. Sorted ``s`` (the samples of
+        a timed path) are runs per segment: the coefficients are repeated, not gathered."""
+        b = self.breaks
+        if len(s) > 1 and (s[1:] >= s[:-1]).all():
+            edges = np.empty(len(b), dtype=np.intp)
+            edges[0], edges[-1] = 0, len(s)
+            edges[1:-1] = np.searchsorted(s, b[1:-1], side="left")
+            counts = edges[1:] - edges[:-1]
+            return s - np.repeat(b[:-1], counts), np.repeat(self.table[:rows], counts, axis=2)
+        i = np.clip(np.searchsorted(b, s, side="right") - 1, 0, len(b) - 2)
+        return s - b[i], np.take(self.table[:rows], i, axis=2)
+
+    def positions(self, s: np.ndarray) -> np.ndarray:
+        """``q(s)`` ``(n, rows)`` at ``s`` ``(n,)`` (the end segments extended beyond)."""
+        u, c = self._segments(s, 4)
+        return _horner(u, c[3], c[2], c[1], c[0]).T
+
+    def derivatives(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(q, q', q'')`` ``(n, rows)`` at ``s`` ``(n,)`` (derivatives by ``s``)."""
+        return tuple(x.T for x in self.derivatives_by_row(s))
+
+    def derivatives_by_row(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """As :meth:`derivatives`, each ``(rows, n)`` (one row per joint, contiguous)."""
+        u, (c0, c1, c2, c3, c2x2, c3x3, c3x6) = self._segments(s, 7)
+        return _horner(u, c3, c2, c1, c0), _horner(u, c3x3, c2x2, c1), _horner(u, c3x6, c2x2)
+
+
+def _horner(u: np.ndarray, *c: np.ndarray) -> np.ndarray:
+    """``(…(c[0] u + c[1]) u + …) + c[-1]`` elementwise, in place in one new array."""
+    x = c[0] * u
+    for ci in c[1:-1]:
+        x += ci
+        x *= u
+    x += c[-1]
+    return x
+
+
+@dataclass(frozen=True)
 class SplinePath:
     """``q(s)``, ``s ∈ [0, 1]``, through every IK sample (see :func:`spline_path`)."""
 
@@ -23,38 +97,77 @@ class SplinePath:
     breaks: np.ndarray  # (k,) [-] s of each sample (normalised joint-space chord length)
     deviation_q: float  # [rad] max |q(s) − linear interpolation of the samples|
     deviation_tcp: float  # [m] max TCP distance from the chord between adjacent samples
+    cubic: CubicSegments  # q_of_s by segment coefficients (fast vectorised evaluation)
+    tcp_gain: float  # [m] max ‖dp_WT/ds‖ over the arc samples (finite differences)
+
+
+ARC_SAMPLES_PER_SEGMENT = 16  # uniform samples of s per spline segment (the arc samples)
+
+
+def arc_samples(breaks: np.ndarray) -> np.ndarray:
+    """``(n + 1,)`` uniform values of ``s`` over the spline: ARC_SAMPLES_PER_SEGMENT per
+    segment of ``breaks``, at least 16 and at most 2000 intervals."""
+    n = int(min(2000, ARC_SAMPLES_PER_SEGMENT * (len(breaks) - 1)))
+    return np.linspace(breaks[0], breaks[-1], max(n, 16) + 1)
 
 
 def spline_path(path_q: np.ndarray, tcp: TcpModel) -> SplinePath:
     """C2 cubic spline (not-a-knot ends; a straight segment for 2 samples) through the samples
     ``path_q`` ``(k, 6)`` [rad] (distinct consecutive samples) over ``s ∈ [0, 1]``
     proportional to the cumulative joint-space chord length, with its deviation from the
-    sample polyline (:func:`path_deviation`, 4 points per segment)."""
+    sample polyline (:func:`path_deviation`, 4 points per segment) and its TCP gain
+    ``max ‖dp_WT/ds‖`` at the arc samples (:func:`arc_samples`).
+
+    Drake builds the spline; its slopes at the samples give the segment coefficients that
+    the timing evaluates (:class:`CubicSegments`, equal to Drake's ``vector_values`` to
+    rounding, without a per-sample call)."""
     chord = np.linalg.norm(np.diff(path_q, axis=0), axis=1)
     s = np.concatenate(([0.0], np.cumsum(chord))) / chord.sum()
     if len(path_q) == 2:
         q_of_s = PiecewisePolynomial.FirstOrderHold(s, path_q.T)
+        cubic = CubicSegments.line(s, path_q)
     else:
         q_of_s = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(s, path_q.T, False)
-    dev_q, dev_tcp = path_deviation(q_of_s, s, path_q, tcp)
-    return SplinePath(q_of_s, path_q, s, dev_q, dev_tcp)
+        cubic = CubicSegments.hermite(s, path_q, q_of_s.MakeDerivative(1).vector_values(s).T)
+    # One FK call: the samples, the deviation's interior points, the arc samples.
+    s_dev, seg, u = _interior_points(s, 4)
+    s_arc = arc_samples(s)
+    q_dev = cubic.positions(s_dev)
+    p = tcp.p_WT(np.vstack([path_q, q_dev, cubic.positions(s_arc)]))
+    k, m = len(path_q), len(s_dev)
+    dev_q, dev_tcp = _deviations(path_q, q_dev, p[:k], p[k:k + m], seg, u)
+    gain = np.linalg.norm(np.diff(p[k + m:], axis=0), axis=1).max() / (s_arc[1] - s_arc[0])
+    return SplinePath(q_of_s, path_q, s, dev_q, dev_tcp, cubic, float(gain))
 
 
-def path_deviation(q_of_s: PiecewisePolynomial, breaks: np.ndarray, path_q: np.ndarray,
-                   tcp: TcpModel, n_per_seg: int = 4) -> tuple[float, float]:
-    """Max deviation of the spline ``q_of_s`` from the sample polyline at ``n_per_seg − 1``
+def path_deviation(cubic: CubicSegments, path_q: np.ndarray, tcp: TcpModel,
+                   n_per_seg: int = 4) -> tuple[float, float]:
+    """Max deviation of the spline ``cubic`` from the sample polyline at ``n_per_seg − 1``
     interior points of each segment: in joint space [rad] (against linear interpolation of
     the samples) and of the TCP [m] (distance from the chord between the TCP positions of
-    the two adjacent samples). ``breaks`` ``(k,)``: s of the samples ``path_q`` ``(k, 6)``."""
+    the two adjacent samples). ``path_q`` ``(k, 6)``: the samples at ``cubic.breaks``."""
+    s, seg, u = _interior_points(cubic.breaks, n_per_seg)
+    q_spline = cubic.positions(s)
+    p = tcp.p_WT(np.vstack([path_q, q_spline]))  # one FK call: the samples, then the spline
+    return _deviations(path_q, q_spline, p[:len(path_q)], p[len(path_q):], seg, u)
+
+
+def _interior_points(breaks: np.ndarray, n_per_seg: int) -> tuple:
+    """``(s, seg, u)``: the ``n_per_seg − 1`` interior points of every segment, their
+    segment index and fraction of it."""
     u = (np.arange(1, n_per_seg) / n_per_seg)[None, :]  # interior fractions of a segment
     s = (breaks[:-1, None] + u * np.diff(breaks)[:, None]).reshape(-1)
     seg = np.repeat(np.arange(len(breaks) - 1), n_per_seg - 1)
-    uu = np.tile(u[0], len(breaks) - 1)
-    q_spline = q_of_s.vector_values(s).T
-    q_lin = path_q[seg] + uu[:, None] * (path_q[seg + 1] - path_q[seg])
+    return s, seg, np.tile(u[0], len(breaks) - 1)
+
+
+def _deviations(path_q: np.ndarray, q_spline: np.ndarray, p_samples: np.ndarray,
+                p: np.ndarray, seg: np.ndarray, u: np.ndarray) -> tuple[float, float]:
+    """``(deviation_q, deviation_tcp)`` of :func:`path_deviation` from the spline's points
+    ``q_spline`` and the TCP positions ``p_samples`` (of ``path_q``) and ``p`` (of
+    ``q_spline``) [m]."""
+    q_lin = path_q[seg] + u[:, None] * (path_q[seg + 1] - path_q[seg])
     dev_q = float(np.abs(q_spline - q_lin).max())
-    p_samples = tcp.p_WT(path_q)
-    p = tcp.p_WT(q_spline)
     a, b = p_samples[seg], p_samples[seg + 1]
     ab = b - a
     L2 = np.maximum((ab * ab).sum(axis=1), 1e-300)

@@ -55,10 +55,17 @@ class VerifyReport:
 
 def sample_times(duration: float, dt: float) -> np.ndarray:
     """``(n,)`` uniform times [s] from 0 to ``duration`` inclusive with step ≤ ``dt`` [s]."""
-    if duration <= 0.0:
+    n = _intervals(duration, dt)
+    if n == 0:
         return np.zeros(1)
-    n = max(1, math.ceil(duration / dt - 1e-9))
-    return np.linspace(0.0, duration, n + 1)
+    t = np.arange(n + 1, dtype=float) * (duration / n)  # = np.linspace(0, duration, n + 1)
+    t[-1] = duration
+    return t
+
+
+def _intervals(duration: float, dt: float) -> int:
+    """The number of steps of :func:`sample_times` (0 for a zero duration)."""
+    return 0 if duration <= 0.0 else max(1, math.ceil(duration / dt - 1e-9))
 
 
 def _storage_times(duration: float, dt: float) -> np.ndarray:
@@ -82,35 +89,68 @@ def stored_trajectory(timing: Timing) -> JointTrajectory:
         np.asarray(timing.t), np.asarray(timing.q).T, np.asarray(timing.qd).T))
 
 
-def verify_trajectory(traj: JointTrajectory, limits: JointLimits, tcp: TcpModel,
-                      v_tcp_max: float, dt: float) -> VerifyReport:
-    """Samples ``traj`` every ``dt`` [s] and reports against ``limits`` and the cap
-    ``v_tcp_max`` [m/s] (see :func:`verify`)."""
+@dataclass(frozen=True)
+class Samples:
+    """A trajectory sampled for verification (:func:`sample_trajectory`): uniform times ``t``
+    with step ``h`` and the motion at rest one step beyond each end."""
+
+    t: np.ndarray  # (n,) [s] 0 … duration
+    h: float  # [s] the step
+    q: np.ndarray  # (n + 2, 6) [rad] at −h, t, t[-1] + h
+    qd: np.ndarray  # (n, 6) [rad/s] at t
+    qdd: np.ndarray  # (n, 6) [rad/s²] at t
+
+
+def sample_trajectory(traj: JointTrajectory, dt: float) -> Samples:
+    """``traj`` sampled every ``dt`` [s] or less (:func:`sample_times`) for
+    :func:`verify_trajectory`."""
     t = sample_times(traj.duration, dt)
     h = t[1] - t[0] if len(t) > 1 else dt
     # One sample beyond each end: the motion is at rest there (q constant).
-    t_ext = np.concatenate(([-h], t, [t[-1] + h]))
-    q, qd, qdd = traj.evaluate(t_ext)
-    qd, qdd = qd[1:-1], qdd[1:-1]
-    finite = bool(np.isfinite(q).all() and np.isfinite(qd).all() and np.isfinite(qdd).all())
-    if not finite:
-        return VerifyReport(math.nan, math.nan, math.nan, False, False, len(t), v_tcp_max,
-                            math.nan)
+    q, qd, qdd = traj.evaluate(np.concatenate(([-h], t, [t[-1] + h])))
+    return Samples(t, float(h), q, qd[1:-1], qdd[1:-1])
+
+
+def verify_trajectory(traj: JointTrajectory, limits: JointLimits, tcp: TcpModel,
+                      v_tcp_max: float, dt: float, samples: Samples | None = None
+                      ) -> VerifyReport:
+    """Samples ``traj`` every ``dt`` [s] and reports against ``limits`` and the cap
+    ``v_tcp_max`` [m/s] (see :func:`verify`): the TCP speed from central differences of
+    ``tcp.p_WT`` at every sample, the joint rates and position limits at every sample.
+
+    ``samples``: ``sample_trajectory(traj, dt)`` if the caller already took them (the joint
+    moves' line check does, at 1 ms), so they are not evaluated twice; samples on any other
+    grid than this duration's at ``dt`` are not used (``traj`` is sampled instead)."""
+    if samples is None or not (len(samples.t) == _intervals(traj.duration, dt) + 1
+                               and samples.t[-1] == traj.duration):
+        samples = sample_trajectory(traj, dt)
+    q, h, n = samples.q, samples.h, len(samples.t)
+    # Per-joint extremes (a NaN or inf anywhere shows in them): finiteness, position limits
+    # and the peak rates from 6 values each instead of every sample.
+    q_lo, q_hi = q.min(axis=0), q.max(axis=0)
+    qd_abs = np.maximum(samples.qd.max(axis=0), -samples.qd.min(axis=0))
+    qdd_abs = np.maximum(samples.qdd.max(axis=0), -samples.qdd.min(axis=0))
+    if not np.isfinite(np.concatenate((q_lo, q_hi, qd_abs, qdd_abs))).all():
+        return VerifyReport(math.nan, math.nan, math.nan, False, False, n, v_tcp_max, math.nan)
     p = tcp.p_WT(q)
     finite = bool(np.isfinite(p).all())
     v = (p[2:] - p[:-2]) / (2.0 * h)  # (n, 3) [m/s] central differences at t
-    speed = np.linalg.norm(v, axis=1)
+    # max ‖x‖ as the root of the largest squared norm summed by columns: the same float as
+    # the largest np.linalg.norm(x, axis=1), one root, no reduction over rows of 3
+    speed = float(np.sqrt((v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2]).max()))
     if len(p) >= 4:
-        jerk = np.linalg.norm(np.diff(p, n=3, axis=0), axis=1).max() / h ** 3  # [m/s³]
+        d3 = np.diff(p, n=3, axis=0)
+        jerk = float(np.sqrt((d3[:, 0] * d3[:, 0] + d3[:, 1] * d3[:, 1]
+                              + d3[:, 2] * d3[:, 2]).max())) / h ** 3  # [m/s³]
     else:
         jerk = 0.0
     tol = 1e-9  # [rad] rounding slack on position limits
-    within = bool(((q >= limits.lower - tol) & (q <= limits.upper + tol)).all())
+    within = bool((q_lo >= limits.lower - tol).all() and (q_hi <= limits.upper + tol).all())
     return VerifyReport(
-        max_tcp_speed=float(speed.max()),
-        max_joint_speed_ratio=float((np.abs(qd) / limits.velocity).max()),
-        max_joint_accel_ratio=float((np.abs(qdd) / limits.acceleration).max()),
-        within_position_limits=within, finite=finite, n_samples=len(t), v_tcp_max=v_tcp_max,
+        max_tcp_speed=speed,
+        max_joint_speed_ratio=float((qd_abs / limits.velocity).max()),
+        max_joint_accel_ratio=float((qdd_abs / limits.acceleration).max()),
+        within_position_limits=within, finite=finite, n_samples=n, v_tcp_max=v_tcp_max,
         speed_error_bound=float(h ** 2 / 6.0 * jerk))
 
 
