@@ -79,7 +79,7 @@ class Polyline:
 class TightAdvance:
     """The configuration-dependent advancement of one polyline check
     (:meth:`~drake_masonry.scene.sweep.PathChecker.check_polyline`) with the radii of a
-    :class:`~drake_masonry.scene.sweep.SweepBound` ``sweep``: radii evaluated at a reference
+    :class:`~drake_masonry.scene.bound.SweepBound` ``sweep``: radii evaluated at a reference
     sample, reused inflated by the travel bound accumulated since, re-evaluated past
     ``refresh`` [m]."""
 
@@ -100,13 +100,15 @@ class TightAdvance:
             self.cache[key] = ((a @ self.Rg[s, lo:hi]).tolist(), a.sum(axis=1).tolist())
         return self.cache[key]
 
-    def advance(self, t, t_static, combos: dict, d_required: float) -> tuple[int, float]:
+    def advance(self, t, t_static, combos: dict, d_required: float, X_WC=None
+                ) -> tuple[int, float]:
         """The next sample from ``t``: the farther of the static advancement ``t_static`` and
         the nearest position where a per-pair budget (``combos``: pair key → distance [m];
-        ``d_required``: the required clearance [m]) would be exceeded."""
+        ``d_required``: the required clearance [m]) would be exceeded. ``X_WC``: the carrier
+        poses (6, 3, 4) at ``t`` if known (else read from the scene)."""
         line = self.line
         if self.cache is None or self.inflate > self.refresh:
-            R, self.Rg = self.sweep.radii_by_geometry()  # at the current sample
+            R, self.Rg = self.sweep.radii_by_geometry(X_WC)  # at the current sample
             self.inflate = 0.0
             self.cache = {None: ((line.absseg @ R).tolist(), line.inc_all)}
         rows = [(None, self.b_far)]

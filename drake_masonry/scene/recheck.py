@@ -16,7 +16,7 @@ and return the same result, guarantee included (module docstring of
 :mod:`~drake_masonry.scene.sweep`). The stored result is then returned as it is.
 
 **The test.** At every sample the axis-aligned bounding box in W of each robot collision
-geometry is recorded (:meth:`~drake_masonry.scene.sweep.SweepBound.geometry_aabbs`; it
+geometry is recorded (:meth:`~drake_masonry.scene.bound.SweepBound.geometry_aabbs`; it
 contains the geometry). A changed brick's box (its own axis-aligned bound in W) grown by
 ``far`` + 1 µm that overlaps none of those boxes is farther than ``far`` from the robot at
 every sample (the distance between two sets is at least the gap between boxes containing

@@ -87,9 +87,9 @@ def _bench_broad_phase():
     sys.path.insert(0, str(Path(__file__).parent))
     from bench_scaling import _cell, _wall
 
+    from drake_masonry.scene.bound import SweepBound
     from drake_masonry.scene.local import PoolScene
     from drake_masonry.scene.recheck import RecheckCache
-    from drake_masonry.scene.sweep import SweepBound
 
     cell = _cell()
     wall = _wall(30, 10, cell)

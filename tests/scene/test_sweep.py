@@ -13,8 +13,9 @@ from pydrake.math import RigidTransform
 
 from drake_masonry.kinematics.arm import arm_kinematics
 from drake_masonry.kinematics.line_ik import line_ik
+from drake_masonry.scene.bound import sweep_displacement
 from drake_masonry.scene.diagram import Scene
-from drake_masonry.scene.sweep import PathChecker, sweep_displacement
+from drake_masonry.scene.sweep import PathChecker
 
 
 def checker(cell: str) -> PathChecker:
@@ -273,3 +274,59 @@ def test_per_geometry_bound_covers_its_points(cell, grow, rng):
                 assert t <= bound + 1e-12, (trial, g, t, bound)
     finally:
         scene.set_holding(None)
+
+
+def _centre_and_axis(X) -> np.ndarray:
+    """Origin and z axis of a pose (the centre and axis of a cylinder, capsule or sphere)."""
+    M = X.GetAsMatrix4()
+    return np.concatenate([M[:3, 3], M[:3, 2]])
+
+
+@pytest.mark.parametrize("cell", CELLS)
+def test_bodies_of_revolution_keep_their_place_when_their_joint_turns(cell, rng):
+    """Every geometry flagged as turning about the last joint that moves it keeps its centre
+    and axis in W when that joint alone turns; every one flagged as turning about the next
+    joint keeps them in the frame of that joint's child (the carrier it is seen from)."""
+    chk = checker(cell)
+    scene, plant, sweep = chk.scene, chk.scene.plant, chk.sweep
+    flagged = [(g, sweep.level[g], v) for g, v in sweep.revolves.items() if any(v)]
+    assert len(flagged) >= 5
+    for _ in range(4):
+        q = random_q(chk, rng)
+        for gid, level, (after, before) in flagged:
+            for joint, flag in ((level - 1, before), (level, after)):
+                if not flag:
+                    continue
+                seen = []
+                for turn in (0.0, rng.uniform(0.3, 3.0)):
+                    qt = q.copy()
+                    qt[joint] += turn
+                    qo = scene.query_object(qt)
+                    X_WG = qo.GetPoseInWorld(gid)
+                    if joint == level:  # seen from the child of the joint it turns about
+                        X_WG = plant.EvalBodyPoseInWorld(
+                            scene.plant_context, sweep.carriers[joint]).inverse() @ X_WG
+                    seen.append(_centre_and_axis(X_WG))
+                np.testing.assert_allclose(seen[1], seen[0], atol=1e-9)
+
+
+def test_pairs_of_revolution_need_no_budget_and_others_keep_their_joints():
+    """UR10e: the four robot pairs always within range turn about the joints between them
+    (no budget); the base and the upper-arm tube keep joint 2 only; the held brick and a wall
+    brick keep all six joints."""
+    chk = checker("ur10e_cell")
+    sweep = chk.sweep
+    insp = chk.scene.scene_graph.model_inspector()
+    gid = {insp.GetName(g).split("::")[-1]: g for g in sweep.revolves}  # the robot's
+    constant = [("base_link_collision_0", "link_2_collision_0"),
+                ("link_3_collision_2", "link_5_collision_0"),
+                ("link_4_collision_1", "link_6_collision_0"),
+                ("gripper_housing", "link_5_collision_1")]
+    for a, b in constant:
+        assert sweep.pair_key(gid[a], gid[b]) is None
+        assert sweep.pair_key(gid[b], gid[a]) is None
+    tube = gid["link_2_collision_1"]
+    assert sweep.pair_key(gid["base_link_collision_0"], tube) == (1, 2, sweep.slot[tube])
+    held = gid["held_brick"]
+    wall_brick = next(g for g in sweep.level if chk.scene.geometry_name(g) == "brick_c0b1")
+    assert sweep.pair_key(wall_brick, held) == (0, 6, sweep.slot[held])
