@@ -12,17 +12,14 @@ advances along a path by them.
 from __future__ import annotations
 
 import numpy as np
-from pydrake.geometry import Box, Capsule, Cylinder, GeometrySet, Role, Sphere
+from pydrake.geometry import Box, Capsule, Cylinder, Sphere
 from pydrake.math import RigidTransform
-from pydrake.multibody.tree import RevoluteJoint
 
 from drake_masonry.kinematics.arm import ArmKinematics
 from drake_masonry.scene.diagram import Scene
 
+
 # ------------------------------------------------------------------------- sampling bound
-AXIS_TOL = 1e-12  # [m], [rad]: a shape's axis lies on a joint axis (SweepBound.pair_key)
-
-
 def joint_radii(arm: ArmKinematics, r_tool: float) -> np.ndarray:
     """Conservative ``r_i`` [m] (6,): max distance of any point moved by joint i to its axis.
 
@@ -61,44 +58,22 @@ class SweepBound:
         plant = scene.plant
         self.scene = scene
         self.plant = plant
-        joints = [plant.get_joint(j) for j in plant.GetJointIndices(scene.arm)]
-        revolute = sorted((j for j in joints if isinstance(j, RevoluteJoint)),
-                          key=lambda j: j.position_start())
-        if len(revolute) != 6:
-            raise ValueError(f"SweepBound: expected 6 revolute arm joints, got {len(revolute)}")
-        self.carriers = [j.child_body() for j in revolute]
-        self._carrier_of = {b.index(): i for i, b in enumerate(self.carriers)}
-        self._parent_joint = {j.child_body().index(): j for j in joints}
-        ctx = plant.CreateDefaultContext()
-        # Joint axis i in its child body's frame C: point p_CJ and unit direction a_C.
-        self.p_CJ = np.empty((6, 3))
-        self.a_C = np.empty((6, 3))
-        for i, j in enumerate(revolute):
-            X_CJ = j.frame_on_child().CalcPose(ctx, j.child_body().body_frame())
-            self.p_CJ[i] = X_CJ.translation()
-            a = X_CJ.rotation().multiply(np.asarray(j.revolute_axis(), float))
-            self.a_C[i] = a / np.linalg.norm(a)
+        chain = scene.chain  # joints, carriers, levels and bodies of revolution
+        self.carriers, self.p_CJ, self.a_C = chain.carriers, chain.p_CJ, chain.a_C
+        self.level = chain.level  # GeometryId -> 1 + index of the last joint that moves it
+        self.revolves = chain.revolves  # GeometryId -> bodies of revolution (pair_key)
+        self._range = chain.pair_range
         self.slot = {}  # GeometryId of every moving robot geometry -> its row index
-        self.level = {}  # GeometryId -> 1 + index of the last joint that moves it (0: static)
-        # GeometryId -> (turns about the axis of the joint after it, of the joint before it):
-        # the robot's bodies of revolution about a joint axis (pair_key)
-        self.revolves = {}
         self._keys = {}  # (GeometryId, GeometryId) -> pair_key
         self._base_parts = []  # [(carrier, p_C, radius, slot)] of the geometry always present
         self._held_geoms = []  # [(gid, carrier, X_CB, slot)] of the held brick (reshaped)
         fixed = []  # covers in W of the robot's geometry that no joint moves
-        inspector = scene.scene_graph.model_inspector()
-        all_ids = GeometrySet(list(inspector.GetAllGeometryIds()))
-        for gid in inspector.GetGeometryIds(all_ids, Role.kProximity):
+        inspector, ctx = chain.inspector, chain.ctx
+        for gid, carrier in chain.carrier_body.items():
             body = plant.GetBodyFromFrameId(inspector.GetFrameId(gid))
-            carrier = self._carrier(body) if body.model_instance() == scene.arm else None
-            self.level[gid] = 0 if carrier is None else self._carrier_of[carrier.index()] + 1
-            if body.model_instance() == scene.arm:
-                self.revolves[gid] = self._revolves(ctx, revolute, gid, body, self.level[gid])
-            if carrier is None:  # welded to the world, or not part of the robot: static
-                if body.model_instance() == scene.arm:
-                    X_WG = plant.EvalBodyPoseInWorld(ctx, body) @ inspector.GetPoseInFrame(gid)
-                    fixed.append(_cover(inspector.GetShape(gid), X_WG, inspector.GetName(gid)))
+            if carrier is None:  # welded to the world: static
+                X_WG = plant.EvalBodyPoseInWorld(ctx, body) @ inspector.GetPoseInFrame(gid)
+                fixed.append(_cover(inspector.GetShape(gid), X_WG, inspector.GetName(gid)))
                 continue
             k = self.level[gid] - 1
             X_CB = plant.CalcRelativeTransform(ctx, carrier.body_frame(), body.body_frame())
@@ -114,57 +89,17 @@ class SweepBound:
         self._fixed_aabbs = np.array([[(p - r[:, None]).min(axis=0), (p + r[:, None]).max(axis=0)]
                                       for p, r in fixed]).reshape(-1, 2, 3)
 
-    def _carrier(self, body):
-        """The carrier of ``body`` (walking towards the world to the first child of a revolute
-        arm joint), or None for a body welded to the world."""
-        b = body
-        while b.index() not in self._carrier_of:
-            j = self._parent_joint.get(b.index())
-            if j is None:
-                return None
-            b = j.parent_body()
-        return b
-
-    def _revolves(self, ctx, revolute, gid, body, level: int) -> tuple[bool, bool]:
-        """``(after, before)``: whether the robot geometry ``gid`` (on ``body``, at ``level``)
-        is a body of revolution about the axis of joint ``level`` (the first joint after it,
-        when that joint's parent body carries it) and about the axis of joint ``level − 1``
-        (the last joint that moves it) — :func:`_turns_about`."""
-        plant, insp = self.plant, self.scene.scene_graph.model_inspector()
-        shape, X_BG = insp.GetShape(gid), insp.GetPoseInFrame(gid)
-        after = before = False
-        if level < 6:
-            j = revolute[level]
-            P = j.parent_body()
-            if P.index() in {b.index() for b in plant.GetBodiesWeldedTo(body)}:
-                X_PJ = j.frame_on_parent().CalcPoseInBodyFrame(ctx)
-                X_PG = plant.CalcRelativeTransform(ctx, P.body_frame(), body.body_frame()) @ X_BG
-                a_P = X_PJ.rotation().multiply(np.asarray(j.revolute_axis(), float))
-                after = _turns_about(shape, X_PG, X_PJ.translation(), a_P)
-        if level > 0:
-            C = self.carriers[level - 1]
-            X_CG = plant.CalcRelativeTransform(ctx, C.body_frame(), body.body_frame()) @ X_BG
-            before = _turns_about(shape, X_CG, self.p_CJ[level - 1], self.a_C[level - 1])
-        return after, before
-
     def pair_key(self, id_A, id_B) -> tuple | None:
         """The budget row of the pair of geometries ``id_A``, ``id_B`` in the advancement of
         :meth:`~drake_masonry.scene.sweep.PathChecker.check_polyline`: ``(lo, hi, slot)`` —
         the pair's distance changes only through joints ``lo ≤ i < hi`` and is bounded with
-        the radii of the distal
-        geometry (row ``slot`` of :meth:`radii_by_geometry`) — or None for a pair whose
-        distance is the same at every configuration (both on one carrier, or only joints
-        remain about whose axes one of the two is a body of revolution; module docstring of
-        :mod:`drake_masonry.scene.sweep`).
-
-        Levels ``lo < hi`` (:attr:`level`); ``lo`` + 1 when the proximal geometry turns about
-        joint ``lo``'s axis, ``hi`` − 1 when the distal one turns about joint ``hi − 1``'s."""
+        the radii of the distal geometry (row ``slot`` of :meth:`radii_by_geometry`) — or
+        None for a pair whose distance is the same at every configuration (both on one
+        carrier, or only joints remain about whose axes one of the two is a body of
+        revolution; :meth:`~drake_masonry.scene.chain.ArmChain.pair_range`)."""
         key = self._keys.get((id_A, id_B), False)
         if key is False:
-            la, lb = self.level.get(id_A, 0), self.level.get(id_B, 0)
-            (lo, prox), (hi, dist) = sorted(((la, id_A), (lb, id_B)))
-            lo += self.revolves.get(prox, (False, False))[0]
-            hi -= self.revolves.get(dist, (False, False))[1]
+            lo, hi, dist = self._range(id_A, id_B)
             key = (lo, hi, self.slot[dist]) if lo < hi else None
             self._keys[(id_A, id_B)] = key
         return key
@@ -269,20 +204,6 @@ class SweepBound:
         Rg = np.zeros((len(self.slot), 6))
         Rg[slots] = np.maximum.reduceat(rho, starts, axis=1).T
         return rho.max(axis=1), Rg
-
-
-def _turns_about(shape, X_FG: RigidTransform, p_F: np.ndarray, a_F: np.ndarray) -> bool:
-    """True if ``shape`` at pose ``X_FG`` is a body of revolution about the line through
-    ``p_F`` (3,) [m] with unit direction ``a_F`` (3,) (all in one frame F): a sphere centred
-    on it, a cylinder or capsule whose axis (G's z) lies on it — to ``AXIS_TOL``."""
-    if not isinstance(shape, (Sphere, Cylinder, Capsule)):
-        return False
-    c = X_FG.translation() - p_F
-    on_line = np.linalg.norm(np.cross(c, a_F)) <= AXIS_TOL
-    if isinstance(shape, Sphere):
-        return bool(on_line)
-    z_F = X_FG.rotation().matrix()[:, 2]
-    return bool(on_line and np.linalg.norm(np.cross(z_F, a_F)) <= AXIS_TOL)
 
 
 def _shape_key(shape) -> tuple:

@@ -21,7 +21,14 @@ Drake's collision filtering is set up once:
 * the held brick is welded to the tool (so it is filtered against the tool body
   automatically); while the gripper is empty it is filtered against everything (a transient
   declaration in a dedicated context);
-* adjacent links and bodies welded together are filtered by Drake itself.
+* adjacent links and bodies welded together are filtered by Drake itself;
+* pairs of robot geometries whose distance is the same at every configuration (bodies of
+  revolution about the joints between them, :mod:`drake_masonry.scene.chain`; on the UR arms,
+  among others,
+  ``base_link`` and ``link_2``, ``link_3`` and ``link_5``, ``link_4`` and
+  ``link_6``, ``link_5`` and the gripper housing) are
+  filtered too and reported at that distance by every query
+  (:attr:`Scene.fixed_pairs`, :meth:`~drake_masonry.scene.queries.SceneQueries.distance_pairs`).
 
 A cell with a ``track:`` (:mod:`drake_masonry.spec.track`) gets a ``track`` model instance: a
 ``carriage`` body on a prismatic joint ``track`` (axis in W, position ``s`` [m]) to the world;
@@ -60,6 +67,7 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, CoulombFriction
 from pydrake.multibody.tree import FixedOffsetFrame, PrismaticJoint, SpatialInertia, UnitInertia
 from pydrake.systems.framework import DiagramBuilder
 
+from drake_masonry.scene.chain import ArmChain, exclude_fixed_pairs
 from drake_masonry.scene.models import add_package, robot_model_url
 from drake_masonry.scene.queries import SceneQueries
 from drake_masonry.scene.tool import tool_boxes
@@ -326,6 +334,10 @@ class Scene(SceneQueries):
                 MeshcatVisualizerParams(role=Role.kIllustration, prefix="cell"))
         self.diagram = builder.Build()
         self._inspector = scene_graph.model_inspector()
+        self.chain = ArmChain(plant, scene_graph, self.arm, self.held_body)
+        # robot pairs at one distance at every configuration: reported, never computed again
+        self.fixed_pairs = exclude_fixed_pairs(self.diagram, plant, scene_graph, self.arm,
+                                               self.chain)
         self._contexts: dict[tuple, object] = {}  # (holding, focused) -> diagram context
         self._versions: dict[tuple, tuple] = {}  # context key -> state its bricks show
         self._posed: dict[tuple, dict] = {}  # context key -> brick id -> pose set in it

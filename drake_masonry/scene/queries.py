@@ -36,6 +36,16 @@ class Clearance:
 NO_CLEARANCE = Clearance(float("inf"), "", "", np.full(3, np.nan), np.full(3, np.nan))
 
 
+@dataclass(frozen=True)
+class FixedPair:
+    """A pair of geometries at the same distance [m] at every configuration, reported by
+    :meth:`SceneQueries.distance_pairs` next to SceneGraph's ``SignedDistancePair``s."""
+
+    id_A: object  # GeometryId
+    id_B: object
+    distance: float
+
+
 def shape_mesh(shape, X_WG: np.ndarray, name: str = ""):
     """``trimesh.Trimesh`` in W of a Drake shape with pose ``X_WG`` (4, 4). Cylinders and
     capsules get 32 segments (inscribed polygons: ≤ 0.5 % smaller radius)."""
@@ -63,8 +73,14 @@ class SceneQueries:
     """The query half of a scene (mixed into :class:`~drake_masonry.scene.diagram.Scene`).
 
     Needs from the scene: ``plant``, ``scene_graph``, ``sg_context``, ``set_q``,
-    ``geometry_name`` and ``is_present`` (whether a geometry takes part in queries now).
+    ``geometry_name``, ``is_present`` (whether a geometry takes part in queries now) and
+    :attr:`fixed_pairs`.
     """
+
+    #: ``(id_A, id_B, distance [m])`` of the pairs that keep one distance at every
+    #: configuration, excluded from SceneGraph's queries (collision filter) and reported by
+    #: :meth:`distance_pairs` at that distance (> 0, so never in collision).
+    fixed_pairs: list = []
 
     def query_object(self, q=None):
         """SceneGraph's ``QueryObject`` at ``q`` [rad] (the current configuration if None)."""
@@ -85,18 +101,27 @@ class SceneQueries:
     def distance_pairs(self, q=None, max_distance: float = 0.05,
                        ignore: frozenset[frozenset[str]] | set = frozenset()):
         """``(QueryObject, pairs)``: every unfiltered ``SignedDistancePair`` within
-        ``max_distance`` [m] at ``q``, minus the pairs of names in ``ignore``."""
+        ``max_distance`` [m] at ``q`` and every :class:`FixedPair` within it
+        (:attr:`fixed_pairs`), minus the pairs of names in ``ignore``."""
         qo = self.query_object(q)
         pairs = qo.ComputeSignedDistancePairwiseClosestPoints(max_distance)
+        pairs += [FixedPair(a, b, d) for a, b, d in self.fixed_pairs if d <= max_distance]
         if ignore:
             name = self.geometry_name
             pairs = [r for r in pairs if frozenset((name(r.id_A), name(r.id_B))) not in ignore]
         return qo, pairs
 
     def clearance_of(self, qo, r) -> Clearance:
-        """The :class:`Clearance` of one ``SignedDistancePair`` (``NO_CLEARANCE`` for None)."""
+        """The :class:`Clearance` of one ``SignedDistancePair`` or :class:`FixedPair`
+        (``NO_CLEARANCE`` for None); a fixed pair's closest points are SceneGraph's for that
+        pair at ``qo``'s configuration."""
         if r is None:
             return NO_CLEARANCE
+        if isinstance(r, FixedPair):
+            w = qo.ComputeSignedDistancePairClosestPoints(r.id_A, r.id_B)
+            return Clearance(r.distance, self.geometry_name(r.id_A), self.geometry_name(r.id_B),
+                             qo.GetPoseInWorld(r.id_A) @ w.p_ACa,
+                             qo.GetPoseInWorld(r.id_B) @ w.p_BCb)
         return Clearance(float(r.distance), self.geometry_name(r.id_A),
                          self.geometry_name(r.id_B), qo.GetPoseInWorld(r.id_A) @ r.p_ACa,
                          qo.GetPoseInWorld(r.id_B) @ r.p_BCb)

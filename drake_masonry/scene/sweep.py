@@ -58,21 +58,23 @@ budget ``far − required`` under the global one, and also accepts the static ad
 most ``step`` between samples and the guarantee above is unchanged — only fewer samples are
 needed (67 536 → ≈ 20 500 signed-distance queries for ``nonstandard_28`` on the UR10e cell).
 
-**Bodies of revolution** (:meth:`SweepBound.pair_key`). Let a pair's proximal geometry ``A``
-be a body of revolution about the axis of joint ``lo``, the first joint between the two (a
-sphere centred on the axis, a cylinder or capsule whose axis lies on it, to ``AXIS_TOL``):
-turning joint ``lo`` by ``θ`` maps the distal geometry ``B`` by a rotation ``Q`` about a
-symmetry axis of ``A``, and ``d(A, Q B) = d(Q⁻¹ A, B) = d(A, B)``, so the pair's distance
-along any path equals its distance along the path with joint ``lo`` frozen. Likewise, if
-``B`` is a body of revolution about the axis of joint ``hi − 1``, the last joint that moves
-it, that joint maps ``B`` (and its covering points, which lie on the axis) onto itself. The
-bound above applied to the frozen path charges only the joints left, ``lo' ≤ i < hi'``, with
-the same radii ``R_i(g)`` (the covering points do not move); a pair left with no joint keeps
-its distance at every configuration and needs no budget. On the UR arms this removes the
-budgets of the four robot pairs that are within ``far`` at every sample (the base and the
-shoulder cylinder of link 2 turn about joints 1 and 2; the elbow and wrist-1 cylinders, the
-wrist-2 and wrist-3 cylinders, and the wrist-2 cylinder and the tool each turn about the one
-or two joints between them); their distances are still queried and reported.
+**Bodies of revolution** (:meth:`SweepBound.pair_key`, :mod:`drake_masonry.scene.chain`).
+Let a pair's proximal geometry ``A`` be a body of revolution about the axis of joint ``lo``,
+the first joint between the two (a sphere centred on the axis, a cylinder or capsule whose
+axis lies on it, to ``AXIS_TOL``): turning joint ``lo`` by ``θ`` maps the distal geometry
+``B`` by a rotation ``Q`` about a symmetry axis of ``A``, and ``d(A, Q B) = d(Q⁻¹ A, B) =
+d(A, B)``, so the pair's distance along any path equals its distance along the path with
+joint ``lo`` frozen. Likewise, if ``B`` is a body of revolution about the axis of joint
+``hi − 1``, the last joint that moves it, that joint maps ``B`` (and its covering points,
+which lie on the axis) onto itself. The bound above applied to the frozen path charges only
+the joints left, ``lo' ≤ i < hi'``, with the same radii ``R_i(g)`` (the covering points do
+not move); a pair left with no joint keeps its distance at every configuration and needs no
+budget. On the UR arms this removes the budgets of the four robot pairs that are within
+``far`` at every sample: ``base_link`` and ``link_2`` (cylinders about joints 1 and 2),
+``link_3`` and ``link_5`` (about joints 4 and 5), ``link_4`` and ``link_6`` (about joints 5
+and 6), ``link_5`` and the gripper housing (about joint 6). Such a pair is not computed at
+every sample: the scene filters it out of SceneGraph's queries and reports it at its one
+distance (:attr:`~drake_masonry.scene.diagram.Scene.fixed_pairs`).
 """
 
 from __future__ import annotations

@@ -330,3 +330,37 @@ def test_pairs_of_revolution_need_no_budget_and_others_keep_their_joints():
     held = gid["held_brick"]
     wall_brick = next(g for g in sweep.level if chk.scene.geometry_name(g) == "brick_c0b1")
     assert sweep.pair_key(wall_brick, held) == (0, 6, sweep.slot[held])
+
+
+def test_fixed_pairs_are_reported_at_their_one_distance_and_not_computed(rng):
+    """UR10e: the pairs of one distance are filtered out of SceneGraph's pairwise query and
+    reported by ``distance_pairs`` once each at that distance — base and shoulder at
+    ``hypot(20 mm, 0.7 mm)`` (shoulder cylinder r 90 mm on the joint-2 axis 180.7 mm up, its
+    end 115 mm from the joint-1 axis; base cylinder r 95 mm, 90 mm tall) — which Drake's own
+    query of the pair matches at every configuration to its convergence (it errs long)."""
+    scene = checker("ur10e_cell").scene
+    insp = scene.scene_graph.model_inspector()
+    fixed = {(insp.GetName(a).split("::")[-1], insp.GetName(b).split("::")[-1]): (a, b, d)
+             for a, b, d in scene.fixed_pairs}
+    assert {("base_link_collision_0", "link_2_collision_0"),
+            ("link_3_collision_2", "link_5_collision_0"),
+            ("link_4_collision_1", "link_6_collision_0"),
+            ("link_5_collision_1", "gripper_housing")} <= set(fixed)
+    d_shoulder = fixed[("base_link_collision_0", "link_2_collision_0")][2]
+    assert d_shoulder == pytest.approx(math.hypot(0.020, 0.1807 - 0.09 - 0.09), abs=1e-7)
+    ids = {frozenset((a, b)) for a, b, _ in fixed.values()}
+    for _ in range(20):
+        q = scene.cell.robot.q_home + rng.uniform(-2.0, 2.0, 6)
+        qo, pairs = scene.distance_pairs(q, 0.05)
+        raw = qo.ComputeSignedDistancePairwiseClosestPoints(0.05)
+        assert not [r for r in raw if frozenset((r.id_A, r.id_B)) in ids]
+        reported = [frozenset((r.id_A, r.id_B)) for r in pairs if frozenset((r.id_A, r.id_B))
+                    in ids]
+        assert sorted(map(sorted, reported)) == sorted(
+            sorted((a, b)) for a, b, d in fixed.values() if d <= 0.05)
+        for a, b, d in fixed.values():
+            drake = qo.ComputeSignedDistancePairClosestPoints(a, b).distance
+            assert d - 1e-6 <= drake <= d + 1e-4
+    c = scene.clearance(scene.cell.robot.q_home, 0.05)
+    assert (c.body_a, c.body_b, c.distance) == ("base_link", "link_2", d_shoulder)
+    assert np.linalg.norm(c.p_WA - c.p_WB) == pytest.approx(d_shoulder, abs=1e-4)

@@ -1,0 +1,164 @@
+"""The robot arm's revolute chain in a scene's plant: the carrier and level of every robot
+collision geometry, its bodies of revolution about joint axes, and the robot pairs whose
+distance is the same at every configuration.
+
+Frames: W world, P the parent body of a joint, C carrier (the child body of a revolute arm
+joint), G a collision geometry. Units: metres, radians.
+
+A geometry's *level* is 1 + the index of the last revolute joint that moves it (0: moved by
+none, e.g. the base link, the cell and the bricks). A pair of geometries at levels
+``lo < hi`` changes its distance only through joints ``lo ≤ i < hi``; :meth:`ArmChain.pair_range`
+drops joint ``lo`` when the proximal geometry is a body of revolution about its axis and
+joint ``hi − 1`` when the distal one is (the argument is in the module docstring of
+:mod:`drake_masonry.scene.sweep`). A pair of robot geometries left with no joint keeps its
+distance at every configuration (:meth:`ArmChain.fixed_pairs`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.geometry import (
+    Capsule,
+    CollisionFilterDeclaration,
+    Cylinder,
+    GeometrySet,
+    Role,
+    Sphere,
+)
+from pydrake.math import RigidTransform
+from pydrake.multibody.tree import RevoluteJoint
+
+AXIS_TOL = 1e-12  # [m], [rad]: a shape's axis lies on a joint axis
+
+
+class ArmChain:
+    """The six revolute joints of the model instance ``arm`` of ``plant`` and the levels and
+    bodies of revolution of every proximity geometry registered with ``scene_graph``."""
+
+    def __init__(self, plant, scene_graph, arm, held_body=None):
+        joints = [plant.get_joint(j) for j in plant.GetJointIndices(arm)]
+        revolute = sorted((j for j in joints if isinstance(j, RevoluteJoint)),
+                          key=lambda j: j.position_start())
+        if len(revolute) != 6:
+            raise ValueError(f"ArmChain: expected 6 revolute arm joints, got {len(revolute)}")
+        self.plant, self.joints = plant, revolute
+        self.carriers = [j.child_body() for j in revolute]
+        self._carrier_of = {b.index(): i for i, b in enumerate(self.carriers)}
+        self._parent_joint = {j.child_body().index(): j for j in joints}
+        self.ctx = ctx = plant.CreateDefaultContext()
+        # Joint axis i in its child body's frame C: point p_CJ and unit direction a_C.
+        self.p_CJ = np.empty((6, 3))
+        self.a_C = np.empty((6, 3))
+        for i, j in enumerate(revolute):
+            X_CJ = j.frame_on_child().CalcPose(ctx, j.child_body().body_frame())
+            self.p_CJ[i] = X_CJ.translation()
+            a = X_CJ.rotation().multiply(np.asarray(j.revolute_axis(), float))
+            self.a_C[i] = a / np.linalg.norm(a)
+        self.inspector = inspector = scene_graph.model_inspector()
+        self.level = {}  # GeometryId -> 1 + index of the last joint that moves it (0: static)
+        self.carrier_body = {}  # GeometryId of the robot -> its carrier (None: static)
+        # GeometryId of the robot -> (turns about the axis of the joint after it, of the one
+        # before it)
+        self.revolves = {}
+        self._held = None if held_body is None else held_body.index()
+        all_ids = GeometrySet(list(inspector.GetAllGeometryIds()))
+        for gid in inspector.GetGeometryIds(all_ids, Role.kProximity):
+            body = plant.GetBodyFromFrameId(inspector.GetFrameId(gid))
+            carrier = self.carrier(body) if body.model_instance() == arm else None
+            self.level[gid] = 0 if carrier is None else self._carrier_of[carrier.index()] + 1
+            if body.model_instance() == arm:
+                self.carrier_body[gid] = carrier
+                self.revolves[gid] = self._revolves(gid, body, self.level[gid])
+
+    def carrier(self, body):
+        """The carrier of ``body`` (walking towards the world to the first child of a revolute
+        arm joint), or None for a body welded to the world."""
+        b = body
+        while b.index() not in self._carrier_of:
+            j = self._parent_joint.get(b.index())
+            if j is None:
+                return None
+            b = j.parent_body()
+        return b
+
+    def _revolves(self, gid, body, level: int) -> tuple[bool, bool]:
+        """``(after, before)``: whether the robot geometry ``gid`` (on ``body``, at ``level``)
+        is a body of revolution about the axis of joint ``level`` (the first joint after it,
+        when that joint's parent body carries it) and about the axis of joint ``level − 1``
+        (the last joint that moves it) — :func:`turns_about`."""
+        plant, ctx = self.plant, self.ctx
+        shape, X_BG = self.inspector.GetShape(gid), self.inspector.GetPoseInFrame(gid)
+        after = before = False
+        if level < 6:
+            j = self.joints[level]
+            P = j.parent_body()
+            if P.index() in {b.index() for b in plant.GetBodiesWeldedTo(body)}:
+                X_PJ = j.frame_on_parent().CalcPoseInBodyFrame(ctx)
+                X_PG = plant.CalcRelativeTransform(ctx, P.body_frame(), body.body_frame()) @ X_BG
+                a_P = X_PJ.rotation().multiply(np.asarray(j.revolute_axis(), float))
+                after = turns_about(shape, X_PG, X_PJ.translation(), a_P)
+        if level > 0:
+            C = self.carriers[level - 1]
+            X_CG = plant.CalcRelativeTransform(ctx, C.body_frame(), body.body_frame()) @ X_BG
+            before = turns_about(shape, X_CG, self.p_CJ[level - 1], self.a_C[level - 1])
+        return after, before
+
+    def pair_range(self, id_A, id_B) -> tuple[int, int, object]:
+        """``(lo, hi, distal)``: the pair's distance changes only through joints
+        ``lo ≤ i < hi`` (none if ``lo ≥ hi``); ``distal`` is the GeometryId of the geometry at
+        the higher level (module docstring)."""
+        la, lb = self.level.get(id_A, 0), self.level.get(id_B, 0)
+        (lo, prox), (hi, dist) = sorted(((la, id_A), (lb, id_B)), key=lambda t: t[0])
+        lo += self.revolves.get(prox, (False, False))[0]
+        hi -= self.revolves.get(dist, (False, False))[1]
+        return lo, hi, dist
+
+    def fixed_pairs(self) -> list[tuple]:
+        """``(id_A, id_B)`` (``id_A < id_B``) of every pair of robot geometries that SceneGraph
+        does not filter and whose distance is the same at every configuration (no joint left
+        by :meth:`pair_range`). The held brick is left out: its shape changes with the brick
+        held."""
+        ids = sorted((g for g in self.revolves
+                      if self.plant.GetBodyFromFrameId(self.inspector.GetFrameId(g)).index()
+                      != self._held), key=lambda g: g.get_value())
+        return [(a, b) for i, a in enumerate(ids) for b in ids[i + 1:]
+                if not self.inspector.CollisionFiltered(a, b)
+                and self.pair_range(a, b)[0] >= self.pair_range(a, b)[1]]
+
+
+def exclude_fixed_pairs(diagram, plant, scene_graph, arm, chain: ArmChain, n: int = 16
+                        ) -> list[tuple]:
+    """``(id_A, id_B, distance [m])`` of every pair of :meth:`ArmChain.fixed_pairs` that keeps
+    apart (distance > 0), now excluded from SceneGraph's queries (model filter: every context
+    created afterwards). Its distance is the smallest that SceneGraph computes for the pair
+    at ``n`` configurations drawn with a fixed seed (the same at every configuration up to the
+    convergence of the distance algorithm, which errs long)."""
+    ctx = diagram.CreateDefaultContext()
+    plant_ctx, sg_ctx = plant.GetMyContextFromRoot(ctx), scene_graph.GetMyContextFromRoot(ctx)
+    pairs = chain.fixed_pairs()
+    dist = np.full(len(pairs), np.inf)
+    for q in np.random.default_rng(0).uniform(-np.pi, np.pi, (n, 6)):
+        plant.SetPositions(plant_ctx, arm, q)
+        qo = scene_graph.get_query_output_port().Eval(sg_ctx)
+        dist = np.minimum(dist, [qo.ComputeSignedDistancePairClosestPoints(a, b).distance
+                                 for a, b in pairs])
+    out = [(a, b, float(d)) for (a, b), d in zip(pairs, dist, strict=True) if d > 0.0]
+    declaration = CollisionFilterDeclaration()
+    for a, b, _ in out:
+        declaration.ExcludeBetween(GeometrySet(a), GeometrySet(b))
+    scene_graph.collision_filter_manager().Apply(declaration)
+    return out
+
+
+def turns_about(shape, X_FG: RigidTransform, p_F: np.ndarray, a_F: np.ndarray) -> bool:
+    """True if ``shape`` at pose ``X_FG`` is a body of revolution about the line through
+    ``p_F`` (3,) [m] with unit direction ``a_F`` (3,) (all in one frame F): a sphere centred
+    on it, a cylinder or capsule whose axis (G's z) lies on it — to ``AXIS_TOL``."""
+    if not isinstance(shape, (Sphere, Cylinder, Capsule)):
+        return False
+    c = X_FG.translation() - p_F
+    on_line = np.linalg.norm(np.cross(c, a_F)) <= AXIS_TOL
+    if isinstance(shape, Sphere):
+        return bool(on_line)
+    z_F = X_FG.rotation().matrix()[:, 2]
+    return bool(on_line and np.linalg.norm(np.cross(z_F, a_F)) <= AXIS_TOL)
