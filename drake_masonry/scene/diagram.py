@@ -69,7 +69,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from drake_masonry.scene.chain import ArmChain, exclude_fixed_pairs
 from drake_masonry.scene.models import add_package, robot_model_url
-from drake_masonry.scene.queries import SceneQueries
+from drake_masonry.scene.queries import FixedPair, SceneQueries
 from drake_masonry.scene.tool import tool_boxes
 from drake_masonry.spec.cell import Workcell
 from drake_masonry.spec.wall import US_MODULAR_BRICK, WallDesign
@@ -336,8 +336,8 @@ class Scene(SceneQueries):
         self._inspector = scene_graph.model_inspector()
         self.chain = ArmChain(plant, scene_graph, self.arm, self.held_body)
         # robot pairs at one distance at every configuration: reported, never computed again
-        self.fixed_pairs = exclude_fixed_pairs(self.diagram, plant, scene_graph, self.arm,
-                                               self.chain)
+        self.fixed_pairs = [FixedPair(*p) for p in exclude_fixed_pairs(
+            self.diagram, plant, scene_graph, self.arm, self.chain)]
         self._contexts: dict[tuple, object] = {}  # (holding, focused) -> diagram context
         self._versions: dict[tuple, tuple] = {}  # context key -> state its bricks show
         self._posed: dict[tuple, dict] = {}  # context key -> brick id -> pose set in it

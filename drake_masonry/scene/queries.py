@@ -77,8 +77,8 @@ class SceneQueries:
     :attr:`fixed_pairs`.
     """
 
-    #: ``(id_A, id_B, distance [m])`` of the pairs that keep one distance at every
-    #: configuration, excluded from SceneGraph's queries (collision filter) and reported by
+    #: :class:`FixedPair` of every pair that keeps one distance at every configuration,
+    #: excluded from SceneGraph's queries (collision filter) and reported by
     #: :meth:`distance_pairs` at that distance (> 0, so never in collision).
     fixed_pairs: list = []
 
@@ -105,7 +105,7 @@ class SceneQueries:
         (:attr:`fixed_pairs`), minus the pairs of names in ``ignore``."""
         qo = self.query_object(q)
         pairs = qo.ComputeSignedDistancePairwiseClosestPoints(max_distance)
-        pairs += [FixedPair(a, b, d) for a, b, d in self.fixed_pairs if d <= max_distance]
+        pairs += [p for p in self.fixed_pairs if p.distance <= max_distance]
         if ignore:
             name = self.geometry_name
             pairs = [r for r in pairs if frozenset((name(r.id_A), name(r.id_B))) not in ignore]

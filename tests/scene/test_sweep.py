@@ -340,8 +340,8 @@ def test_fixed_pairs_are_reported_at_their_one_distance_and_not_computed(rng):
     query of the pair matches at every configuration to its convergence (it errs long)."""
     scene = checker("ur10e_cell").scene
     insp = scene.scene_graph.model_inspector()
-    fixed = {(insp.GetName(a).split("::")[-1], insp.GetName(b).split("::")[-1]): (a, b, d)
-             for a, b, d in scene.fixed_pairs}
+    fixed = {(insp.GetName(p.id_A).split("::")[-1], insp.GetName(p.id_B).split("::")[-1]):
+             (p.id_A, p.id_B, p.distance) for p in scene.fixed_pairs}
     assert {("base_link_collision_0", "link_2_collision_0"),
             ("link_3_collision_2", "link_5_collision_0"),
             ("link_4_collision_1", "link_6_collision_0"),
