@@ -49,7 +49,9 @@ def test_bench_scene_build_and_queries():
     print(f"  HasCollisions queries/s (single thread):   median {statistics.median(rates):,.0f}"
           f"  ({n_coll} of {len(qs)} random configurations in collision)")
     print(f"  signed-distance clearance (0.05 m)/s:      median "
-          f"{statistics.median(sd_rates):,.0f}")
+          f"{statistics.median(sd_rates):,.0f}  ({len(scene.fixed_pairs)} robot pairs of one "
+          f"distance reported without a query, {sum(p.distance <= 0.05 for p in scene.fixed_pairs)}"
+          " of them within 0.05 m)")
     _bench_mixed_sizes()
     _bench_broad_phase()
 
