@@ -49,7 +49,9 @@ def test_bench_scene_build_and_queries():
     print(f"  HasCollisions queries/s (single thread):   median {statistics.median(rates):,.0f}"
           f"  ({n_coll} of {len(qs)} random configurations in collision)")
     print(f"  signed-distance clearance (0.05 m)/s:      median "
-          f"{statistics.median(sd_rates):,.0f}")
+          f"{statistics.median(sd_rates):,.0f}  ({len(scene.fixed_pairs)} robot pairs of one "
+          f"distance reported without a query, {sum(p.distance <= 0.05 for p in scene.fixed_pairs)}"
+          " of them within 0.05 m)")
     _bench_mixed_sizes()
     _bench_broad_phase()
 
@@ -87,9 +89,9 @@ def _bench_broad_phase():
     sys.path.insert(0, str(Path(__file__).parent))
     from bench_scaling import _cell, _wall
 
+    from drake_masonry.scene.bound import SweepBound
     from drake_masonry.scene.local import PoolScene
     from drake_masonry.scene.recheck import RecheckCache
-    from drake_masonry.scene.sweep import SweepBound
 
     cell = _cell()
     wall = _wall(30, 10, cell)
