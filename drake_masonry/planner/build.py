@@ -1,26 +1,53 @@
-"""The outer loop of a build: station by station, brick by brick, in the order they are laid.
+"""The outer loop of a build: station by station, brick by brick, in the order they are laid;
+the stations on several cores.
 
 Frames: W world, B robot base (at the current station), O brick. Units: metres, radians,
 seconds.
 
 A cell without a track has one station (0) laying every brick in the design's build order;
 with a track the stations and the bricks laid at each come from
-:func:`drake_masonry.planner.stations.plan_stations`. Before each new station the robot
-returns home (a checked transit, appended to the last good brick), and the first brick of the
-station starts with the checked :class:`~drake_masonry.plan.Relocate` of the carriage
-(:mod:`drake_masonry.planner.relocation`); a relocation that collides fails that brick. A
-course-top scan follows the last brick of a course laid at a station and covers the bricks of
-that course laid there (without a track: the whole course, after its last brick).
+:func:`drake_masonry.planner.stations.plan_stations`. The first brick of a station starts with
+the checked :class:`~drake_masonry.plan.Relocate` of the carriage from the previous station
+(:mod:`drake_masonry.planner.relocation`; a relocation that collides fails that brick), and
+after its last brick the robot returns home (a checked transit, appended to the station's last
+good brick; a station without a good brick leaves the robot where it arrived). A course-top
+scan follows the last brick of a course laid at a station and covers the bricks of that course
+laid there (without a track: the whole course, after its last brick).
+
+**A station is planned from its arrival state alone**: the as-built wall of every brick of the
+earlier stations (a failed brick counts as laid by other means, so this does not depend on the
+verdicts), the arm where the previous station left it, and a fresh planner state at the
+previous station's track position (path checker, line cache; no preferred IK branch). So the
+stations can be planned in parallel (:func:`build`, ``jobs`` > 1): worker processes, forked
+with the planner, plan each station assuming the arm arrives at home, and a station whose
+predecessor did not end at home (its return home failed) is planned again, in order, from
+where the arm stood. The result is the serial plan exactly (the same JSON).
 """
 
 from __future__ import annotations
 
+import multiprocessing
+import os
+from dataclasses import dataclass
+
 import numpy as np
 
-from drake_masonry.plan import BuildPlan, Failure, Provenance, Relocate
+from drake_masonry.plan import BrickTask, BuildPlan, Failure, Provenance, Relocate
 from drake_masonry.planner.relocation import relocate_step
 from drake_masonry.planner.stations import Station, plan_stations
 from drake_masonry.state import AsBuiltWall, PlacedBrick
+
+#: bricks from which a wall is planned on every core by default (fewer: one process)
+PARALLEL_MIN_BRICKS = 100
+
+
+@dataclass
+class StationRun:
+    """The planned bricks of one station and where the arm ends: ``q_end`` (6,) [rad], home
+    when the return home passed (or nothing moved the arm from home)."""
+
+    tasks: list[BrickTask]
+    q_end: np.ndarray
 
 
 def course_sections(station: Station) -> dict[int, list]:
@@ -42,61 +69,129 @@ def relocation_failure(step: Relocate) -> Failure | None:
                    c.pair, step.q)
 
 
-def relocate(planner, plan: BuildPlan, q: np.ndarray, as_built: AsBuiltWall, s_to: float
-             ) -> tuple[np.ndarray, Relocate]:
-    """Return home (checked) at the planner's station, then the checked :class:`Relocate`
-    of the carriage to ``s_to`` [m] with the arm there; the planner is left at ``s_to``.
-    Returns the arm's configuration [rad] and the step."""
-    if planner.return_home(plan, q, as_built):
-        q = planner.cell.robot.q_home.copy()
+def relocate(planner, q: np.ndarray, as_built: AsBuiltWall, s_to: float) -> Relocate:
+    """The checked :class:`Relocate` of the carriage from the planner's station to ``s_to``
+    [m] with the arm at ``q`` [rad]; the planner is left at ``s_to``."""
     planner.scene.set_holding(None)
     planner.scene.set_as_built(as_built, None)
     with planner.stopwatch("collision"):
         step = relocate_step(planner.cell, planner.scene, q, planner.station, s_to,
                              planner.far)
     planner.set_station(s_to)
-    return q, step
+    return step
 
 
-def build(planner, progress: bool = False) -> BuildPlan:
+def without_trajectories(tasks: list[BrickTask]) -> list[BrickTask]:
+    """``tasks`` with each motion's evaluable trajectory object dropped (its stored samples
+    and verified figures stay; what the JSON, the export and the reports read), which frees
+    its memory and lets the tasks cross process boundaries."""
+    for task in tasks:
+        for m in task.motions():
+            if m.timing is not None:
+                m.timing.trajectory = None
+    return tasks
+
+
+def build_station(planner, stations: list[Station], k: int, q: np.ndarray,
+                  bar=None) -> StationRun:
+    """Plan station ``stations[k]`` of ``planner``'s wall, the arm arriving at ``q`` [rad]
+    from the previous station (module docstring); ``bar`` a progress bar or None."""
+    cell = planner.cell
+    station = stations[k]
+    as_built = AsBuiltWall([PlacedBrick(b.id, b.X_WOdesign, np.asarray(b.size))
+                            for s in stations[:k] for b in s.bricks])
+    relocation = None
+    if cell.track is not None:
+        planner.set_station(stations[k - 1].s if k else 0.0)
+        if station.s != planner.station:
+            relocation = relocate(planner, q, as_built, station.s)
+    sections = course_sections(station)
+    tasks, prefer = [], None
+    for brick in station.bricks:
+        task = planner.plan_brick(brick, as_built, q,
+                                  cell.pickup_pose(brick.size[2], planner.station),
+                                  brick.X_WOdesign, sections.get(brick.order), prefer)
+        if relocation is not None:
+            task.steps.insert(0, relocation)
+            task.failure = relocation_failure(relocation) or task.failure
+            relocation = None
+        if cell.track is not None:
+            task.station = planner.station
+        if task.ok:
+            q = task.motions()[-1].q_end
+            prefer = task.combo
+        # A failed brick is assumed laid by other means; the robot has not moved, so the
+        # next brick starts where the last good one ended (no unchecked jump home).
+        tasks.append(task)
+        as_built.place(PlacedBrick(brick.id, brick.X_WOdesign, np.asarray(brick.size)))
+        if bar is not None:
+            bar.update(1)
+    q_end = planner.return_home(tasks, q, as_built)
+    return StationRun(without_trajectories(tasks), q_end)
+
+
+def default_jobs(n_bricks: int) -> int:
+    """Worker processes for a wall of ``n_bricks``: every core available to this process
+    from :data:`PARALLEL_MIN_BRICKS` bricks on, else 1."""
+    return len(os.sched_getaffinity(0)) if n_bricks >= PARALLEL_MIN_BRICKS else 1
+
+
+def build(planner, progress: bool = False, jobs: int | None = None) -> BuildPlan:
     """The build plan of ``planner``'s wall in its cell (a
-    :class:`~drake_masonry.planner.planner.Planner`); ``progress`` shows a bar."""
+    :class:`~drake_masonry.planner.planner.Planner`); ``progress`` shows a bar; ``jobs``
+    worker processes (None: :func:`default_jobs`; 1, one station or no ``fork`` on this
+    platform: this process only)."""
     cell, wall = planner.cell, planner.wall
     plan = BuildPlan(wall=wall.name, cell=cell.name, robot=cell.robot.model,
                      q_home=cell.robot.q_home, settings=planner.settings(),
                      provenance=Provenance.of(wall, cell))
-    as_built = AsBuiltWall()
-    q = cell.robot.q_home.copy()
-    prefer = None
+    stations = plan_stations(wall, cell, wall.name)
+    jobs = default_jobs(len(wall.bricks)) if jobs is None else jobs
     bar = None
     if progress:
         from tqdm import tqdm
 
         bar = tqdm(total=len(wall.bricks), desc=f"validate {wall.name}", unit="brick",
                    leave=False)
-    for station in plan_stations(wall, cell, wall.name):
-        relocation = None
-        if cell.track is not None and station.s != planner.station:
-            q, relocation = relocate(planner, plan, q, as_built, station.s)
-        sections = course_sections(station)
-        for brick in station.bricks:
-            task = planner.plan_brick(brick, as_built, q,
-                                      cell.pickup_pose(brick.size[2], planner.station),
-                                      brick.X_WOdesign, sections.get(brick.order), prefer)
-            if relocation is not None:
-                task.steps.insert(0, relocation)
-                task.failure = relocation_failure(relocation) or task.failure
-                relocation = None
-            if cell.track is not None:
-                task.station = planner.station
-            if task.ok:
-                q = task.motions()[-1].q_end
-                prefer = task.combo
-            # A failed brick is assumed laid by other means; the robot has not moved, so the
-            # next brick starts where the last good one ended (no unchecked jump home).
-            plan.tasks.append(task)
-            as_built.place(PlacedBrick(brick.id, brick.X_WOdesign, np.asarray(brick.size)))
-            if bar is not None:
-                bar.update(1)
-    planner.return_home(plan, q, as_built)
+    if jobs > 1 and len(stations) > 1 and "fork" in multiprocessing.get_all_start_methods():
+        runs = parallel_runs(planner, stations, min(jobs, len(stations)), bar)
+    else:
+        runs, q = [], cell.robot.q_home.copy()
+        for k in range(len(stations)):
+            runs.append(build_station(planner, stations, k, q, bar))
+            q = runs[-1].q_end
+    for run in runs:
+        plan.tasks.extend(run.tasks)
     return plan
+
+
+_FORKED: tuple | None = None  # (planner, stations) inherited by the forked workers
+
+
+def _station_worker(k: int) -> StationRun:
+    planner, stations = _FORKED
+    return build_station(planner, stations, k, planner.cell.robot.q_home.copy())
+
+
+def parallel_runs(planner, stations: list[Station], jobs: int, bar=None) -> list[StationRun]:
+    """Every station planned in ``jobs`` forked worker processes, the largest first, each
+    assuming the arm arrives at home; a station whose predecessor ended elsewhere is planned
+    again here from there (module docstring). Runs in station order."""
+    global _FORKED
+    home = planner.cell.robot.q_home
+    _FORKED = (planner, stations)
+    try:
+        with multiprocessing.get_context("fork").Pool(jobs) as pool:
+            order = sorted(range(len(stations)), key=lambda k: -len(stations[k].bricks))
+            pending = {k: pool.apply_async(_station_worker, (k,)) for k in order}
+            runs = []
+            for k in range(len(stations)):
+                run = pending.pop(k).get()
+                if k and not np.array_equal(runs[-1].q_end, home):
+                    run = build_station(planner, stations, k, runs[-1].q_end)
+                runs.append(run)
+                if bar is not None:
+                    bar.update(len(stations[k].bricks))
+    finally:
+        _FORKED = None
+    return runs

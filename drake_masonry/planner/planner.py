@@ -24,8 +24,9 @@ checks out wins. Before the robot approaches the grasp or the place, the target 
 checked reachable and collision-free on that branch, so a doomed attempt fails early.
 
 On a cell with a track the bricks are built station by station
-(:func:`drake_masonry.planner.stations.plan_stations`): before each new station the robot
-returns home (checked), a :class:`~drake_masonry.plan.Relocate` moves the carriage (checked,
+(:func:`drake_masonry.planner.stations.plan_stations`, :mod:`drake_masonry.planner.build`):
+after each station the robot returns home (checked), a
+:class:`~drake_masonry.plan.Relocate` moves the carriage (checked,
 :mod:`drake_masonry.planner.relocation`) and every motion that follows is planned and checked
 with the base at that station (:meth:`Planner.set_station`).
 """
@@ -528,16 +529,20 @@ class Planner:
         task.failure = best_fail.failure
         return task
 
-    def plan(self, progress: bool = False) -> BuildPlan:
-        """The whole build, station by station (:func:`~drake_masonry.planner.build.build`)."""
-        return build(self, progress)
+    def plan(self, progress: bool = False, jobs: int | None = None) -> BuildPlan:
+        """The whole build, station by station (:func:`~drake_masonry.planner.build.build`;
+        ``jobs`` worker processes, None: every core for a large wall)."""
+        return build(self, progress, jobs)
 
-    def return_home(self, plan: BuildPlan, q: np.ndarray, as_built: AsBuiltWall) -> bool:
-        """Transit home after the last good brick of ``plan`` (appended to it) from ``q`` [rad];
-        False if that fails (the failure is that brick's)."""
-        last = next((t for t in reversed(plan.tasks) if t.ok), None)
+    def return_home(self, tasks: list[BrickTask], q: np.ndarray, as_built: AsBuiltWall
+                    ) -> np.ndarray:
+        """Transit home from ``q`` [rad] after the last good brick of ``tasks`` (the bricks of
+        the current station; the transit is appended to it, a failure is its failure).
+        Returns where the arm ends [rad]: home, or ``q`` if the transit failed or no brick of
+        ``tasks`` is good (the arm has not moved since it arrived)."""
+        last = next((t for t in reversed(tasks) if t.ok), None)
         if last is None:
-            return True  # the robot has not moved from home
+            return q
         self.scene.set_holding(None)
         self.scene.set_as_built(as_built, None)
         att = _Attempt(branch=self.arm.branch_of(q), flip=False, q=q)
@@ -547,9 +552,9 @@ class Planner:
         except _StepFailed as e:
             last.failure = e.failure
             last.failure.q = np.asarray(att.q if e.failure.q is None else e.failure.q, float)
-            return False
+            return q
         last.steps.extend(att.steps)
-        return True
+        return self.cell.robot.q_home.copy()
 
     def settings(self) -> dict:
         m = self.cell.motion
@@ -569,7 +574,9 @@ class Planner:
         }
 
 
-def plan_build(wall: WallDesign, cell: Workcell, progress: bool = False) -> BuildPlan:
-    """Validate a wall design in a cell: the whole build plan with every check result."""
-    return Planner(wall, cell).plan(progress=progress)
+def plan_build(wall: WallDesign, cell: Workcell, progress: bool = False,
+               jobs: int | None = None) -> BuildPlan:
+    """Validate a wall design in a cell: the whole build plan with every check result
+    (``jobs`` worker processes, :func:`~drake_masonry.planner.build.build`)."""
+    return Planner(wall, cell).plan(progress=progress, jobs=jobs)
 

@@ -240,6 +240,45 @@ def test_planned_track_build_round_trips_and_exports_eax_a(tmp_path):
         assert eax and np.allclose([float(v) for v in eax], t.station * 1e3, atol=1e-6)
 
 
+def test_stations_planned_on_two_workers_give_the_serial_plan_byte_for_byte():
+    cell, wall, plan = _planned()  # 2 stations, planned in one process (a small wall)
+    assert len(mut.plan_stations(wall, cell)) == 2
+    serial = plan.to_json(trajectories=True)
+    assert plan_build(wall, cell, jobs=2).to_json(trajectories=True) == serial
+
+
+def test_a_station_after_a_failed_return_home_is_planned_again_from_where_the_arm_stood(
+        monkeypatch):
+    """Every return home made to fail: the workers' second station (which assumed the arm
+    arrives at home) is planned again in order from the first station's last pose, and the
+    plan equals the serial one; its relocation moves the arm as it stood, not at home."""
+    import drake_masonry.planner.build as build_mod
+    from drake_masonry.planner.planner import Planner
+
+    def no_home(self, tasks, q, as_built):
+        return q
+
+    monkeypatch.setattr(Planner, "return_home", no_home)
+    cell, wall = _track_cell(), _long_wall(1)
+    serial = plan_build(wall, cell, jobs=1)
+    replanned = []
+    station = build_mod.build_station
+
+    def spy(planner, stations, k, q, bar=None):
+        replanned.append(k)
+        return station(planner, stations, k, q, bar)
+
+    monkeypatch.setattr(build_mod, "build_station", spy)
+    replanned.clear()
+    parallel = plan_build(wall, cell, jobs=2)
+    assert replanned == [1]  # in this process; the workers' calls are not seen here
+    assert parallel.to_json(trajectories=True) == serial.to_json(trajectories=True)
+    second = mut.plan_stations(wall, cell)[1].bricks[0].id
+    reloc = parallel.task(second).steps[0]
+    assert isinstance(reloc, Relocate)
+    assert np.abs(reloc.q - cell.robot.q_home).max() > 1e-3
+
+
 def test_bricks_that_no_station_reaches_by_ik_are_refused_naming_one():
     """With a reach margin wider than the track (10 m) no station keeps any brick within
     reach on both sides: the IK-level check refuses the wall naming its first brick."""

@@ -1,5 +1,5 @@
 """``drake-masonry validate WALL [--cell CELL] [--json FILE [--trajectories]] [--html FILE]
-[--figure FILE] [--report FILE] [--tolerance CONFIG [--trials N] [--risk P] ...]``.
+[--figure FILE] [--report FILE] [--jobs N] [--tolerance CONFIG [--trials N] [--risk P] ...]``.
 
 Plans the whole build as the robot would run it and says, brick by brick, whether it can be
 built, with what clearance and in how long. The verdict is the one ``export`` applies: a
@@ -17,7 +17,7 @@ from __future__ import annotations
 import sys
 from typing import TYPE_CHECKING
 
-from drake_masonry.cli.inputs import add_wall_cell_arguments, load_inputs
+from drake_masonry.cli.inputs import add_wall_cell_arguments, load_inputs, number
 from drake_masonry.cli.outputs import OutputFile
 
 if TYPE_CHECKING:
@@ -40,6 +40,10 @@ def register(subparsers) -> None:
     p.add_argument("--report", metavar="FILE", type=OutputFile,
                    help="write one self-contained HTML report (table, failures, figures, 3D)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--jobs", type=number(1, 256, integer=True), default=None, metavar="N",
+                   help="worker processes planning the stations of a track cell in parallel "
+                        "(1: one process; default: every core for a wall of 100 bricks or "
+                        "more); the plan is the same for any N")
     from drake_masonry.cli.risk import add_risk_arguments
 
     add_risk_arguments(p)
@@ -62,11 +66,12 @@ def apply_export_gate(plan: BuildPlan, cell) -> None:
         q_prev = motions[-1].q_end if motions else q_prev
 
 
-def validated_plan(wall, cell, progress: bool = False) -> BuildPlan:
-    """The plan of ``wall`` in ``cell`` with its one verdict (planner + export gate)."""
+def validated_plan(wall, cell, progress: bool = False, jobs: int | None = None) -> BuildPlan:
+    """The plan of ``wall`` in ``cell`` with its one verdict (planner + export gate);
+    ``jobs`` worker processes (:func:`~drake_masonry.planner.build.build`)."""
     from drake_masonry.planner.planner import plan_build
 
-    plan = plan_build(wall, cell, progress=progress)
+    plan = plan_build(wall, cell, progress=progress, jobs=jobs)
     apply_export_gate(plan, cell)
     return plan
 
@@ -80,7 +85,7 @@ def run(args) -> int:
     wall, cell = load_inputs(args.wall, args.cell)
     cfg = risk_config(args)  # a bad config stops here, before any work
     progress = not args.quiet and sys.stderr.isatty()
-    plan = validated_plan(wall, cell, progress=progress)
+    plan = validated_plan(wall, cell, progress=progress, jobs=args.jobs)
     risk = None if cfg is None else run_risk(args, wall, cell, cfg, progress)
     print(format_table(plan, risk))
     if risk is not None and args.risk_json:
