@@ -81,21 +81,25 @@ def relocate(planner, q: np.ndarray, as_built: AsBuiltWall, s_to: float) -> Relo
     return step
 
 
-def without_trajectories(tasks: list[BrickTask]) -> list[BrickTask]:
-    """``tasks`` with each motion's evaluable trajectory object dropped (its stored samples
-    and verified figures stay; what the JSON, the export and the reports read), which frees
-    its memory and lets the tasks cross process boundaries."""
+def lighten(tasks: list[BrickTask], keep_samples: bool = True) -> list[BrickTask]:
+    """``tasks`` with each motion's evaluable trajectory object dropped (what the JSON, the
+    export gate, the export and the reports read stays: the verified figures, the checked
+    path and, if ``keep_samples``, the stored samples ``t, q, qd``), which bounds the plan's
+    memory and lets the tasks cross process boundaries."""
     for task in tasks:
         for m in task.motions():
             if m.timing is not None:
                 m.timing.trajectory = None
+                if not keep_samples:
+                    m.timing.t = m.timing.q = m.timing.qd = None
     return tasks
 
 
 def build_station(planner, stations: list[Station], k: int, q: np.ndarray,
-                  bar=None) -> StationRun:
+                  keep_samples: bool = True, bar=None) -> StationRun:
     """Plan station ``stations[k]`` of ``planner``'s wall, the arm arriving at ``q`` [rad]
-    from the previous station (module docstring); ``bar`` a progress bar or None."""
+    from the previous station (module docstring); each task :func:`lighten`-ed as soon as
+    it is planned (``keep_samples``); ``bar`` a progress bar or None."""
     cell = planner.cell
     station = stations[k]
     as_built = AsBuiltWall([PlacedBrick(b.id, b.X_WOdesign, np.asarray(b.size))
@@ -122,12 +126,12 @@ def build_station(planner, stations: list[Station], k: int, q: np.ndarray,
             prefer = task.combo
         # A failed brick is assumed laid by other means; the robot has not moved, so the
         # next brick starts where the last good one ended (no unchecked jump home).
-        tasks.append(task)
+        tasks.append(lighten([task], keep_samples)[0])
         as_built.place(PlacedBrick(brick.id, brick.X_WOdesign, np.asarray(brick.size)))
         if bar is not None:
             bar.update(1)
     q_end = planner.return_home(tasks, q, as_built)
-    return StationRun(without_trajectories(tasks), q_end)
+    return StationRun(lighten(tasks, keep_samples), q_end)
 
 
 def default_jobs(n_bricks: int) -> int:
@@ -136,11 +140,13 @@ def default_jobs(n_bricks: int) -> int:
     return len(os.sched_getaffinity(0)) if n_bricks >= PARALLEL_MIN_BRICKS else 1
 
 
-def build(planner, progress: bool = False, jobs: int | None = None) -> BuildPlan:
+def build(planner, progress: bool = False, jobs: int | None = None,
+          keep_samples: bool = True) -> BuildPlan:
     """The build plan of ``planner``'s wall in its cell (a
     :class:`~drake_masonry.planner.planner.Planner`); ``progress`` shows a bar; ``jobs``
     worker processes (None: :func:`default_jobs`; 1, one station or no ``fork`` on this
-    platform: this process only)."""
+    platform: this process only); ``keep_samples``: keep each motion's timed samples (for
+    the JSON's trajectories, the export and the animation; not needed for the verdicts)."""
     cell, wall = planner.cell, planner.wall
     plan = BuildPlan(wall=wall.name, cell=cell.name, robot=cell.robot.model,
                      q_home=cell.robot.q_home, settings=planner.settings(),
@@ -154,32 +160,33 @@ def build(planner, progress: bool = False, jobs: int | None = None) -> BuildPlan
         bar = tqdm(total=len(wall.bricks), desc=f"validate {wall.name}", unit="brick",
                    leave=False)
     if jobs > 1 and len(stations) > 1 and "fork" in multiprocessing.get_all_start_methods():
-        runs = parallel_runs(planner, stations, min(jobs, len(stations)), bar)
+        runs = parallel_runs(planner, stations, min(jobs, len(stations)), keep_samples, bar)
     else:
         runs, q = [], cell.robot.q_home.copy()
         for k in range(len(stations)):
-            runs.append(build_station(planner, stations, k, q, bar))
+            runs.append(build_station(planner, stations, k, q, keep_samples, bar))
             q = runs[-1].q_end
     for run in runs:
         plan.tasks.extend(run.tasks)
     return plan
 
 
-_FORKED: tuple | None = None  # (planner, stations) inherited by the forked workers
+_FORKED: tuple | None = None  # (planner, stations, keep_samples) for the forked workers
 
 
 def _station_worker(k: int) -> StationRun:
-    planner, stations = _FORKED
-    return build_station(planner, stations, k, planner.cell.robot.q_home.copy())
+    planner, stations, keep_samples = _FORKED
+    return build_station(planner, stations, k, planner.cell.robot.q_home.copy(), keep_samples)
 
 
-def parallel_runs(planner, stations: list[Station], jobs: int, bar=None) -> list[StationRun]:
+def parallel_runs(planner, stations: list[Station], jobs: int, keep_samples: bool = True,
+                  bar=None) -> list[StationRun]:
     """Every station planned in ``jobs`` forked worker processes, the largest first, each
     assuming the arm arrives at home; a station whose predecessor ended elsewhere is planned
     again here from there (module docstring). Runs in station order."""
     global _FORKED
     home = planner.cell.robot.q_home
-    _FORKED = (planner, stations)
+    _FORKED = (planner, stations, keep_samples)
     try:
         with multiprocessing.get_context("fork").Pool(jobs) as pool:
             order = sorted(range(len(stations)), key=lambda k: -len(stations[k].bricks))
@@ -188,7 +195,7 @@ def parallel_runs(planner, stations: list[Station], jobs: int, bar=None) -> list
             for k in range(len(stations)):
                 run = pending.pop(k).get()
                 if k and not np.array_equal(runs[-1].q_end, home):
-                    run = build_station(planner, stations, k, runs[-1].q_end)
+                    run = build_station(planner, stations, k, runs[-1].q_end, keep_samples)
                 runs.append(run)
                 if bar is not None:
                     bar.update(len(stations[k].bricks))

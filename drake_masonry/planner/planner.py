@@ -58,13 +58,13 @@ from drake_masonry.plan import (
 from drake_masonry.planner.build import build
 from drake_masonry.planner.frames import at_z, cycle_frames, grasp_target
 from drake_masonry.planner.projection_pose import projection_pose_candidates
+from drake_masonry.planner.stations import safe_plane_z, tool_extent_below_T
 from drake_masonry.planner.timing.joint_move import time_joint_move
 from drake_masonry.planner.timing.limits import JointLimits
 from drake_masonry.planner.timing.options import TimingOptions
 from drake_masonry.planner.timing.path_move import time_path
 from drake_masonry.scene.diagram import Scene
 from drake_masonry.scene.sweep import PathChecker
-from drake_masonry.scene.tool import held_brick_box, tool_boxes
 from drake_masonry.sensing.projector import Projector, project
 from drake_masonry.sensing.raster import brick_scan_raster, course_top_raster
 from drake_masonry.spec.cell import Workcell
@@ -164,7 +164,7 @@ class Planner:
         self.projector_spec = cell.tool.projector
         self.projector = Projector.from_spec(cell.tool.projector)
         self.tcp = CellTcp(self.arm, self.X_WB, self.X_FT)
-        self.below_T = self._tool_extent_below_T()
+        self.below_T = tool_extent_below_T(cell, self.scene.brick_sizes)  # [m]
         self.stopwatch = _Stopwatch()
         self._line_cache: dict = {}
         self._joint_cache: dict = {}  # (q_start, q_goal) bytes -> JointMove timing
@@ -183,18 +183,10 @@ class Planner:
         self._line_cache = {}
 
     # ----------------------------------------------------------------------- geometry
-    def _tool_extent_below_T(self) -> float:
-        """How far [m] the tool or a held brick reaches beyond T along +z_T (downwards)."""
-        tool = self.cell.tool
-        boxes = tool_boxes(tool) + [held_brick_box(tool, s) for s in self.scene.brick_sizes]
-        return max(float(b.corners_T()[:, 2].max()) for b in boxes)
-
     def safe_z(self, as_built: AsBuiltWall) -> float:
         """TCP height [m] of the safe transit plane for the current as-built wall."""
-        tops = [self.cell.pickup_platform.top_z + max(s[2] for s in self.scene.brick_sizes),
-                self.cell.construction_platform.top_z]
-        tops += [b.X_WO.translation()[2] for b in as_built.bricks]
-        return max(tops) + self.cell.motion.transit_clearance + self.below_T
+        return safe_plane_z(self.cell, self.scene.brick_sizes,
+                            [b.X_WO.translation()[2] for b in as_built.bricks], self.below_T)
 
     def X_WTgrasp(self, X_WO: RigidTransform, flip: bool) -> RigidTransform:
         """``X_WO · X_OT`` (or the brick's symmetric twin turned by π about +z_O)."""
@@ -529,10 +521,12 @@ class Planner:
         task.failure = best_fail.failure
         return task
 
-    def plan(self, progress: bool = False, jobs: int | None = None) -> BuildPlan:
-        """The whole build, station by station (:func:`~drake_masonry.planner.build.build`;
-        ``jobs`` worker processes, None: every core for a large wall)."""
-        return build(self, progress, jobs)
+    def plan(self, progress: bool = False, jobs: int | None = None,
+             keep_samples: bool = True) -> BuildPlan:
+        """The whole build, station by station (:func:`~drake_masonry.planner.build.build`:
+        ``jobs`` worker processes, None: every core for a large wall; ``keep_samples``: keep
+        each motion's timed samples)."""
+        return build(self, progress, jobs, keep_samples)
 
     def return_home(self, tasks: list[BrickTask], q: np.ndarray, as_built: AsBuiltWall
                     ) -> np.ndarray:
@@ -575,8 +569,8 @@ class Planner:
 
 
 def plan_build(wall: WallDesign, cell: Workcell, progress: bool = False,
-               jobs: int | None = None) -> BuildPlan:
+               jobs: int | None = None, keep_samples: bool = True) -> BuildPlan:
     """Validate a wall design in a cell: the whole build plan with every check result
-    (``jobs`` worker processes, :func:`~drake_masonry.planner.build.build`)."""
-    return Planner(wall, cell).plan(progress=progress, jobs=jobs)
+    (``jobs``, ``keep_samples``: :func:`~drake_masonry.planner.build.build`)."""
+    return Planner(wall, cell).plan(progress=progress, jobs=jobs, keep_samples=keep_samples)
 

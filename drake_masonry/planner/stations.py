@@ -4,18 +4,22 @@ Frames: W world, B robot base (at track position ``s``: ``X_WB(s) = translation(
 X_WB0``, :mod:`drake_masonry.spec.track`), F flange, T TCP, O brick (top-face centre).
 Units: metres [m], radians [rad].
 
-**Reach.** Brick ``i`` is *reachable* from candidate station ``s`` when both its release pose
-``X_WOdesign · X_OT`` and its pre-place pose (one brick height + ``approach_distance`` above)
-have an analytic IK solution within the joint limits from the base ``X_WB(s)``:
-:meth:`~drake_masonry.kinematics.base.ArmKinematics.ik_batch` over every (brick, station) pair
-whose brick lies within the arm's reach sphere of the shoulder at ``s`` (the others cannot
-reach it), one batch — O(N·S). The planner checks the whole cycle (scan, grasp, projection,
-collisions) afterwards; this only decides where the robot stands.
+**Reach.** Brick ``i`` is *reachable* from candidate station ``s`` when its release pose
+``X_WOdesign · X_OT``, its pre-place pose (one brick height + ``approach_distance`` above) and
+its depart pose (straight above, at the safe transit plane of the finished wall,
+:func:`safe_plane_z`: the highest the cycle ever leaves it) each have an analytic IK solution
+within the joint limits from the base ``X_WB(s)`` whose wrist bend ``q5`` keeps the tool clear
+of the arm's own links (:func:`wrist_bend_limits`; a far brick seen from high up folds the
+gripper onto link 4): :meth:`~drake_masonry.kinematics.base.ArmKinematics.ik_batch` over every
+(brick, station) pair whose brick lies within the arm's reach sphere of the shoulder at ``s``
+(the others cannot reach it), one batch — O(N·S). The planner checks the whole cycle (scan,
+grasp, projection, collisions) afterwards; this only decides where the robot stands.
 
 A station counts as reaching a brick only if every candidate within the track's
 ``reach_margin`` of it does too (the reach is eroded along the track, the ends of the travel
 padded), so bricks are laid away from the edge of the arm's workspace, where the cycle's
-other motions (scan, projection, transit) would have no room.
+other motions (scan, projection, transit) would have no room; the wrist test applies at the
+station itself.
 
 **Build-order rule.** A brick is laid only once every brick that *supports* it (a brick whose
 top lies at its bed, ``adhesive`` below its bottom, and whose footprint overlaps its footprint
@@ -45,14 +49,16 @@ no station reaches is refused, naming it.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from shapely import STRtree
 
 from drake_masonry.kinematics.arm import robot_arm
-from drake_masonry.kinematics.common import TWO_PI
+from drake_masonry.kinematics.common import TWO_PI, wrap_pi
 from drake_masonry.planner.frames import grasp_target
+from drake_masonry.scene.tool import held_brick_box, tool_boxes
 from drake_masonry.spec.cell import Workcell
 from drake_masonry.spec.errors import InputError
 from drake_masonry.spec.wall import BrickSpec, WallDesign, footprint_polygon
@@ -116,6 +122,87 @@ def _fits_limits(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndar
     return np.all(k_lo <= k_hi, axis=-1)
 
 
+def tool_extent_below_T(cell: Workcell, sizes) -> float:
+    """How far [m] the tool, or a held brick of one of ``sizes`` (3,) [m], reaches beyond T
+    along +z_T (downwards)."""
+    tool = cell.tool
+    boxes = tool_boxes(tool) + [held_brick_box(tool, s) for s in sizes]
+    return max(float(b.corners_T()[:, 2].max()) for b in boxes)
+
+
+def safe_plane_z(cell: Workcell, sizes, brick_tops, below_T: float) -> float:
+    """TCP height [m] of the safe transit plane over bricks whose top faces are at heights
+    ``brick_tops`` [m] (bricks of ``sizes`` (3,) [m] in the wall; ``below_T``
+    [m] from :func:`tool_extent_below_T`): the highest obstacle top (pickup brick, construction
+    platform, bricks) + ``transit_clearance`` + ``below_T``."""
+    tops = [cell.pickup_platform.top_z + max(s[2] for s in sizes),
+            cell.construction_platform.top_z, *brick_tops]
+    return max(tops) + cell.motion.transit_clearance + below_T
+
+
+class WristFold:
+    """Whether the tool clears the arm's own links by the cell's ``clearance_margin`` at a
+    wrist bend ``q5`` and flange turn ``q6`` [rad] (the distance of the tool to the links
+    depends on those two joints only): signed distances in the cell's scene, the other joints
+    at home, on a grid of bends ``STEP`` apart and turns ``TURN`` apart. :attr:`bend` [rad]:
+    the bend up to which the tool clears at every turn, on both sides; beyond it a solution is
+    clear when the grid is clear at its bend rounded away from 0 and at both neighbouring
+    turns, for its grasp or the symmetric grasp (``q6 + π``), which the planner also tries."""
+
+    STEP = 0.01  # [rad]
+    TURN = math.radians(5.0)  # [rad]
+
+    def __init__(self, cell: Workcell):
+        from drake_masonry.scene.diagram import Scene
+
+        self.scene = Scene(cell, None)
+        plant = self.scene.plant
+        self.tool = {b.name for b in tool_boxes(cell.tool)}
+        self.links = {plant.get_body(i).name() for i in plant.GetBodyIndices(self.scene.arm)
+                      } - self.tool - {"tool", "flange", "held_brick"}
+        self.q_home = np.array(cell.robot.q_home, float)
+        self.required = cell.motion.clearance_margin
+        arm = robot_arm(cell.robot)
+        bends = np.arange(0.0, max(-arm.lower[4], arm.upper[4]) + self.STEP, self.STEP)
+        turns = np.arange(0.0, TWO_PI, self.TURN)
+        #: clear[side, i, j]: clear at bend side · bends[i] (side 0: −, 1: +), turn turns[j]
+        self.clear = np.zeros((2, len(bends), len(turns)), bool)
+        for side, sign in enumerate((-1.0, 1.0)):
+            for i, q5 in enumerate(bends):
+                self.clear[side, i] = [self._clear(sign * q5, q6) for q6 in turns]
+                if not self.clear[side, i].any():
+                    break  # farther bends fold the tool further
+        whole = self.clear.all(axis=2).all(axis=0)  # clear at every turn, both sides
+        first = int(np.argmin(whole)) if not whole.all() else len(bends)
+        self.bend = float(bends[first - 1]) if first else -1.0  # [rad] (-1: not even at 0)
+
+    def _clear(self, q5: float, q6: float) -> bool:
+        q = self.q_home.copy()
+        q[4], q[5] = q5, q6
+        _, pairs = self.scene.distance_pairs(q, self.required)
+        for r in pairs:
+            names = {self.scene.geometry_name(r.id_A), self.scene.geometry_name(r.id_B)}
+            if names & self.tool and names & self.links and r.distance < self.required:
+                return False
+        return True
+
+    def unfolded(self, q: np.ndarray) -> np.ndarray:
+        """Whether each solution ``q`` (..., 6) [rad] (NaN: none) keeps the tool clear."""
+        q5 = wrap_pi(q[..., 4])
+        fine = np.abs(q5) <= self.bend
+        far = np.isfinite(q5) & ~fine
+        side = (q5[far] > 0).astype(int)
+        i = np.minimum(np.ceil(np.abs(q5[far]) / self.STEP - 1e-9).astype(int),
+                       self.clear.shape[1] - 1)
+        n = self.clear.shape[2]
+        ok = np.zeros(side.shape, bool)
+        for flip in (0.0, math.pi):
+            j = np.floor(np.mod(q[..., 5][far] + flip, TWO_PI) / self.TURN).astype(int) % n
+            ok |= self.clear[side, i, j] & self.clear[side, i, (j + 1) % n]
+        fine[far] = ok
+        return fine
+
+
 def reach_matrix(bricks: list[BrickSpec], cell: Workcell, stations: np.ndarray) -> np.ndarray:
     """``reach[i, k]``: brick ``i`` reachable from station ``stations[k]`` [m] (module
     docstring), (N, S) bool."""
@@ -125,12 +212,16 @@ def reach_matrix(bricks: list[BrickSpec], cell: Workcell, stations: np.ndarray) 
     X_B0W = cell.X_WB(0.0).inverse().GetAsMatrix4()
     a = np.zeros(3) if cell.track is None else cell.track.axis_W
     up = cell.motion.approach_distance
-    # X_WF of the release and the pre-place of every brick, (N, 2, 4, 4)
-    X_WF = np.empty((len(bricks), 2, 4, 4))
+    sizes = sorted({tuple(b.size) for b in bricks})
+    z_safe = safe_plane_z(cell, sizes, [b.X_WO.xyz[2] for b in bricks],
+                          tool_extent_below_T(cell, sizes))
+    # X_WF of the release, the pre-place and the depart of every brick, (N, 3, 4, 4)
+    X_WF = np.empty((len(bricks), 3, 4, 4))
     for i, b in enumerate(bricks):
         X_WT = grasp_target(b.X_WOdesign, X_OT, False).GetAsMatrix4()
-        X_WF[i, 0] = X_WF[i, 1] = X_WT @ X_TF
+        X_WF[i, :] = X_WT @ X_TF
         X_WF[i, 1, 2, 3] += b.size[2] + up
+        X_WF[i, 2, 2, 3] += max(z_safe - X_WT[2, 3], b.size[2] + up)
     p_Wsh0 = cell.X_WB(0.0) @ arm.p_B_shoulder
     p_WO = np.array([b.X_WO.xyz for b in bricks], float).reshape(-1, 3)
     d = np.linalg.norm(p_WO[:, None, :] - (p_Wsh0 + stations[:, None] * a)[None], axis=2)
@@ -138,13 +229,18 @@ def reach_matrix(bricks: list[BrickSpec], cell: Workcell, stations: np.ndarray) 
     reach = np.zeros((len(bricks), len(stations)), bool)
     if ii.size == 0:
         return reach
-    X = X_WF[ii].copy()  # (m, 2, 4, 4): shift the targets by -s·axis, i.e. the base by +s·axis
+    X = X_WF[ii].copy()  # (m, 3, 4, 4): shift the targets by -s·axis, i.e. the base by +s·axis
     X[:, :, :3, 3] -= (stations[kk][:, None] * a[None])[:, None, :]
     sol = arm.ik_batch((X_B0W @ X.reshape(-1, 4, 4)))
     ok = sol.valid & _fits_limits(sol.q, arm.lower, arm.upper)
-    reach[ii, kk] = ok.any(axis=1).reshape(-1, 2).all(axis=1)
-    return reach if cell.track is None else erode(reach, cell.track.reach_margin,
-                                                  cell.track.station_step)
+    reach[ii, kk] = ok.any(axis=1).reshape(-1, 3).all(axis=1)
+    if cell.track is not None:
+        reach = erode(reach, cell.track.reach_margin, cell.track.station_step)
+    fold = WristFold(cell)
+    unfolded = np.zeros_like(reach)
+    depart = sol.q.reshape(len(ii), 3, -1, 6)[:, 2]
+    unfolded[ii, kk] = (ok.reshape(len(ii), 3, -1)[:, 2] & fold.unfolded(depart)).any(axis=1)
+    return reach & unfolded
 
 
 def erode(reach: np.ndarray, margin: float, step: float) -> np.ndarray:

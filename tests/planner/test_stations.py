@@ -94,6 +94,9 @@ def test_supports_of_a_running_bond_wall():
 
 # ------------------------------------------------------------- reach on the real cell
 def test_reach_matrix_matches_ik_of_single_poses():
+    """Release, pre-place and the depart pose at the finished wall's safe plane each reachable
+    (IK within the joint limits), the depart with a solution whose wrist keeps the tool clear
+    of the arm (:class:`~drake_masonry.planner.stations.WristFold`)."""
     cell = _track_cell()
     wall = _long_wall(1, 2.0)
     bricks = wall.in_build_order()
@@ -102,19 +105,55 @@ def test_reach_matrix_matches_ik_of_single_poses():
         update={"reach_margin": 0.0})})
     reach = mut.reach_matrix(bricks, nomargin, stations)
     from drake_masonry.kinematics.arm import robot_arm
-    from drake_masonry.planner.frames import grasp_target, shift_z
+    from drake_masonry.planner.frames import at_z, grasp_target, shift_z
 
     arm = robot_arm(cell.robot)
+    fold = mut.WristFold(cell)
     X_OT = cell.tool.X_OT.to_rigid_transform()
     X_TF = cell.tool.X_FT.to_rigid_transform().inverse()
+    sizes = sorted({tuple(b.size) for b in bricks})
+    z_safe = mut.safe_plane_z(cell, sizes, [b.X_WO.xyz[2] for b in bricks],
+                              mut.tool_extent_below_T(cell, sizes))
     for i in (0, len(bricks) // 2, len(bricks) - 1):
         for k, s in enumerate(stations):
             X_BW = cell.X_WB(s).inverse()
             X_WT = grasp_target(bricks[i].X_WOdesign, X_OT, False)
             poses = (X_WT, shift_z(X_WT, bricks[i].size[2] + cell.motion.approach_distance))
-            expected = all(arm.ik_all(X_BW @ X @ X_TF) for X in poses)
+            depart = arm.ik_all(X_BW @ at_z(X_WT, z_safe) @ X_TF)
+            expected = all(arm.ik_all(X_BW @ X @ X_TF) for X in poses) and any(
+                fold.unfolded(sol.q[None])[0] for sol in depart)
             assert reach[i, k] == expected, (i, s)
     assert reach[:, 1].all() and not reach[:, 4].any()  # near the robot / 9 m away
+
+
+def test_wrist_fold_bend_is_where_the_gripper_first_comes_within_the_margin_of_the_arm():
+    """The shipped track cell: the tool clears the arm's links by 5 mm at every flange turn
+    up to the bend found (1.71 rad), not 0.01 rad further; the depart pose of facade brick
+    c0a35 seen from 4.9 m (link_4 4.7 mm from the gripper housing in the first facade run)
+    is folded, the same wrist bent by 1.5 rad is clear."""
+    from drake_masonry.scene.diagram import Scene
+
+    cell = _track_cell()
+    fold = mut.WristFold(cell)
+    assert fold.bend == pytest.approx(1.71, abs=1e-9)
+    scene = Scene(cell, None)
+    q = np.array(cell.robot.q_home, float)
+
+    def tool_to_links(q5, q6):
+        q[4], q[5] = q5, q6
+        _, pairs = scene.distance_pairs(q, 0.05)
+        names = [{scene.geometry_name(r.id_A), scene.geometry_name(r.id_B)} for r in pairs]
+        return min((r.distance for r, n in zip(pairs, names, strict=True)
+                    if n & fold.tool and n & fold.links), default=np.inf)
+
+    turns = np.arange(0.0, 2 * np.pi, fold.TURN)
+    for side in (-1.0, 1.0):
+        assert min(tool_to_links(side * fold.bend, t) for t in turns) >= 0.005
+    assert min(tool_to_links(s * (fold.bend + 0.01), t) for s in (-1, 1) for t in turns) < 0.005
+    folded = np.array([-0.884382225505, 0.954019065066, -1.19430216271, -np.pi,
+                       -1.811079424439, 0.686414101289])
+    assert fold.unfolded(np.array([folded, [0.0, 0.0, 0.0, 0.0, 1.5, 0.0]])).tolist() == [
+        False, True]
 
 
 def test_small_long_wall_needs_two_stations_and_no_one_station_reaches_it_all():
@@ -321,9 +360,9 @@ def test_cli_validate_refuses_a_wall_beyond_the_track_with_exit_2(tmp_path, caps
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="5 of 1,093 bricks fail (docs/track.md, Measured): four "
-                   "course-0 bricks at a station's edge (link_4 within 5 mm of the gripper at "
-                   "'depart') and the lintel's brick-scan approach (no IK solution)")
+@pytest.mark.xfail(strict=True, reason="1 of 1,093 bricks fails (docs/track.md, Measured): the "
+                   "lintel c15lintel0, whose brick-scan raster on the pickup platform has its "
+                   "first pass inside the arm's inner workspace (no IK solution)")
 def test_the_whole_facade_is_built_station_by_station():
     """facade_1000 (1,093 bricks) on the track cell: minutes of CPU (see
     tests/benchmarks/bench_track.py)."""

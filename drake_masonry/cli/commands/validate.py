@@ -66,12 +66,14 @@ def apply_export_gate(plan: BuildPlan, cell) -> None:
         q_prev = motions[-1].q_end if motions else q_prev
 
 
-def validated_plan(wall, cell, progress: bool = False, jobs: int | None = None) -> BuildPlan:
+def validated_plan(wall, cell, progress: bool = False, jobs: int | None = None,
+                   keep_samples: bool = True) -> BuildPlan:
     """The plan of ``wall`` in ``cell`` with its one verdict (planner + export gate);
-    ``jobs`` worker processes (:func:`~drake_masonry.planner.build.build`)."""
+    ``jobs`` worker processes, ``keep_samples`` each motion's timed samples
+    (:func:`~drake_masonry.planner.build.build`)."""
     from drake_masonry.planner.planner import plan_build
 
-    plan = plan_build(wall, cell, progress=progress, jobs=jobs)
+    plan = plan_build(wall, cell, progress=progress, jobs=jobs, keep_samples=keep_samples)
     apply_export_gate(plan, cell)
     return plan
 
@@ -85,7 +87,9 @@ def run(args) -> int:
     wall, cell = load_inputs(args.wall, args.cell)
     cfg = risk_config(args)  # a bad config stops here, before any work
     progress = not args.quiet and sys.stderr.isatty()
-    plan = validated_plan(wall, cell, progress=progress, jobs=args.jobs)
+    # the timed samples serve the JSON's trajectories and the animation only
+    samples = bool(args.json and args.trajectories) or bool(args.html or args.report)
+    plan = validated_plan(wall, cell, progress=progress, jobs=args.jobs, keep_samples=samples)
     risk = None if cfg is None else run_risk(args, wall, cell, cfg, progress)
     print(format_table(plan, risk))
     if risk is not None and args.risk_json:
