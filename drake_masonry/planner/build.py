@@ -21,7 +21,8 @@ previous station's track position (path checker, line cache; no preferred IK bra
 stations can be planned in parallel (:func:`build`, ``jobs`` > 1): worker processes, forked
 with the planner, plan each station assuming the arm arrives at home, and a station whose
 predecessor did not end at home (its return home failed) is planned again, in order, from
-where the arm stood. The result is the serial plan exactly (the same JSON).
+where the arm stood. The result is the serial plan exactly (the same JSON; the motions of
+a station planned by a worker carry no trajectory object, their samples stand in).
 """
 
 from __future__ import annotations
@@ -81,16 +82,17 @@ def relocate(planner, q: np.ndarray, as_built: AsBuiltWall, s_to: float) -> Relo
     return step
 
 
-def lighten(tasks: list[BrickTask], keep_samples: bool = True) -> list[BrickTask]:
-    """``tasks`` with each motion's evaluable trajectory object dropped (what the JSON, the
-    export gate, the export and the reports read stays: the verified figures, the checked
-    path and, if ``keep_samples``, the stored samples ``t, q, qd``), which bounds the plan's
-    memory and lets the tasks cross process boundaries."""
+def drop_timing_objects(tasks: list[BrickTask], samples: bool) -> list[BrickTask]:
+    """``tasks`` with each motion's evaluable trajectory object dropped and, if ``samples``,
+    its timed samples ``t, q, qd`` too (what the JSON, the export gate and the table read
+    stays: the verified figures and the checked path): bounds the plan's memory, and lets the
+    tasks cross process boundaries (a trajectory object cannot; the samples stand in for it,
+    as in a plan read from JSON)."""
     for task in tasks:
         for m in task.motions():
             if m.timing is not None:
                 m.timing.trajectory = None
-                if not keep_samples:
+                if samples:
                     m.timing.t = m.timing.q = m.timing.qd = None
     return tasks
 
@@ -98,8 +100,9 @@ def lighten(tasks: list[BrickTask], keep_samples: bool = True) -> list[BrickTask
 def build_station(planner, stations: list[Station], k: int, q: np.ndarray,
                   keep_samples: bool = True, bar=None) -> StationRun:
     """Plan station ``stations[k]`` of ``planner``'s wall, the arm arriving at ``q`` [rad]
-    from the previous station (module docstring); each task :func:`lighten`-ed as soon as
-    it is planned (``keep_samples``); ``bar`` a progress bar or None."""
+    from the previous station (module docstring); without ``keep_samples`` each task loses
+    its timing objects as soon as it is planned (:func:`drop_timing_objects`); ``bar`` a
+    progress bar or None."""
     cell = planner.cell
     station = stations[k]
     as_built = AsBuiltWall([PlacedBrick(b.id, b.X_WOdesign, np.asarray(b.size))
@@ -126,12 +129,12 @@ def build_station(planner, stations: list[Station], k: int, q: np.ndarray,
             prefer = task.combo
         # A failed brick is assumed laid by other means; the robot has not moved, so the
         # next brick starts where the last good one ended (no unchecked jump home).
-        tasks.append(lighten([task], keep_samples)[0])
+        tasks.append(task if keep_samples else drop_timing_objects([task], True)[0])
         as_built.place(PlacedBrick(brick.id, brick.X_WOdesign, np.asarray(brick.size)))
         if bar is not None:
             bar.update(1)
     q_end = planner.return_home(tasks, q, as_built)
-    return StationRun(lighten(tasks, keep_samples), q_end)
+    return StationRun(tasks if keep_samples else drop_timing_objects(tasks, True), q_end)
 
 
 def default_jobs(n_bricks: int) -> int:
@@ -146,7 +149,9 @@ def build(planner, progress: bool = False, jobs: int | None = None,
     :class:`~drake_masonry.planner.planner.Planner`); ``progress`` shows a bar; ``jobs``
     worker processes (None: :func:`default_jobs`; 1, one station or no ``fork`` on this
     platform: this process only); ``keep_samples``: keep each motion's timed samples (for
-    the JSON's trajectories, the export and the animation; not needed for the verdicts)."""
+    the JSON's trajectories, the export and the animation; not needed for the verdicts) and,
+    in this process, its trajectory object (a plan from the workers has none:
+    :func:`drop_timing_objects`)."""
     cell, wall = planner.cell, planner.wall
     plan = BuildPlan(wall=wall.name, cell=cell.name, robot=cell.robot.model,
                      q_home=cell.robot.q_home, settings=planner.settings(),
@@ -176,7 +181,9 @@ _FORKED: tuple | None = None  # (planner, stations, keep_samples) for the forked
 
 def _station_worker(k: int) -> StationRun:
     planner, stations, keep_samples = _FORKED
-    return build_station(planner, stations, k, planner.cell.robot.q_home.copy(), keep_samples)
+    run = build_station(planner, stations, k, planner.cell.robot.q_home.copy(), keep_samples)
+    drop_timing_objects(run.tasks, not keep_samples)  # a trajectory object cannot be sent
+    return run
 
 
 def parallel_runs(planner, stations: list[Station], jobs: int, keep_samples: bool = True,

@@ -359,6 +359,34 @@ def test_cli_validate_refuses_a_wall_beyond_the_track_with_exit_2(tmp_path, caps
     assert not out.exists()
 
 
+def test_cli_validate_passes_jobs_and_keeps_samples_only_when_read(tmp_path, monkeypatch,
+                                                                   capsys):
+    import drake_masonry.planner.planner as planner_mod
+    from drake_masonry.cli.main import main
+
+    _track_cell().save(tmp_path / "cell.yaml")
+    _long_wall(1, 0.3).save(tmp_path / "w.yaml")
+    calls = []
+    real = planner_mod.plan_build
+
+    def spy(wall, cell, progress=False, jobs=None, keep_samples=True):
+        calls.append((jobs, keep_samples))
+        return real(wall, cell, progress, jobs, keep_samples)
+
+    monkeypatch.setattr(planner_mod, "plan_build", spy)
+    args = ["validate", str(tmp_path / "w.yaml"), "--cell", str(tmp_path / "cell.yaml"),
+            "--quiet", "--json", str(tmp_path / "p.json")]
+    assert main([*args, "--jobs", "2"]) == 0
+    assert main([*args, "--trajectories"]) == 0
+    assert calls == [(2, False), (None, True)]
+    doc = json.loads((tmp_path / "p.json").read_text())
+    assert all("t" in s["timing"] for b in doc["bricks"] for s in b["steps"]
+               if s.get("timing"))
+    assert main([*args, "--jobs", "0"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert re.search(r"argument --jobs: '0' is not in \[1, 256\]", err), err
+
+
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="1 of 1,093 bricks fails (docs/track.md, Measured): the "
                    "lintel c15lintel0, whose brick-scan raster on the pickup platform has its "
