@@ -11,8 +11,9 @@ its depart pose (straight above, at the safe transit plane of the finished wall,
 within the joint limits from the base ``X_WB(s)``, the depart pose one whose wrist bend
 ``q5`` keeps the tool clear of the arm's own links (:class:`WristFold`; a far brick seen from
 high up folds the gripper onto link 4):
-:meth:`~drake_masonry.kinematics.base.ArmKinematics.ik_batch` over every (brick, station) pair whose brick lies within the arm's reach sphere of the shoulder at ``s``
-(the others cannot reach it), one batch — O(N·S). The planner checks the whole cycle (scan,
+:meth:`~drake_masonry.kinematics.base.ArmKinematics.ik_batch` over every (brick, station)
+pair whose brick lies within the arm's reach sphere of the shoulder at ``s`` (the others
+cannot reach it), one batch — O(N·S). The planner checks the whole cycle (scan,
 grasp, projection, collisions) afterwards; this only decides where the robot stands.
 
 A station counts as reaching a brick only if every candidate within the track's
