@@ -17,6 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.geometry import Box, Capsule, Cylinder, GeometrySet, Role, Sphere
 
+from drake_masonry.scene.exact import certify
+
 
 @dataclass(frozen=True)
 class Clearance:
@@ -101,10 +103,12 @@ class SceneQueries:
     def distance_pairs(self, q=None, max_distance: float = 0.05,
                        ignore: frozenset[frozenset[str]] | set = frozenset()):
         """``(QueryObject, pairs)``: every unfiltered ``SignedDistancePair`` within
-        ``max_distance`` [m] at ``q`` and every :class:`FixedPair` within it
-        (:attr:`fixed_pairs`), minus the pairs of names in ``ignore``."""
+        ``max_distance`` [m] at ``q`` (a pair with a cylinder or capsule at its certified
+        distance, :func:`~drake_masonry.scene.exact.certify`) and every :class:`FixedPair`
+        within it (:attr:`fixed_pairs`), minus the pairs of names in ``ignore``."""
         qo = self.query_object(q)
-        pairs = qo.ComputeSignedDistancePairwiseClosestPoints(max_distance)
+        pairs = [certify(qo, r)
+                 for r in qo.ComputeSignedDistancePairwiseClosestPoints(max_distance)]
         pairs += [p for p in self.fixed_pairs if p.distance <= max_distance]
         if ignore:
             name = self.geometry_name
@@ -114,11 +118,11 @@ class SceneQueries:
     def clearance_of(self, qo, r) -> Clearance:
         """The :class:`Clearance` of one ``SignedDistancePair`` or :class:`FixedPair`
         (``NO_CLEARANCE`` for None); a fixed pair's closest points are SceneGraph's for that
-        pair at ``qo``'s configuration."""
+        pair at ``qo``'s configuration (certified, :func:`~drake_masonry.scene.exact.certify`)."""
         if r is None:
             return NO_CLEARANCE
         if isinstance(r, FixedPair):
-            w = qo.ComputeSignedDistancePairClosestPoints(r.id_A, r.id_B)
+            w = certify(qo, qo.ComputeSignedDistancePairClosestPoints(r.id_A, r.id_B))
             return Clearance(r.distance, self.geometry_name(r.id_A), self.geometry_name(r.id_B),
                              qo.GetPoseInWorld(r.id_A) @ w.p_ACa,
                              qo.GetPoseInWorld(r.id_B) @ w.p_BCb)
