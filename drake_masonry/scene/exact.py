@@ -17,7 +17,7 @@ evaluates this bound in the direction of SceneGraph's witness points; where it i
 reported at the bound, otherwise it is solved again as a second-order cone program (Clarabel
 through Drake's ``MathematicalProgram``, :func:`exact_distance`) and reported at that
 program's bound. Either way the distance reported is never above the true one, and within
-:data:`CERT_TOL` of it (within 1e-6 mm after the cone program).
+:data:`CERT_TOL` of it (within 1 µm after the cone program).
 """
 
 from __future__ import annotations
