@@ -167,7 +167,7 @@ class SweepBound:
         d2 = (P * P).sum(axis=0)[None, :] - 2.0 * (o @ P) + (o * o).sum(axis=1)[:, None]
         # + 1 µm: covers the rounding of the expanded form (|p|, |o| of a few metres)
         rho = np.where(mask, np.sqrt(np.maximum(d2 - along * along, 0.0)) + rad + 1e-6, 0.0)
-        return rho, groups, starts, slots
+        return rho, groups, starts, slots, P
 
     def geometry_aabbs(self, X_WC: np.ndarray) -> np.ndarray:
         """``(n, g, 2, 3)`` [m]: lower and upper corners in W of an axis-aligned box containing
@@ -175,35 +175,52 @@ class SweepBound:
         ``X_WC`` (n, 6, 3, 4) (:meth:`carrier_poses`) — every moving geometry present now
         (row :attr:`slot`; the held brick's row while the gripper holds one) from its
         covering points and radii, then the fixed ones (base link)."""
+        boxes, _ = self.moving_aabbs(X_WC)
+        n = len(X_WC)
+        fixed = np.broadcast_to(self._fixed_aabbs, (n, *self._fixed_aabbs.shape))
+        return np.concatenate([boxes, fixed], axis=1)
+
+    def moving_aabbs(self, X_WC: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(boxes (n, g, 2, 3) [m], slots (g,))``: the boxes of :meth:`geometry_aabbs` of
+        the moving geometries present now at the carrier poses ``X_WC`` (n, 6, 3, 4), and
+        each box's row :attr:`slot`."""
         carrier, H, rad, mask, groups, flat, starts, slots = self._point_set()
         n = len(X_WC)
         P = (X_WC.reshape(n, 18, 4) @ H).reshape(n, -1)[:, flat]  # (n, 3, m) points in W
-        lo = np.minimum.reduceat(P - rad, starts, axis=2).transpose(0, 2, 1)
-        hi = np.maximum.reduceat(P + rad, starts, axis=2).transpose(0, 2, 1)
-        fixed = np.broadcast_to(self._fixed_aabbs, (n, *self._fixed_aabbs.shape))
-        return np.concatenate([np.stack([lo, hi], axis=2), fixed], axis=1)
+        return _boxes(P, rad, starts), slots
 
     def radii_by_carrier(self) -> tuple[np.ndarray, np.ndarray]:
         """``(R (6,), Rc (6, 6))`` [m]: ``R_i`` over every moving geometry and ``Rc[k, i]``
         over the geometry of carrier ``k`` (moved by joints ``0..k``) only (0 for ``i > k``), at the
         scene's configuration."""
-        rho, groups, _, _ = self._rho()
+        rho, groups, _, _, _ = self._rho()
         Rc = np.zeros((6, 6))
         for k, sl in enumerate(groups):
             if sl.stop > sl.start:
                 Rc[k] = rho[:, sl].max(axis=1)
         return Rc.max(axis=0), Rc
 
-    def radii_by_geometry(self, X_WC: np.ndarray | None = None
-                          ) -> tuple[np.ndarray, np.ndarray]:
+    def radii_by_geometry(self, X_WC: np.ndarray | None = None, boxes: bool = False
+                          ) -> tuple:
         """``(R (6,), Rg (n, 6))`` [m]: ``R_i`` over every moving geometry and ``Rg[s, i]``
         over the points of geometry ``s`` (row :attr:`slot` of its GeometryId) only (0 for
         joints that do not move it and for the held brick of an empty gripper), at the scene's
-        configuration (its carrier poses ``X_WC`` (6, 3, 4) when given)."""
-        rho, _, starts, slots = self._rho(X_WC)
+        configuration (its carrier poses ``X_WC`` (6, 3, 4) when given); with ``boxes`` also
+        ``(boxes (1, g, 2, 3), slots)`` of :meth:`moving_aabbs` there."""
+        rho, _, starts, slots, P = self._rho(X_WC)
         Rg = np.zeros((len(self.slot), 6))
         Rg[slots] = np.maximum.reduceat(rho, starts, axis=1).T
-        return rho.max(axis=1), Rg
+        if not boxes:
+            return rho.max(axis=1), Rg
+        return rho.max(axis=1), Rg, _boxes(P[None], self._point_set()[2], starts), slots
+
+
+def _boxes(P: np.ndarray, rad: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    """``(n, g, 2, 3)`` [m]: the box around the balls (centres ``P`` (n, 3, m), radii ``rad``
+    (m,)) of each geometry, whose points start at the indices ``starts`` (g,)."""
+    lo = np.minimum.reduceat(P - rad, starts, axis=2).transpose(0, 2, 1)
+    hi = np.maximum.reduceat(P + rad, starts, axis=2).transpose(0, 2, 1)
+    return np.stack([lo, hi], axis=2)
 
 
 def _shape_key(shape) -> tuple:
@@ -236,6 +253,14 @@ def _cover(shape, X_CG: RigidTransform, name: str = "") -> tuple[np.ndarray, np.
         raise TypeError(f"SweepBound covers boxes, cylinders, capsules and spheres, not "
                         f"{type(shape).__name__} ({name})")
     return (X_CG @ local.T).T, rad
+
+
+def shape_aabb(shape, X_WG: RigidTransform, name: str = "") -> np.ndarray:
+    """``(2, 3)`` [m]: lower and upper corners in W of an axis-aligned box containing the
+    geometry ``shape`` at ``X_WG`` (the box around its covering balls, :func:`_cover`: a
+    cylinder or capsule lies in the balls' convex hull)."""
+    p, rad = _cover(shape, X_WG, name)
+    return np.array([(p - rad[:, None]).min(axis=0), (p + rad[:, None]).max(axis=0)])
 
 
 def sweep_displacement(V: np.ndarray, R: np.ndarray, r_static: np.ndarray | None = None

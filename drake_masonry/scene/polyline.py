@@ -81,37 +81,77 @@ class TightAdvance:
     (:meth:`~drake_masonry.scene.sweep.PathChecker.check_polyline`) with the radii of a
     :class:`~drake_masonry.scene.bound.SweepBound` ``sweep``: radii evaluated at a reference
     sample, reused inflated by the travel bound accumulated since, re-evaluated past
-    ``refresh`` [m]."""
+    ``refresh`` [m]. ``far`` [m]: the query range. ``gap``: ``(GapBound, present bricks)``
+    (:class:`~drake_masonry.scene.broadphase.GapBound`) to give the unreported pairs of a
+    robot geometry of level ``k`` and a static geometry or brick the budget ``max(far, L_k) −
+    required`` under that level's radii, and the unreported pairs of two moving robot
+    geometries ``far − required`` under the radii of joints 2..6 (joint 1 moves neither
+    relative to the other); None: ``far − required`` for every unreported pair under the radii
+    of the whole robot."""
 
-    def __init__(self, sweep, line: Polyline, step: float, refresh: float,
-                 b_far: float):
+    def __init__(self, sweep, line: Polyline, step: float, refresh: float, far: float,
+                 gap: tuple | None = None):
         self.sweep, self.line, self.step = sweep, line, step
-        self.refresh, self.b_far = refresh, b_far
-        self.cache: dict | None = None  # pair key -> (Σ V_i R_i, Σ V_i) per segment
-        self.Rg = None
+        self.refresh, self.far = refresh, far
+        self.gap = gap
+        self.cache: dict | None = None  # row key -> (Σ V_i R_i, Σ V_i) per segment
+        self.R = self.Rg = None
+        self.Rk = None  # (groups, 6) [m]: the largest radii of each group's geometry
+        self.L = None  # (groups,) [m]: the group bounds at the radii's reference sample
         self.inflate = 0.0  # [m] bound on the travel since the radii's reference sample
 
     def _increments(self, key):
         """Per-segment increments of ``Σ V_i R_i`` and ``Σ V_i`` over the joints of a pair of
-        levels ``key = (lo, hi, slot)`` (None: every joint and geometry)."""
+        levels ``key = (lo, hi, slot)``, of the geometry of group ``j`` of
+        :attr:`GapBound.GROUPS <drake_masonry.scene.broadphase.GapBound.GROUPS>` (``key =
+        ("group", j)``: joints ``0..k−1`` for its highest level ``k``, radii ``Rk[j]``) or of
+        the robot's pairs (``key = ("robot",)``: joints ``1..5``, radii ``R``)."""
         if key not in self.cache:
-            lo, hi, s = key
-            a = self.line.absseg[:, lo:hi]
-            self.cache[key] = ((a @ self.Rg[s, lo:hi]).tolist(), a.sum(axis=1).tolist())
+            if key[0] == "robot":
+                a, R = self.line.absseg[:, 1:], self.R[1:]
+            elif key[0] == "group":
+                k = max(self.gap[0].GROUPS[key[1]])
+                a, R = self.line.absseg[:, :k], self.Rk[key[1], :k]
+            else:
+                lo, hi, s = key
+                a, R = self.line.absseg[:, lo:hi], self.Rg[s, lo:hi]
+            self.cache[key] = ((a @ R).tolist(), a.sum(axis=1).tolist())
         return self.cache[key]
+
+    def _refresh(self, X_WC) -> None:
+        """Evaluate the radii at the current sample (carrier poses ``X_WC`` or None)."""
+        line = self.line
+        self.inflate = 0.0
+        if self.gap is None:
+            self.R, self.Rg = self.sweep.radii_by_geometry(X_WC)
+        else:
+            bound, bricks = self.gap
+            self.R, self.Rg, boxes, slots = self.sweep.radii_by_geometry(X_WC, boxes=True)
+            self.L = bound.group_bounds(bound.bounds_of(boxes, slots, bricks))[0]
+            self.Rk = np.array([self.Rg[rows].max(axis=0) for rows in bound.group_slots])
+        self.cache = {None: ((line.absseg @ self.R).tolist(), line.inc_all)}
+
+    def _far_rows(self, d_required: float) -> list:
+        """The budget rows ``(key, budget [m])`` of the pairs not reported at the sample."""
+        if self.gap is None:
+            return [(None, self.far - d_required)]
+        # a point travels at most ``inflate`` since the reference sample: L_j − inflate here
+        far = self.far + self.inflate
+        return [(("robot",), self.far - d_required)] + [
+            (("group", j), max(far, L) - self.inflate - d_required)
+            for j, L in enumerate(self.L.tolist())]
 
     def advance(self, t, t_static, combos: dict, d_required: float, X_WC=None
                 ) -> tuple[int, float]:
         """The next sample from ``t``: the farther of the static advancement ``t_static`` and
         the nearest position where a per-pair budget (``combos``: pair key → distance [m];
-        ``d_required``: the required clearance [m]) would be exceeded. ``X_WC``: the carrier
-        poses (6, 3, 4) at ``t`` if known (else read from the scene)."""
+        ``d_required``: the required clearance [m]) or a budget of the unreported pairs would
+        be exceeded. ``X_WC``: the carrier poses (6, 3, 4) at ``t`` if known (else read from
+        the scene)."""
         line = self.line
         if self.cache is None or self.inflate > self.refresh:
-            R, self.Rg = self.sweep.radii_by_geometry(X_WC)  # at the current sample
-            self.inflate = 0.0
-            self.cache = {None: ((line.absseg @ R).tolist(), line.inc_all)}
-        rows = [(None, self.b_far)]
+            self._refresh(X_WC)
+        rows = self._far_rows(d_required)
         rows += [(key, max(self.step, d - d_required)) for key, d in combos.items()]
         t_tight = line.end
         for key, budget in rows:

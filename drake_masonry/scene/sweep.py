@@ -58,6 +58,15 @@ budget ``far − required`` under the global one, and also accepts the static ad
 most ``step`` between samples and the guarantee above is unchanged — only fewer samples are
 needed (67 536 → ≈ 20 500 signed-distance queries for ``nonstandard_28`` on the UR10e cell).
 
+**Broad phase** (:mod:`drake_masonry.scene.broadphase`, ``gap_bound``). The unreported pairs
+of a robot geometry and the static geometry or a brick get, per group of geometry levels,
+the budget ``max(far, L − inflation) − required`` under that group's radii and joints, ``L``
+a lower bound on their distance from axis-aligned box gaps at the radii's reference sample;
+the unreported pairs of two robot geometries keep ``far − required`` under the radii of
+joints 2..6 only. Each row admits at least the step of the single row it replaces, so the
+guarantee is unchanged (derivation in that module); ``nonstandard_28`` on the UR10e cell:
+7 814 → 6 456 queries.
+
 **Bodies of revolution** (:meth:`SweepBound.pair_key`, :mod:`drake_masonry.scene.chain`).
 Let a pair's proximal geometry ``A`` be a body of revolution about the axis of joint ``lo``,
 the first joint between the two (a sphere centred on the axis, a cylinder or capsule whose
@@ -87,6 +96,7 @@ import numpy as np
 from drake_masonry.kinematics.arm import ArmKinematics
 from drake_masonry.plan import CheckResult
 from drake_masonry.scene.bound import SweepBound, joint_radii
+from drake_masonry.scene.broadphase import GapBound
 from drake_masonry.scene.diagram import PICKUP_BRICK, Scene
 from drake_masonry.scene.local import PoolScene
 from drake_masonry.scene.polyline import Polyline, TightAdvance
@@ -101,9 +111,11 @@ class PathChecker:
 
     ``tight``: advance with the configuration-dependent radii (:class:`SweepBound`, six
     revolute joints) as well as the static radii (always at least as far, same guarantee);
-    False uses the static radii only. ``radii``: the static radii ``r_i`` [m] for a held
-    brick of a size (None: empty gripper), valid from any configuration; by default
-    :func:`joint_radii` of ``arm`` with the cell's tool and that brick.
+    False uses the static radii only. ``gap_bound`` (with ``tight``): the budgets of the
+    unreported pairs from the box-gap bounds of :mod:`drake_masonry.scene.broadphase`.
+    ``radii``: the static radii ``r_i`` [m] for a held brick of a size (None: empty gripper),
+    valid from any configuration; by default :func:`joint_radii` of ``arm`` with the cell's
+    tool and that brick.
 
     With ``tight``, a check identical to an earlier one (same path or configuration,
     required clearance, ignored pairs, held brick) returns the earlier result while every
@@ -117,6 +129,7 @@ class PathChecker:
     step: float = 0.002  # [m] max displacement between samples near obstacles
     far: float = 0.05  # [m] signed-distance query range
     tight: bool = True
+    gap_bound: bool = True
     radii: Callable[[tuple | None], np.ndarray] | None = None
     REFRESH = 0.1  # [m] re-evaluate the radii once the accumulated inflation exceeds this
     FOCUS_PIECE = 0.1  # [m] robot-point travel per piece of a path when choosing its bricks
@@ -130,6 +143,13 @@ class PathChecker:
         self.recheck = RecheckCache(self.far) if self.tight else None
         self._pool = None  # (PoolScene, its SweepBound), built when first used
         self._active = (self.scene, self.sweep)  # the scene and bound a check queries
+        self._gaps: dict = {}  # id of a SweepBound -> its GapBound
+
+    def _gap_bound(self, sweep: SweepBound) -> GapBound:
+        """The :class:`~drake_masonry.scene.broadphase.GapBound` of ``sweep`` (built once)."""
+        if id(sweep) not in self._gaps:
+            self._gaps[id(sweep)] = GapBound(sweep)
+        return self._gaps[id(sweep)]
 
     def static_radii(self) -> np.ndarray:
         """The static radii [m] (one per joint) with the scene's current held brick at its own
@@ -228,10 +248,11 @@ class PathChecker:
         alone (only the joints between the two bodies move one relative to the other; the
         derivation of the module docstring applied to that point set and those joints), and
         every unreported pair (distance > ``far``) keeps ``Σ_i V_i R_i / (1 − σ) ≤ far −
-        required``. Pairs on one rigid carrier keep their distance. The radii are evaluated
-        at a reference sample and reused for the following ones inflated by the travel bound
-        accumulated since (``R_i(q) ≤ R_i(q_ref) + δ*(q_ref → q)``, step (2) of the
-        derivation), re-evaluated once that inflation exceeds ``REFRESH`` [m].
+        required`` — or, with ``gap_bound``, the budgets of its group of the broad phase
+        (:mod:`drake_masonry.scene.broadphase`). Pairs on one rigid carrier keep their
+        distance. The radii are evaluated at a reference sample and reused for the following
+        ones inflated by the travel bound accumulated since (``R_i(q) ≤ R_i(q_ref) +
+        δ*(q_ref → q)``, step (2) of the derivation), re-evaluated once that inflation exceeds ``REFRESH`` [m].
         """
         path_q = np.asarray(path_q, float)
         key = ("polyline", path_q.tobytes(), path_q.shape, required, ignore, stop_at_violation)
@@ -289,8 +310,10 @@ class PathChecker:
                        key, bricks: frozenset) -> CheckResult:
         """The conservative advancement of :meth:`check_polyline` on ``line``."""
         scene, sweep = self._active
+        gap = None if sweep is None or not self.gap_bound else (self._gap_bound(sweep),
+                                                                self.scene.present_bricks())
         tight = None if sweep is None else TightAdvance(
-            sweep, line, self.step, self.REFRESH, self.far - required)
+            sweep, line, self.step, self.REFRESH, self.far, gap)
         best, n, ok, t = NO_CLEARANCE, 0, True, (0, 0.0)
         poses = []  # carrier poses at every sample, for re-use
         while True:
