@@ -252,7 +252,8 @@ class PathChecker:
         (:mod:`drake_masonry.scene.broadphase`). Pairs on one rigid carrier keep their
         distance. The radii are evaluated at a reference sample and reused for the following
         ones inflated by the travel bound accumulated since (``R_i(q) ≤ R_i(q_ref) +
-        δ*(q_ref → q)``, step (2) of the derivation), re-evaluated once that inflation exceeds ``REFRESH`` [m].
+        δ*(q_ref → q)``, step (2) of the derivation), re-evaluated once that inflation
+        exceeds ``REFRESH`` [m].
         """
         path_q = np.asarray(path_q, float)
         key = ("polyline", path_q.tobytes(), path_q.shape, required, ignore, stop_at_violation)
