@@ -62,15 +62,20 @@ from drake_masonry.scene.recheck import brick_aabbs
 
 def box_gaps(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     """``(..., a, b)`` [m]: the gap between every box of ``A`` (..., a, 2, 3) and every box of
-    ``B`` (b, 2, 3) (lower and upper corners), 0 where they overlap."""
+    ``B`` (..., b, 2, 3) (lower and upper corners), 0 where they overlap."""
     return np.sqrt(_box_gaps2(A, B))
 
 
 def _box_gaps2(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     """The squared gaps of :func:`box_gaps`."""
-    d = np.maximum(B[:, 0] - A[..., :, None, 1, :], A[..., :, None, 0, :] - B[:, 1])
-    np.maximum(d, 0.0, out=d)
-    return np.einsum("...k,...k->...", d, d)
+    out = None
+    for k in range(3):  # per axis: fewer and smaller temporaries than one (..., a, b, 3) array
+        d = np.maximum(B[..., None, :, 0, k] - A[..., :, None, 1, k],
+                       A[..., :, None, 0, k] - B[..., None, :, 1, k])
+        np.maximum(d, 0.0, out=d)
+        d *= d
+        out = d if out is None else np.add(out, d, out=out)
+    return out
 
 
 class GapBound:
@@ -145,6 +150,14 @@ class GapBound:
         out[:, levels - 1] = np.minimum(np.sqrt(np.minimum.reduceat(per_geometry, starts,
                                                                     axis=1)), self.CAP)
         return out
+
+    def certified_free(self, X_WC: np.ndarray, bricks: frozenset, required: float
+                       ) -> np.ndarray:
+        """``(n,)`` bool: configurations (carrier poses ``X_WC`` (n, 6, 3, 4)) at which every
+        level bound exceeds ``required`` [m]: the robot keeps more than ``required`` from the
+        static geometry and ``bricks`` (the pairs of the module docstring; the robot's own
+        pairs are not judged)."""
+        return self.bounds(X_WC, bricks).min(axis=1) > required
 
     def group_bounds(self, L: np.ndarray) -> np.ndarray:
         """``(n, len(GROUPS))`` [m]: the smallest of the level bounds ``L`` (n, 6)

@@ -54,6 +54,7 @@ def test_bench_scene_build_and_queries():
           " of them within 0.05 m)")
     _bench_mixed_sizes()
     _bench_broad_phase()
+    _bench_gap_bound()
 
 
 def _bench_mixed_sizes():
@@ -99,7 +100,7 @@ def _bench_broad_phase():
     scene.set_as_built(AsBuiltWall.from_design(wall))
     sweep, cache = SweepBound(scene), RecheckCache(0.05)
     bricks = scene.present_bricks()
-    qs = _along_a_cycle(cell, wall, 200)
+    qs = _along_a_cycle(cell, wall, 200, "c16b5")
     X_WC = []
     for q in qs:
         scene.set_q(q)
@@ -129,12 +130,51 @@ def _bench_broad_phase():
           f"scene with those bricks {t_pool / len(fit) * 1e6:.0f} us")
 
 
-def _along_a_cycle(cell, wall, n: int) -> np.ndarray:
+def _bench_gap_bound(n: int = 20000, chunk: int = 1000, required: float = 0.005):
+    """The box-gap broad phase of the collision check (drake_masonry.scene.broadphase),
+    batched over ``n`` configurations along a planned cycle of nonstandard_28 on the UR10e
+    cell (brick 15 held, the 14 before it placed): configurations per CPU second evaluated and
+    certified to keep more than ``required`` [m] from the static geometry and the bricks, from
+    the carrier poses (which the check has at every sample; computing them with the plant is
+    timed apart)."""
+    from drake_masonry.scene.bound import SweepBound
+    from drake_masonry.scene.broadphase import GapBound
+
+    wall, cell = load_inputs(PLANNING_DIR / "walls" / "nonstandard_28.yaml")
+    brick = wall.in_build_order()[14]
+    qs = _along_a_cycle(cell, wall, n, brick.id)
+    scene = Scene(cell, wall)
+    scene.set_as_built(AsBuiltWall.from_design(wall, before_order=brick.order))
+    scene.set_holding(brick.size)
+    sweep = SweepBound(scene)
+    gap, bricks = GapBound(sweep), scene.present_bricks()
+    t0 = time.process_time()
+    X_WC = []
+    for q in qs:
+        scene.set_q(q)
+        X_WC.append(sweep.carrier_poses())
+    t_poses = time.process_time() - t0
+    X_WC = np.array(X_WC)
+    gap.certified_free(X_WC[:chunk], bricks, required)  # the partner boxes, once
+    best, n_free = np.inf, 0
+    for _ in range(3):
+        t0 = time.process_time()
+        n_free = sum(int(gap.certified_free(X_WC[k:k + chunk], bricks, required).sum())
+                     for k in range(0, n, chunk))
+        best = min(best, time.process_time() - t0)
+    print(f"  box-gap broad phase (nonstandard_28, {len(bricks)} bricks, {X_WC.shape[0]} "
+          f"configurations along a cycle, batches of {chunk}): {n / best:,.0f} "
+          f"configurations/s evaluated, {n_free / best:,.0f}/s certified free of the static "
+          f"geometry and bricks by > {required * 1e3:.0f} mm ({n_free} of {n}); carrier poses "
+          f"from the plant {n / t_poses:,.0f}/s (CPU, best of 3)")
+
+
+def _along_a_cycle(cell, wall, n: int, brick_id: str) -> np.ndarray:
     """``n`` joint configurations (n, 6) [rad] evenly along the motions of one planned cycle:
-    brick ``c16b5`` (the top reachable course) with every brick before it placed."""
+    brick ``brick_id`` with every brick before it placed."""
     from drake_masonry.planner.planner import Planner
 
-    brick = wall.brick("c16b5")
+    brick = wall.brick(brick_id)
     task = Planner(wall, cell).plan_brick(
         brick, AsBuiltWall.from_design(wall, before_order=brick.order), cell.robot.q_home,
         cell.pickup_pose(brick.size[2]), brick.X_WOdesign)

@@ -144,3 +144,21 @@ def test_guarantee_holds_with_the_gap_bound(cell):
     truth = min(chk.scene.clearance(q, 3.0).distance for q in dense)
     assert not res.ok  # the descent comes within ``req`` of the pickup brick
     assert truth >= min(req, res.min_clearance) - chk.step - 1e-9
+
+
+@pytest.mark.parametrize("cell", CELLS)
+def test_certified_free_configurations_are_free(cell, rng):
+    """A configuration certified free by box gaps keeps more than ``required`` from the static
+    geometry and the bricks in Drake's query; random configurations give both verdicts."""
+    chk = _half_built(cell, holding=True)
+    gap = GapBound(chk.sweep)
+    configs = [random_q(chk, rng) for _ in range(80)]
+    X_WC = []
+    for q in configs:
+        chk.scene.set_q(q)
+        X_WC.append(chk.sweep.carrier_poses())
+    required = 0.005
+    free = gap.certified_free(np.array(X_WC), chk.scene.present_bricks(), required)
+    assert 0 < free.sum() < len(free), free.sum()
+    for q in np.array(configs)[free]:
+        assert _bounded_distances(chk, q).min() > required
