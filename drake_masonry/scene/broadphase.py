@@ -101,8 +101,18 @@ class GapBound:
             [[0.0 if _varies(chain, g, h) else np.inf for h in self.static]
              for g in by_slot]).reshape(len(by_slot), -1)
         self.level = np.array([chain.level[g] for g in by_slot], int)  # by slot
-        self.group_slots = [np.flatnonzero(np.isin(self.level, g)) for g in self.GROUPS]
-        self._group_cols = [np.array(g) - 1 for g in self.GROUPS]
+        # group[s]: index in GROUPS of slot s's level (groups are runs of ascending levels)
+        self.group = np.array([next(j for j, g in enumerate(self.GROUPS) if k in g)
+                               for k in self.level], int)
+        self.by_group = np.argsort(self.group, kind="stable")  # slots, group by group
+        self.group_starts = np.flatnonzero(np.r_[True, np.diff(self.group[self.by_group]) != 0])
+        if len(self.group_starts) != len(self.GROUPS):
+            raise ValueError("GapBound: every group of levels needs robot geometry")
+        # the advancement's rows of the unreported pairs and their joints (module docstring):
+        # the robot's own pairs (joints 1..5), each group (joints 0..k−1, k its highest level)
+        self.row_keys = [("robot",)] + [("group", j) for j in range(len(self.GROUPS))]
+        self.row_joints = np.array([np.arange(6) >= 1] + [np.arange(6) < max(g)
+                                                          for g in self.GROUPS], float)
         self._static_boxes = (None, None)  # (track position [m], boxes (m, 2, 3))
         self._partners = (None, None, None)  # (present bricks, static boxes, all boxes)
         self._masks: dict = {}  # slots present (bytes) -> (mask, level starts, levels)
@@ -122,15 +132,18 @@ class GapBound:
         return self._partners[2]
 
     def _mask(self, slots: np.ndarray, n_bricks: int) -> tuple:
-        """``(mask (g, m), starts, levels)``: 0 for the partners of each present geometry
-        (rows ``slots``), inf for the others; the first row of each level (the rows are in
-        level order) and those levels."""
+        """``(mask (g, m), (starts, columns) by level, (starts, columns) by group)``: 0 for
+        the partners of each present geometry (rows ``slots``), inf for the others; the first
+        row of each level and of each group (the rows are in level order) and its column in
+        the output of :meth:`bounds_of` (level − 1, group index)."""
         key = (slots.tobytes(), n_bricks)
         if key not in self._masks:
             mask = np.hstack([self._no_partner[slots], np.zeros((len(slots), n_bricks))])
-            levels = self.level[slots]
-            starts = np.flatnonzero(np.r_[True, np.diff(levels) != 0])
-            self._masks[key] = (mask, starts, levels[starts])
+            runs = []
+            for labels in (self.level[slots] - 1, self.group[slots]):
+                starts = np.flatnonzero(np.r_[True, np.diff(labels) != 0])
+                runs.append((starts, labels[starts]))
+            self._masks[key] = (mask, *runs)
         return self._masks[key]
 
     def bounds(self, X_WC: np.ndarray, bricks: frozenset) -> np.ndarray:
@@ -139,16 +152,19 @@ class GapBound:
         bricks ``bricks`` (:meth:`Scene.present_bricks`) in the scene."""
         return self.bounds_of(*self.sweep.moving_aabbs(X_WC), bricks)
 
-    def bounds_of(self, boxes: np.ndarray, slots: np.ndarray, bricks: frozenset) -> np.ndarray:
+    def bounds_of(self, boxes: np.ndarray, slots: np.ndarray, bricks: frozenset,
+                  by_group: bool = False) -> np.ndarray:
         """:meth:`bounds` from the robot's boxes ``(boxes (n, g, 2, 3), slots (g,))`` of
         :meth:`SweepBound.moving_aabbs <drake_masonry.scene.bound.SweepBound.moving_aabbs>`
-        (rows in level order)."""
+        (rows in level order); with ``by_group`` ``(n, len(GROUPS))``: the smallest bound of
+        the levels of each group of :attr:`GROUPS`."""
         partners = self._partner_boxes(bricks)
-        mask, starts, levels = self._mask(slots, len(partners) - len(self.static))
+        mask, by_level, by_grp = self._mask(slots, len(partners) - len(self.static))
+        starts, columns = by_grp if by_group else by_level
         per_geometry = (_box_gaps2(boxes, partners) + mask).min(axis=2)  # (n, g) squared
-        out = np.full((len(boxes), 6), self.CAP)
-        out[:, levels - 1] = np.minimum(np.sqrt(np.minimum.reduceat(per_geometry, starts,
-                                                                    axis=1)), self.CAP)
+        out = np.full((len(boxes), len(self.GROUPS) if by_group else 6), self.CAP)
+        out[:, columns] = np.minimum(np.sqrt(np.minimum.reduceat(per_geometry, starts, axis=1)),
+                                     self.CAP)
         return out
 
     def certified_free(self, X_WC: np.ndarray, bricks: frozenset, required: float
@@ -158,11 +174,6 @@ class GapBound:
         static geometry and ``bricks`` (the pairs of the module docstring; the robot's own
         pairs are not judged)."""
         return self.bounds(X_WC, bricks).min(axis=1) > required
-
-    def group_bounds(self, L: np.ndarray) -> np.ndarray:
-        """``(n, len(GROUPS))`` [m]: the smallest of the level bounds ``L`` (n, 6)
-        (:meth:`bounds`) in each group of :attr:`GROUPS`."""
-        return np.stack([L[:, g].min(axis=1) for g in self._group_cols], axis=1)
 
 
 def _varies(chain, g, h) -> bool:

@@ -54,18 +54,22 @@ class Polyline:
         k, fr = t
         return (k + 1, 0.0) if fr >= 1.0 and k < len(self.seg) - 1 else t
 
-    def walk(self, t, budget: float, inc, inc_b=None, cb: float = 0.0, cc: float = 0.0):
+    def walk(self, t, budget: float, inc, inc_b=None, cb: float = 0.0, cc: float = 0.0,
+             stop=None):
         """The farthest position from ``t`` with the Σ over the way of the per-segment slope
-        ``inc[j] + cb inc_b[j] + cc inc_sig[j]`` ≤ ``budget``."""
+        ``inc[j] + cb inc_b[j] + cc inc_sig[j]`` ≤ ``budget``; with ``stop`` (a position), that
+        position or one past it on its segment, or ``stop`` once the walk passes its segment
+        (for a caller taking the minimum with ``stop``)."""
         k, fr = t
-        while k < len(self.seg):
+        last = len(self.seg) if stop is None else stop[0] + 1
+        while k < last:
             sl = inc[k] if inc_b is None else inc[k] + cb * inc_b[k] + cc * self.inc_sig[k]
             avail = (1.0 - fr) * sl
             if budget <= avail:
                 return k, fr + budget / sl
             budget -= avail
             k, fr = k + 1, 0.0
-        return self.end
+        return self.end if stop is None else stop
 
     @staticmethod
     def span(inc, t0, t1) -> float:
@@ -96,40 +100,40 @@ class TightAdvance:
         self.gap = gap
         self.cache: dict | None = None  # row key -> (Σ V_i R_i, Σ V_i) per segment
         self.R = self.Rg = None
-        self.Rk = None  # (groups, 6) [m]: the largest radii of each group's geometry
         self.L = None  # (groups,) [m]: the group bounds at the radii's reference sample
         self.inflate = 0.0  # [m] bound on the travel since the radii's reference sample
 
     def _increments(self, key):
         """Per-segment increments of ``Σ V_i R_i`` and ``Σ V_i`` over the joints of a pair of
-        levels ``key = (lo, hi, slot)``, of the geometry of group ``j`` of
-        :attr:`GapBound.GROUPS <drake_masonry.scene.broadphase.GapBound.GROUPS>` (``key =
-        ("group", j)``: joints ``0..k−1`` for its highest level ``k``, radii ``Rk[j]``) or of
-        the robot's pairs (``key = ("robot",)``: joints ``1..5``, radii ``R``)."""
+        levels ``key = (lo, hi, slot)`` (the rows of the unreported pairs are computed with
+        the radii, :meth:`_refresh`)."""
         if key not in self.cache:
-            if key[0] == "robot":
-                a, R = self.line.absseg[:, 1:], self.R[1:]
-            elif key[0] == "group":
-                k = max(self.gap[0].GROUPS[key[1]])
-                a, R = self.line.absseg[:, :k], self.Rk[key[1], :k]
-            else:
-                lo, hi, s = key
-                a, R = self.line.absseg[:, lo:hi], self.Rg[s, lo:hi]
-            self.cache[key] = ((a @ R).tolist(), a.sum(axis=1).tolist())
+            lo, hi, s = key
+            a = self.line.absseg[:, lo:hi]
+            self.cache[key] = ((a @ self.Rg[s, lo:hi]).tolist(), a.sum(axis=1).tolist())
         return self.cache[key]
 
     def _refresh(self, X_WC) -> None:
-        """Evaluate the radii at the current sample (carrier poses ``X_WC`` or None)."""
+        """Evaluate the radii at the current sample (carrier poses ``X_WC`` or None), and with
+        ``gap`` the group bounds there and the increments of the rows of the unreported pairs:
+        ``("robot",)`` (joints ``1..5``, radii ``R``) and ``("group", j)`` (joints ``0..k−1``
+        for the highest level ``k`` of group ``j`` of :attr:`GapBound.GROUPS
+        <drake_masonry.scene.broadphase.GapBound.GROUPS>`, its radii ``Rk[j]``)."""
         line = self.line
         self.inflate = 0.0
         if self.gap is None:
             self.R, self.Rg = self.sweep.radii_by_geometry(X_WC)
-        else:
-            bound, bricks = self.gap
-            self.R, self.Rg, boxes, slots = self.sweep.radii_by_geometry(X_WC, boxes=True)
-            self.L = bound.group_bounds(bound.bounds_of(boxes, slots, bricks))[0]
-            self.Rk = np.array([self.Rg[rows].max(axis=0) for rows in bound.group_slots])
+            self.cache = {None: ((line.absseg @ self.R).tolist(), line.inc_all)}
+            return
+        bound, bricks = self.gap
+        self.R, self.Rg, boxes, slots = self.sweep.radii_by_geometry(X_WC, boxes=True)
+        self.L = bound.bounds_of(boxes, slots, bricks, by_group=True)[0].tolist()
+        Rk = np.maximum.reduceat(self.Rg[bound.by_group], bound.group_starts, axis=0)
+        J = bound.row_joints  # (1 + groups, 6) the joints of each row
+        incR = (line.absseg @ (np.vstack([self.R, Rk]) * J).T).T.tolist()
+        incS = (line.absseg @ J.T).T.tolist()
         self.cache = {None: ((line.absseg @ self.R).tolist(), line.inc_all)}
+        self.cache.update(zip(bound.row_keys, zip(incR, incS, strict=True), strict=True))
 
     def _far_rows(self, d_required: float) -> list:
         """The budget rows ``(key, budget [m])`` of the pairs not reported at the sample."""
@@ -139,7 +143,7 @@ class TightAdvance:
         far = self.far + self.inflate
         return [(("robot",), self.far - d_required)] + [
             (("group", j), max(far, L) - self.inflate - d_required)
-            for j, L in enumerate(self.L.tolist())]
+            for j, L in enumerate(self.L)]
 
     def advance(self, t, t_static, combos: dict, d_required: float, X_WC=None
                 ) -> tuple[int, float]:
@@ -151,13 +155,15 @@ class TightAdvance:
         line = self.line
         if self.cache is None or self.inflate > self.refresh:
             self._refresh(X_WC)
-        rows = self._far_rows(d_required)
-        rows += [(key, max(self.step, d - d_required)) for key, d in combos.items()]
+        # the reported pairs' (small) budgets first: each walk stops at the nearest so far
+        rows = [(key, max(self.step, d - d_required)) for key, d in combos.items()]
+        rows += self._far_rows(d_required)
         t_tight = line.end
         for key, budget in rows:
             incR, incS = self._increments(key)
             # Σ_S V_i (R_i + inflation) ≤ budget (1 − σ)
-            t_tight = min(t_tight, line.walk(t, budget, incR, incS, self.inflate, budget))
+            t_tight = min(t_tight, line.walk(t, budget, incR, incS, self.inflate, budget,
+                                             stop=t_tight))
         t_new = max(t_static, t_tight)
         self.inflate += self._travel_bound(t, t_new)
         return t_new
