@@ -68,6 +68,7 @@ from pydrake.multibody.tree import FixedOffsetFrame, PrismaticJoint, SpatialIner
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_masonry.scene.chain import ArmChain, exclude_fixed_pairs
+from drake_masonry.scene.filters import filter_collisions
 from drake_masonry.scene.models import add_package, robot_model_url
 from drake_masonry.scene.queries import FixedPair, SceneQueries
 from drake_masonry.scene.tool import tool_boxes
@@ -238,38 +239,6 @@ def _add_bricks(plant: MultibodyPlant, arm, frame_T, X_OT: RigidTransform,
     return _Bodies(held, display, bricks, nominal)
 
 
-@dataclass(frozen=True)
-class _FilterSets:
-    bricks: GeometrySet  # every free brick (wall bricks and the pickup brick)
-    world: GeometrySet  # anchored geometry
-    held: GeometrySet  # the held brick
-    held_neighbours: GeometrySet  # what Drake filters automatically for the held brick
-    all: GeometrySet
-
-
-def _filter_collisions(plant: MultibodyPlant, scene_graph: SceneGraph, bodies: _Bodies,
-                       arm, carriage=None, floor=None) -> _FilterSets:
-    """Apply the permanent filters (module docstring) and return the sets they use."""
-    anchored = [plant.world_body()] + ([] if carriage is None else [carriage])
-    sets = _FilterSets(
-        bricks=plant.CollectRegisteredGeometries(list(bodies.bricks.values())),
-        world=plant.CollectRegisteredGeometries(anchored),
-        held=plant.CollectRegisteredGeometries([bodies.held]),
-        # the bodies welded to the held brick (tool, last link) and the link before joint 6
-        held_neighbours=plant.CollectRegisteredGeometries(
-            list(plant.GetBodiesWeldedTo(bodies.held))
-            + [plant.GetJointByName("joint_6", arm).parent_body()]),
-        all=GeometrySet(list(scene_graph.model_inspector().GetAllGeometryIds())))
-    scene_graph.collision_filter_manager().Apply(
-        CollisionFilterDeclaration().ExcludeWithin(sets.bricks)
-        .ExcludeBetween(sets.bricks, sets.world))
-    if carriage is not None:  # the carriage runs on the floor
-        scene_graph.collision_filter_manager().Apply(CollisionFilterDeclaration().ExcludeBetween(
-            plant.CollectRegisteredGeometries(plant.GetBodiesWeldedTo(carriage)),
-            GeometrySet(floor)))
-    return sets
-
-
 def _park_poses(bodies: _Bodies) -> dict:
     """Where each free brick waits while it is not placed (3 m apart, far below the floor)."""
     return {bid: RigidTransform([3.0 * (k % 10), 3.0 * (k // 10), PARK_Z])
@@ -278,6 +247,18 @@ def _park_poses(bodies: _Bodies) -> dict:
 
 def _display_park(k: int) -> RigidTransform:
     return RigidTransform([-3.0 * (k + 1), 0.0, PARK_Z])
+
+
+_HELD = object()  # owner of the held brick's geometry (:func:`_geometry_owners`)
+
+
+def _geometry_owners(plant: MultibodyPlant, bodies: _Bodies) -> dict:
+    """Collision geometry id → the free brick's id (``PICKUP_BRICK`` too) or ``_HELD``, for
+    the geometry of the brick bodies (the rest of the scene is never parked)."""
+    owners = {gid: _HELD for gid in plant.GetCollisionGeometriesForBody(bodies.held)}
+    for bid, body in bodies.bricks.items():
+        owners.update({gid: bid for gid in plant.GetCollisionGeometriesForBody(body)})
+    return owners
 
 
 # ------------------------------------------------------------------------------- scene
@@ -325,8 +306,8 @@ class Scene(SceneQueries):
             plant.SetDefaultFloatingBaseBodyPose(body, self._park[bid])
         for k, body in enumerate(self._bodies.display.values()):
             plant.SetDefaultFloatingBaseBodyPose(body, _display_park(k))
-        self._sets = _filter_collisions(plant, scene_graph, self._bodies, self.arm,
-                                        self.carriage, floor)
+        self._sets = filter_collisions(plant, scene_graph, self._bodies.bricks.values(),
+                                       self._bodies.held, self.arm, self.carriage, floor)
         self.meshcat = meshcat
         if meshcat is not None:
             MeshcatVisualizer.AddToBuilder(
@@ -340,15 +321,17 @@ class Scene(SceneQueries):
             self.diagram, plant, scene_graph, self.arm, self.chain)]
         self._contexts: dict[tuple, object] = {}  # (holding, focused) -> diagram context
         self._versions: dict[tuple, tuple] = {}  # context key -> state its bricks show
-        self._posed: dict[tuple, dict] = {}  # context key -> brick id -> pose set in it
+        self._posed: dict[tuple, dict] = {}  # context key -> unparked id -> (X_WO, size)
         self._focus: frozenset | None = None
         self._version = 0
         self._shapes: dict = {}  # (context key, body index) -> box size in that context
         self._names: dict = {}
+        self._owner = _geometry_owners(plant, self._bodies)
         self._placed = AsBuiltWall()
         self._pickup: PlacedBrick | None = None
         self._held_size: tuple | None = None
         self._present: tuple = (None, frozenset())
+        self._items: dict = {}  # brick id -> (X_WO, size, its present_bricks item)
         self.q = cell.robot.q_home.copy()
         self.s_track = 0.0  # [m] track position (station) held in every query
         self.set_holding(None)
@@ -427,22 +410,26 @@ class Scene(SceneQueries):
         self._sync()
 
     def _sync(self) -> None:
-        """Bring the active context to the current state: brick bodies whose pose differs
-        from the one set in it are moved (the shown ones reshaped), then the arm joints."""
+        """Bring the active context to the current state: brick bodies whose pose or size
+        differs from the one set in it are moved (and reshaped), bricks no longer shown go
+        back to the park, then the arm joints. The cost grows with the shown bricks, not with
+        the parked ones."""
         state = (self._version, self._focus)
         if self._versions.get(self._ckey) != state:
             bricks = self._bodies.bricks
-            poses = dict(self._park)
             focus = self._focus
-            for b in self.shown_bricks():
-                if focus is None or b.id in focus:
-                    poses[b.id] = b.X_WO
-                    self._reshape(bricks[b.id], tuple(float(x) for x in b.size))
-            posed = self._posed[self._ckey]
-            for bid, body in bricks.items():
-                if posed.get(bid) is not poses[bid]:
-                    self.plant.SetFreeBodyPose(self.plant_context, body, poses[bid])
-                    posed[bid] = poses[bid]
+            posed = self._posed[self._ckey]  # brick id -> (X_WO, size) of an unparked brick
+            shown = {b.id: b for b in self.shown_bricks() if focus is None or b.id in focus}
+            for bid in [bid for bid in posed if bid not in shown]:
+                self.plant.SetFreeBodyPose(self.plant_context, bricks[bid], self._park[bid])
+                del posed[bid]
+            for bid, b in shown.items():
+                was = posed.get(bid)
+                if was is None or was[0] is not b.X_WO or was[1] is not b.size:
+                    self._reshape(bricks[bid], tuple(float(x) for x in b.size))
+                    if was is None or was[0] is not b.X_WO:
+                        self.plant.SetFreeBodyPose(self.plant_context, bricks[bid], b.X_WO)
+                    posed[bid] = (b.X_WO, b.size)
             self._versions[self._ckey] = state
         self.plant.SetPositions(self.plant_context, self.arm, self.q)
         if self.carriage is not None:
@@ -475,10 +462,18 @@ class Scene(SceneQueries):
         as-built state or the gripper changes."""
         key = (self._version, self._held_size is not None)
         if self._present[0] != key:
-            self._present = (key, frozenset(
-                (b.id, b.X_WO.GetAsMatrix34().tobytes(), tuple(float(x) for x in b.size))
-                for b in self.shown_bricks()))
+            self._present = (key, frozenset(self._present_item(b) for b in self.shown_bricks()))
         return self._present[1]
+
+    def _present_item(self, b: PlacedBrick) -> tuple:
+        """The :meth:`present_bricks` item of ``b``, made again only when its pose or size
+        object changed (the items of the bricks placed earlier are reused)."""
+        was = self._items.get(b.id)
+        if was is None or was[0] is not b.X_WO or was[1] is not b.size:
+            was = (b.X_WO, b.size, (b.id, b.X_WO.GetAsMatrix34().tobytes(),
+                                    tuple(float(x) for x in b.size)))
+            self._items[b.id] = was
+        return was[2]
 
     def _reshape(self, body, size: tuple) -> None:
         """Make ``body``'s box (top face at its frame origin) ``size`` in the active context."""
@@ -493,14 +488,8 @@ class Scene(SceneQueries):
                                          RigidTransform([0.0, 0.0, -size[2] / 2]))
         # ChangeShape drops the changed geometry's collision filters in this context: declare
         # them again (the same as at construction, see the module docstring).
-        mine = GeometrySet(gids)
-        decl = CollisionFilterDeclaration()
-        if body.index() == self.held_body.index():
-            decl.ExcludeBetween(mine, self._sets.held_neighbours)
-        else:
-            decl.ExcludeBetween(mine, self._sets.bricks).ExcludeBetween(mine, self._sets.world)
-        if not holding:
-            decl.ExcludeBetween(self._sets.held, self._sets.all)
+        decl = self._sets.after_reshape(GeometrySet(gids),
+                                        body.index() == self.held_body.index(), holding)
         self.scene_graph.collision_filter_manager(sg_ctx).Apply(decl)
         self._shapes[key] = size
 
@@ -548,6 +537,15 @@ class Scene(SceneQueries):
         if body.index() == self.held_body.index():
             return self._held_size is not None
         return qo.GetPoseInWorld(geometry_id).translation()[2] > PARK_Z / 2
+
+    def present_ids(self, ids: list) -> list:
+        """The collision geometry ids of ``ids`` that take part in queries now
+        (:meth:`is_present` in the active context), in their order; read from the state the
+        scene set, so the cost does not grow with the parked bricks."""
+        owner, posed = self._owner, self._posed[self._ckey]
+        holding = self._held_size is not None
+        return [gid for gid in ids if (o := owner.get(gid)) is None
+                or (holding if o is _HELD else o in posed)]
 
     # ------------------------------------------------------------------ visualisation
     @property

@@ -74,7 +74,7 @@ class SceneQueries:
 
     Needs from the scene: ``plant``, ``scene_graph``, ``sg_context``, ``set_q``,
     ``geometry_name``, ``is_present`` (whether a geometry takes part in queries now) and
-    :attr:`fixed_pairs`.
+    :attr:`fixed_pairs`; a scene may override :meth:`present_ids` with a faster equivalent.
     """
 
     #: :class:`FixedPair` of every pair that keeps one distance at every configuration,
@@ -136,15 +136,30 @@ class SceneQueries:
         qo, pairs = self.distance_pairs(q, max_distance, ignore)
         return self.clearance_of(qo, min(pairs, key=lambda r: r.distance, default=None))
 
+    def present_ids(self, ids: list) -> list:
+        """The collision geometry ids of ``ids`` present in the current context
+        (:meth:`is_present`), in their order."""
+        qo = self.query_object()
+        return [gid for gid in ids if self.is_present(gid, qo)]
+
+    def _proximity_ids(self, inspector) -> list:
+        """Every collision geometry's id, in one order fixed at the first call (the ids are
+        the same in every context; only shapes and poses differ)."""
+        ids = self.__dict__.get("_proximity_id_list")
+        if ids is None:
+            ids = list(inspector.GetGeometryIds(GeometrySet(list(inspector.GetAllGeometryIds())),
+                                                Role.kProximity))
+            self._proximity_id_list = ids
+        return ids
+
     def _solids(self, qo, exclude: tuple[str, ...]) -> list[tuple[str, object, np.ndarray]]:
         """(name, shape, ``X_WG`` (4, 4)) of every collision shape present in ``qo``'s
-        context, but the names in ``exclude`` (see :meth:`solid_meshes`)."""
+        context — the current one — but the names in ``exclude`` (see :meth:`solid_meshes`)."""
         inspector = qo.inspector()  # this context's shapes (bricks may be reshaped)
-        all_ids = inspector.GetAllGeometryIds()
         out = []
-        for gid in inspector.GetGeometryIds(GeometrySet(list(all_ids)), Role.kProximity):
+        for gid in self.present_ids(self._proximity_ids(inspector)):
             name = self.geometry_name(gid)
-            if name in exclude or not self.is_present(gid, qo):
+            if name in exclude:
                 continue
             out.append((name, inspector.GetShape(gid), qo.GetPoseInWorld(gid).GetAsMatrix4()))
         return out

@@ -63,9 +63,12 @@ def near_mask(boxes: np.ndarray, robot_boxes: np.ndarray, gap: float) -> np.ndar
     lo, hi = robot_boxes[:, 0], robot_boxes[:, 1]
     # first against the box around all of them, then each candidate against each box
     out = ((boxes[:, 1] + gap >= lo.min(axis=0)) & (boxes[:, 0] - gap <= hi.max(axis=0))).all(1)
-    cand = boxes[out]
-    overlap = ((lo[None] <= cand[:, None, 1] + gap)
-               & (hi[None] >= cand[:, None, 0] - gap)).all(axis=2)
+    if not out.any():
+        return out
+    lo_c, hi_c = boxes[out, 0] - gap, boxes[out, 1] + gap
+    overlap = np.ones((len(lo_c), len(lo)), bool)  # (candidates, g), one axis at a time
+    for k in range(3):
+        overlap &= (lo[:, k] <= hi_c[:, k, None]) & (hi[:, k] >= lo_c[:, k, None])
     out[out] = overlap.any(axis=1)
     return out
 
@@ -94,6 +97,7 @@ class RecheckCache:
         self._entries: dict = {}
         self.n_reused = 0
         self._boxes: tuple = (None, [], np.empty((0, 2, 3)))  # bricks, their ids and boxes
+        self._box_of: dict = {}  # brick item (Scene.present_bricks) -> its box (2, 3) [m]
 
     def lookup(self, key, bricks: frozenset) -> CheckResult | None:
         """The stored result for ``key`` if still valid with the free bricks ``bricks`` now
@@ -116,8 +120,11 @@ class RecheckCache:
         """The ids of the bricks of ``bricks`` whose boxes come within ``gap`` [m] of a box of
         ``robot_boxes`` (g, 2, 3) [m] (:func:`near_mask`)."""
         if self._boxes[0] is not bricks:
-            ordered = sorted(bricks)
-            self._boxes = (bricks, [b[0] for b in ordered], brick_aabbs(ordered))
+            new = [b for b in bricks if b not in self._box_of]
+            self._box_of.update(zip(new, brick_aabbs(new), strict=True))
+            items = list(bricks)
+            self._boxes = (bricks, [b[0] for b in items],
+                           np.array([self._box_of[b] for b in items]).reshape(-1, 2, 3))
         _, ids, boxes = self._boxes
         return frozenset(i for i, near in zip(ids, near_mask(boxes, robot_boxes, gap),
                                               strict=True) if near)

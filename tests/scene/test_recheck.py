@@ -15,7 +15,7 @@ from drake_masonry.kinematics.line_ik import line_ik
 from drake_masonry.scene.diagram import PICKUP_BRICK, Scene
 from drake_masonry.scene.local import PoolScene
 from drake_masonry.scene.queries import ray_box_crossings
-from drake_masonry.scene.recheck import any_near, brick_aabbs
+from drake_masonry.scene.recheck import any_near, brick_aabbs, near_mask
 from drake_masonry.scene.sweep import PathChecker
 from drake_masonry.state import AsBuiltWall, PlacedBrick
 
@@ -220,3 +220,17 @@ def test_pool_scene_check_equals_the_wall_scene(monkeypatch):
     assert 0 < len(loads[0]) < 27 and all(b.id != PICKUP_BRICK for b in loads[0])
     assert results[0] == results[1]
     assert any(name.startswith("brick_c") for name in results[0][0].pair)
+
+
+def test_near_mask_equals_the_pairwise_overlap_test(rng):
+    """The boxes found near are exactly those whose grown box overlaps some robot box."""
+    lo = rng.uniform(-1.0, 1.0, size=(300, 3))
+    boxes = np.stack([lo, lo + rng.uniform(0.01, 0.3, size=(300, 3))], axis=1)
+    rlo = rng.uniform(-0.5, 0.5, size=(40, 3))
+    robot = np.stack([rlo, rlo + rng.uniform(0.01, 0.2, size=(40, 3))], axis=1)
+    ref = np.array([any(np.all(r[0] <= b[1] + 0.05) and np.all(r[1] >= b[0] - 0.05)
+                        for r in robot) for b in boxes])
+    got = near_mask(boxes, robot, 0.05)
+    assert 20 < got.sum() < 280
+    np.testing.assert_array_equal(got, ref)
+    assert not near_mask(boxes, robot + 10.0, 0.05).any()

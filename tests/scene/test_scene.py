@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from pydrake.geometry import GeometrySet, Role
 from pydrake.math import RigidTransform
 
 from drake_masonry.kinematics.arm import arm_kinematics
@@ -164,3 +165,40 @@ def test_bricks_take_their_own_sizes_and_keep_their_filters():
     assert not any(p[0].startswith("brick_") and p[1].startswith("brick_") for p in pairs)
     # The held-brick body of an empty gripper stays filtered.
     assert not any("held_brick" in p[:2] for p in pairs)
+
+
+def _posed_in_context(dut):
+    """Brick id -> pose [m] of every free brick out of the park in the active context."""
+    return {bid: dut.plant.GetFreeBodyPose(dut.plant_context, body).GetAsMatrix34()
+            for bid, body in dut.brick_bodies.items()
+            if dut.plant.GetFreeBodyPose(dut.plant_context, body).translation()[2] > -50.0}
+
+
+def test_as_built_changes_move_only_what_changed_and_park_the_rest(ur_scene):
+    """Placing, re-posing, resizing and removing bricks leaves every body where the as-built
+    state says (the others parked), and the present geometry is that of is_present."""
+    cell, wall, dut = ur_scene
+    bricks = wall.in_build_order()
+    built = AsBuiltWall.from_design(wall, before_order=4)
+    dut.set_as_built(built)
+    assert set(_posed_in_context(dut)) == {b.id for b in bricks[:4]}
+    moved = PlacedBrick(bricks[1].id, RigidTransform([0.1, 0.9, 0.3]), np.array([0.2, 0.1, 0.05]))
+    dut.set_as_built(AsBuiltWall([built.bricks[0], moved]),
+                     PlacedBrick("pickup", cell.pickup_pose(0.057), np.array(wall.bricks[0].size)))
+    posed = _posed_in_context(dut)
+    assert set(posed) == {bricks[0].id, bricks[1].id, "pickup_brick"}
+    np.testing.assert_allclose(posed[bricks[1].id][:, 3], [0.1, 0.9, 0.3], atol=1e-12)
+    c = dut.clearance(cell.robot.q_home, max_distance=10.0)  # a query sees the new box
+    assert np.isfinite(c.distance)
+    dut.set_holding(tuple(wall.bricks[0].size))  # another context: same bricks but the pickup
+    assert set(_posed_in_context(dut)) == {bricks[0].id, bricks[1].id}
+    qo = dut.query_object()
+    inspector = dut.scene_graph.model_inspector()
+    ids = list(inspector.GetGeometryIds(GeometrySet(inspector.GetAllGeometryIds()),
+                                        Role.kProximity))
+    assert dut.present_ids(ids) == [g for g in ids if dut.is_present(g, qo)]
+    dut.set_holding(None)
+    dut.set_as_built(AsBuiltWall())
+    assert _posed_in_context(dut) == {}
+    qo = dut.query_object()
+    assert dut.present_ids(ids) == [g for g in ids if dut.is_present(g, qo)]
