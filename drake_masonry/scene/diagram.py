@@ -71,6 +71,7 @@ from drake_masonry.scene.chain import ArmChain, exclude_fixed_pairs
 from drake_masonry.scene.filters import filter_collisions
 from drake_masonry.scene.models import add_package, robot_model_url
 from drake_masonry.scene.queries import FixedPair, SceneQueries
+from drake_masonry.scene.recheck import brick_aabbs
 from drake_masonry.scene.tool import tool_boxes
 from drake_masonry.spec.cell import Workcell
 from drake_masonry.spec.wall import US_MODULAR_BRICK, WallDesign
@@ -332,6 +333,7 @@ class Scene(SceneQueries):
         self._held_size: tuple | None = None
         self._present: tuple = (None, frozenset())
         self._items: dict = {}  # brick id -> (X_WO, size, its present_bricks item)
+        self._box_of: dict = {}  # brick id -> (X_WO, size, its box in W (2, 3) [m])
         self.q = cell.robot.q_home.copy()
         self.s_track = 0.0  # [m] track position (station) held in every query
         self.set_holding(None)
@@ -538,14 +540,34 @@ class Scene(SceneQueries):
             return self._held_size is not None
         return qo.GetPoseInWorld(geometry_id).translation()[2] > PARK_Z / 2
 
-    def present_ids(self, ids: list) -> list:
+    def present_ids(self, ids: list, region=None) -> list:
         """The collision geometry ids of ``ids`` that take part in queries now
-        (:meth:`is_present` in the active context), in their order; read from the state the
-        scene set, so the cost does not grow with the parked bricks."""
+        (:meth:`is_present` in the active context), in their order, without the free bricks
+        whose boxes keep more than 1 mm outside ``region`` (``(lo, hi)`` (3,) [m] corners of
+        an axis-aligned box in W; None: keep them all); read from the state the scene set, so
+        the cost does not grow with the parked bricks."""
         owner, posed = self._owner, self._posed[self._ckey]
         holding = self._held_size is not None
-        return [gid for gid in ids if (o := owner.get(gid)) is None
-                or (holding if o is _HELD else o in posed)]
+        out = [gid for gid in ids if (o := owner.get(gid)) is None
+               or (holding if o is _HELD else o in posed)]
+        bricks = [k for k, gid in enumerate(out) if isinstance(owner.get(gid), str)]
+        if region is None or not bricks:
+            return out
+        boxes = np.array([self._brick_box(owner[out[k]], posed[owner[out[k]]]) for k in bricks])
+        lo, hi = (np.asarray(c, float) for c in region)
+        outside = ((boxes[:, 0] > hi + 1e-3) | (boxes[:, 1] < lo - 1e-3)).any(axis=1)
+        drop = {bricks[k] for k in np.flatnonzero(outside)}
+        return [gid for k, gid in enumerate(out) if k not in drop]
+
+    def _brick_box(self, bid: str, posed: tuple) -> np.ndarray:
+        """``(2, 3)`` [m] axis-aligned box in W of free brick ``bid`` posed at ``posed`` =
+        ``(X_WO, size)``, made again only when either object changed."""
+        was = self._box_of.get(bid)
+        if was is None or was[0] is not posed[0] or was[1] is not posed[1]:
+            X_WO, size = posed
+            was = (X_WO, size, brick_aabbs([(bid, X_WO.GetAsMatrix34().tobytes(), size)])[0])
+            self._box_of[bid] = was
+        return was[2]
 
     # ------------------------------------------------------------------ visualisation
     @property

@@ -136,9 +136,10 @@ class SceneQueries:
         qo, pairs = self.distance_pairs(q, max_distance, ignore)
         return self.clearance_of(qo, min(pairs, key=lambda r: r.distance, default=None))
 
-    def present_ids(self, ids: list) -> list:
+    def present_ids(self, ids: list, region=None) -> list:
         """The collision geometry ids of ``ids`` present in the current context
-        (:meth:`is_present`), in their order."""
+        (:meth:`is_present`), in their order; a scene may leave out the bricks outside
+        ``region`` (``(lo, hi)`` (3,) [m], an axis-aligned box in W), this one keeps them."""
         qo = self.query_object()
         return [gid for gid in ids if self.is_present(gid, qo)]
 
@@ -152,12 +153,14 @@ class SceneQueries:
             self._proximity_id_list = ids
         return ids
 
-    def _solids(self, qo, exclude: tuple[str, ...]) -> list[tuple[str, object, np.ndarray]]:
+    def _solids(self, qo, exclude: tuple[str, ...], region=None
+                ) -> list[tuple[str, object, np.ndarray]]:
         """(name, shape, ``X_WG`` (4, 4)) of every collision shape present in ``qo``'s
-        context — the current one — but the names in ``exclude`` (see :meth:`solid_meshes`)."""
+        context — the current one — but the names in ``exclude`` (see :meth:`solid_meshes`)
+        and, possibly, bricks outside ``region`` (:meth:`present_ids`)."""
         inspector = qo.inspector()  # this context's shapes (bricks may be reshaped)
         out = []
-        for gid in self.present_ids(self._proximity_ids(inspector)):
+        for gid in self.present_ids(self._proximity_ids(inspector), region):
             name = self.geometry_name(gid)
             if name in exclude:
                 continue
@@ -188,9 +191,12 @@ class SceneQueries:
             light lands on).
         Returns: ``(segment index, geometry name)`` of every blocked segment (first hit).
         """
-        solids = self._solids(self.query_object(q), ("floor", "safety_zone"))
         p_WA = np.atleast_2d(np.asarray(p_WA, float))
         p_WB = np.atleast_2d(np.asarray(p_WB, float))
+        # a brick outside the box around the segments crosses none of them
+        region = (np.minimum(p_WA.min(axis=0), p_WB.min(axis=0)),
+                  np.maximum(p_WA.max(axis=0), p_WB.max(axis=0)))
+        solids = self._solids(self.query_object(q), ("floor", "safety_zone"), region)
         d = p_WB - p_WA
         length = np.linalg.norm(d, axis=1)
         u_W = d / length[:, None]

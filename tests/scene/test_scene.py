@@ -202,3 +202,25 @@ def test_as_built_changes_move_only_what_changed_and_park_the_rest(ur_scene):
     assert _posed_in_context(dut) == {}
     qo = dut.query_object()
     assert dut.present_ids(ids) == [g for g in ids if dut.is_present(g, qo)]
+
+
+def test_present_ids_leave_out_only_bricks_outside_the_region(ur_scene):
+    """A region around one placed brick keeps that brick and the robot, drops the others."""
+    cell, wall, dut = ur_scene
+    built = AsBuiltWall.from_design(wall)
+    dut.set_as_built(built)
+    inspector = dut.scene_graph.model_inspector()
+    ids = list(inspector.GetGeometryIds(GeometrySet(inspector.GetAllGeometryIds()),
+                                        Role.kProximity))
+    p = built.bricks[0].X_WO.translation()
+    kept = {dut.geometry_name(g) for g in dut.present_ids(ids, (p - 1e-3, p + 1e-3))}
+    every = {dut.geometry_name(g) for g in dut.present_ids(ids)}
+    assert {f"brick_{b.id}" for b in built.bricks} <= every
+    assert f"brick_{built.bricks[0].id}" in kept
+    def outside(b):  # the brick's box keeps > 1 mm from the 2 mm cube around p
+        c, h = b.X_WO.translation() - [0, 0, b.size[2] / 2], np.asarray(b.size) / 2
+        return bool(np.any(np.abs(c - p) - h > 2e-3))
+
+    dropped = {f"brick_{b.id}" for b in built.bricks if outside(b)}
+    assert len(dropped) == len(built.bricks) - 2  # c0b0 and c1b0 (1.5 mm off in x) stay
+    assert every - kept == dropped
