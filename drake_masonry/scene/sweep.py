@@ -67,7 +67,8 @@ a lower bound on their distance from axis-aligned box gaps at the radii's refere
 the unreported pairs of two robot geometries keep ``far − required`` under the radii of
 joints 2..6 only. Each row admits at least the step of the single row it replaces, so the
 guarantee is unchanged (derivation in that module); ``nonstandard_28`` on the UR10e cell:
-7 814 → 6 456 queries.
+7 814 → 6 456 queries. Off by default: the bounds cost as much CPU as the queries they save
+(the whole plan 2.80 s without, 3.24 s with them, best of 4 alternated runs in one process).
 
 **Bodies of revolution** (:meth:`SweepBound.pair_key`, :mod:`drake_masonry.scene.chain`).
 Let a pair's proximal geometry ``A`` be a body of revolution about the axis of joint ``lo``,
@@ -113,8 +114,9 @@ class PathChecker:
 
     ``tight``: advance with the configuration-dependent radii (:class:`SweepBound`, six
     revolute joints) as well as the static radii (always at least as far, same guarantee);
-    False uses the static radii only. ``gap_bound`` (with ``tight``): the budgets of the
-    unreported pairs from the box-gap bounds of :mod:`drake_masonry.scene.broadphase`.
+    False uses the static radii only. ``gap_bound`` (with ``tight``; off by default): the
+    budgets of the unreported pairs from the box-gap bounds of
+    :mod:`drake_masonry.scene.broadphase`.
     ``radii``: the static radii ``r_i`` [m] for a held brick of a size (None: empty gripper),
     valid from any configuration; by default :func:`joint_radii` of ``arm`` with the cell's
     tool and that brick.
@@ -131,7 +133,7 @@ class PathChecker:
     step: float = 0.002  # [m] max displacement between samples near obstacles
     far: float = 0.05  # [m] signed-distance query range
     tight: bool = True
-    gap_bound: bool = True
+    gap_bound: bool = False  # measured: fewer queries, but no less CPU (see the docstring)
     radii: Callable[[tuple | None], np.ndarray] | None = None
     REFRESH = 0.1  # [m] re-evaluate the radii once the accumulated inflation exceeds this
     FOCUS_PIECE = 0.1  # [m] robot-point travel per piece of a path when choosing its bricks

@@ -44,6 +44,7 @@ def _slack(chk, configs) -> np.ndarray:
 
 def _half_built(cell: str, holding: bool):
     chk = checker(cell)
+    chk.gap_bound = True
     wall, c = shipped("nonstandard_28", cell)
     chk.scene.set_as_built(AsBuiltWall.from_design(wall, before_order=14),
                            None if holding else _pickup(wall, c))
@@ -109,9 +110,10 @@ def test_gap_bound_same_verdicts_fewer_queries_and_collisions_found(cell):
     bound, fewer queries on the transit, the clearances within ``step`` (samples of one
     function); a move through the platform is still rejected."""
     chk, arm, q_home, q_pre, X_BF = _home_and_grasp(cell)
+    chk.gap_bound = True
     chk.scene.set_holding(None)
     plain = checker(cell)
-    plain.gap_bound = False
+    assert not plain.gap_bound  # off by default
     far_q = q_home + np.array([1.2, -0.3, 0.4, 0.5, -0.6, 0.7])
     for path, req, fewer in ((np.vstack([q_home, far_q, q_pre]), 0.005, True),
                              (np.vstack([q_home, q_pre]), 0.005, False)):
