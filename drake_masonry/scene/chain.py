@@ -28,6 +28,8 @@ from pydrake.geometry import (
 from pydrake.math import RigidTransform
 from pydrake.multibody.tree import RevoluteJoint
 
+from drake_masonry.scene.exact import certify
+
 AXIS_TOL = 1e-12  # [m], [rad]: a shape's axis lies on a joint axis
 
 
@@ -130,9 +132,11 @@ def exclude_fixed_pairs(diagram, plant, scene_graph, arm, chain: ArmChain, n: in
                         ) -> list[tuple]:
     """``(id_A, id_B, distance [m])`` of every pair of :meth:`ArmChain.fixed_pairs` that keeps
     apart (distance > 0), now excluded from SceneGraph's queries (model filter: every context
-    created afterwards). Its distance is the smallest that SceneGraph computes for the pair
-    at ``n`` configurations drawn with a fixed seed (the same at every configuration up to the
-    convergence of the distance algorithm, which errs long)."""
+    created afterwards). Its distance is the smallest certified distance
+    (:func:`~drake_masonry.scene.exact.certify`: never above the true one, within
+    ``CERT_TOL`` of it) of the pair at ``n`` configurations drawn with a fixed seed (the true
+    distance is the same at every configuration; SceneGraph's own cylinder distances err
+    long)."""
     ctx = diagram.CreateDefaultContext()
     plant_ctx, sg_ctx = plant.GetMyContextFromRoot(ctx), scene_graph.GetMyContextFromRoot(ctx)
     pairs = chain.fixed_pairs()
@@ -140,8 +144,8 @@ def exclude_fixed_pairs(diagram, plant, scene_graph, arm, chain: ArmChain, n: in
     for q in np.random.default_rng(0).uniform(-np.pi, np.pi, (n, 6)):
         plant.SetPositions(plant_ctx, arm, q)
         qo = scene_graph.get_query_output_port().Eval(sg_ctx)
-        dist = np.minimum(dist, [qo.ComputeSignedDistancePairClosestPoints(a, b).distance
-                                 for a, b in pairs])
+        dist = np.minimum(dist, [certify(qo, qo.ComputeSignedDistancePairClosestPoints(a, b))
+                                 .distance for a, b in pairs])
     out = [(a, b, float(d)) for (a, b), d in zip(pairs, dist, strict=True) if d > 0.0]
     declaration = CollisionFilterDeclaration()
     for a, b, _ in out:

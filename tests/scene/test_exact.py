@@ -156,14 +156,15 @@ def test_ur10e_self_pair_drake_errs_34_mm_long(ur_scene):
 
 
 def test_ur10e_fixed_pairs_are_exact(ur_scene):
-    # the one distance the scene reports for each fixed pair is the true one
+    # the one distance the scene reports for each fixed pair is certified: never above the
+    # true one, within CERT_TOL of it
     inspector = ur_scene.scene_graph.model_inspector()
     qo = ur_scene.query_object(np.radians([10.0, -80.0, 70.0, -20.0, 35.0, 50.0]))
     assert len(ur_scene.fixed_pairs) >= 4
     for p in ur_scene.fixed_pairs:
         exact = exact_distance(inspector.GetShape(p.id_A), qo.GetPoseInWorld(p.id_A),
                                inspector.GetShape(p.id_B), qo.GetPoseInWorld(p.id_B))[0]
-        assert p.distance == pytest.approx(exact, abs=1e-7)
+        assert exact - CERT_TOL <= p.distance <= exact + 1e-9
 
 
 def test_scene_reports_certified_link_brick_distance():

@@ -15,6 +15,7 @@ from drake_masonry.kinematics.arm import arm_kinematics
 from drake_masonry.kinematics.line_ik import line_ik
 from drake_masonry.scene.bound import sweep_displacement
 from drake_masonry.scene.diagram import Scene
+from drake_masonry.scene.exact import CERT_TOL
 from drake_masonry.scene.sweep import PathChecker
 
 
@@ -336,8 +337,8 @@ def test_fixed_pairs_are_reported_at_their_one_distance_and_not_computed(rng):
     """UR10e: the pairs of one distance are filtered out of SceneGraph's pairwise query and
     reported by ``distance_pairs`` once each at that distance — base and shoulder at
     ``hypot(20 mm, 0.7 mm)`` (shoulder cylinder r 90 mm on the joint-2 axis 180.7 mm up, its
-    end 115 mm from the joint-1 axis; base cylinder r 95 mm, 90 mm tall) — which Drake's own
-    query of the pair matches at every configuration to its convergence (it errs long)."""
+    end 115 mm from the joint-1 axis; base cylinder r 95 mm, 90 mm tall), certified
+    (:mod:`drake_masonry.scene.exact`: at most the true distance, within ``CERT_TOL``)."""
     scene = checker("ur10e_cell").scene
     insp = scene.scene_graph.model_inspector()
     fixed = {(insp.GetName(p.id_A).split("::")[-1], insp.GetName(p.id_B).split("::")[-1]):
@@ -347,7 +348,8 @@ def test_fixed_pairs_are_reported_at_their_one_distance_and_not_computed(rng):
             ("link_4_collision_1", "link_6_collision_0"),
             ("link_5_collision_1", "gripper_housing")} <= set(fixed)
     d_shoulder = fixed[("base_link_collision_0", "link_2_collision_0")][2]
-    assert d_shoulder == pytest.approx(math.hypot(0.020, 0.1807 - 0.09 - 0.09), abs=1e-7)
+    true = math.hypot(0.020, 0.1807 - 0.09 - 0.09)
+    assert true - CERT_TOL <= d_shoulder <= true + 1e-9  # certified: never above the truth
     ids = {frozenset((a, b)) for a, b, _ in fixed.values()}
     for _ in range(20):
         q = scene.cell.robot.q_home + rng.uniform(-2.0, 2.0, 6)
