@@ -85,14 +85,10 @@ class TrackSpec(Schema):
         t = np.asarray(t, float)
         d = abs(float(s_to) - float(s_from))
         sign = 1.0 if s_to >= s_from else -1.0
-        v, a = self.max_speed, self.max_acceleration
         if d == 0.0:
             return np.full(t.shape, float(s_from)), np.zeros(t.shape)
-        if d >= v * v / a:  # trapezoid: accelerate for v / a, cruise, brake
-            t_acc, T = v / a, d / v + v / a
-        else:  # triangle: the speed peaks at a · t_acc < v
-            t_acc = math.sqrt(d / a)
-            T, v = 2.0 * t_acc, a * t_acc
+        a = self.max_acceleration
+        t_acc, T, v = self._move(d)
         move = duration - self.settle_time if duration > self.settle_time else duration
         k = T / move  # profile time per second of the relocation
         tau = np.clip(t * k, 0.0, T)
@@ -115,7 +111,14 @@ class TrackSpec(Schema):
         """Duration [s] of moving the carriage from ``s_from`` to ``s_to`` [m] and settling."""
         if self.relocation_time is not None:
             return float(self.relocation_time)
-        d = abs(float(s_to) - float(s_from))
+        return self._move(abs(float(s_to) - float(s_from)))[1] + self.settle_time
+
+    def _move(self, d: float) -> tuple[float, float, float]:
+        """``(t_acc, T, v_peak)`` [s, s, m/s] of the rest-to-rest move over ``d`` [m]: the
+        trapezoidal profile of ``max_speed`` and ``max_acceleration``, or its triangle when
+        ``d`` is too short to reach ``max_speed``."""
         v, a = self.max_speed, self.max_acceleration
-        move = d / v + v / a if d >= v * v / a else 2.0 * math.sqrt(d / a)
-        return move + self.settle_time
+        if d >= v * v / a:  # accelerate for v / a, cruise, brake
+            return v / a, d / v + v / a, v
+        t_acc = math.sqrt(d / a)  # the speed peaks at a · t_acc < v
+        return t_acc, 2.0 * t_acc, a * t_acc
