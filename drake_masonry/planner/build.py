@@ -28,11 +28,12 @@ a station planned by a worker carry no trajectory object, their samples stand in
 from __future__ import annotations
 
 import multiprocessing
-import os
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
+from drake_masonry.parallel import default_workers, pool_map
 from drake_masonry.plan import BrickTask, BuildPlan, Failure, Provenance, Relocate
 from drake_masonry.planner.relocation import relocate_step
 from drake_masonry.planner.stations import Station, plan_stations
@@ -140,7 +141,7 @@ def build_station(planner, stations: list[Station], k: int, q: np.ndarray,
 def default_jobs(n_bricks: int) -> int:
     """Worker processes for a wall of ``n_bricks``: every core available to this process
     from :data:`PARALLEL_MIN_BRICKS` bricks on, else 1."""
-    return len(os.sched_getaffinity(0)) if n_bricks >= PARALLEL_MIN_BRICKS else 1
+    return default_workers() if n_bricks >= PARALLEL_MIN_BRICKS else 1
 
 
 def build(planner, progress: bool = False, jobs: int | None = None,
@@ -176,11 +177,9 @@ def build(planner, progress: bool = False, jobs: int | None = None,
     return plan
 
 
-_FORKED: tuple | None = None  # (planner, stations, keep_samples) for the forked workers
-
-
-def _station_worker(k: int) -> StationRun:
-    planner, stations, keep_samples = _FORKED
+def _station_worker(planner, stations: list[Station], keep_samples: bool, k: int
+                    ) -> StationRun:
+    """Station ``k`` planned in a worker process, the arm arriving at home."""
     run = build_station(planner, stations, k, planner.cell.robot.q_home.copy(), keep_samples)
     drop_timing_objects(run.tasks, not keep_samples)  # a trajectory object cannot be sent
     return run
@@ -188,24 +187,22 @@ def _station_worker(k: int) -> StationRun:
 
 def parallel_runs(planner, stations: list[Station], jobs: int, keep_samples: bool = True,
                   bar=None) -> list[StationRun]:
-    """Every station planned in ``jobs`` forked worker processes, the largest first, each
-    assuming the arm arrives at home; a station whose predecessor ended elsewhere is planned
-    again here from there (module docstring). Runs in station order."""
-    global _FORKED
+    """Every station planned in ``jobs`` forked worker processes
+    (:func:`~drake_masonry.parallel.pool_map`), the largest first, each assuming the arm
+    arrives at home; a station whose predecessor ended elsewhere is planned again here from
+    there (module docstring). Runs in station order."""
     home = planner.cell.robot.q_home
-    _FORKED = (planner, stations, keep_samples)
-    try:
-        with multiprocessing.get_context("fork").Pool(jobs) as pool:
-            order = sorted(range(len(stations)), key=lambda k: -len(stations[k].bricks))
-            pending = {k: pool.apply_async(_station_worker, (k,)) for k in order}
-            runs = []
-            for k in range(len(stations)):
-                run = pending.pop(k).get()
-                if k and not np.array_equal(runs[-1].q_end, home):
-                    run = build_station(planner, stations, k, runs[-1].q_end, keep_samples)
-                runs.append(run)
-                if bar is not None:
-                    bar.update(len(stations[k].bricks))
-    finally:
-        _FORKED = None
+    order = sorted(range(len(stations)), key=lambda k: -len(stations[k].bricks))
+    worker = partial(_station_worker, planner, stations, keep_samples)
+    done = {}
+    for k, run in zip(order, pool_map(worker, order, workers=jobs, chunksize=1), strict=True):
+        done[k] = run
+        if bar is not None:
+            bar.update(len(stations[k].bricks))
+    runs = []
+    for k in range(len(stations)):
+        run = done[k]
+        if k and not np.array_equal(runs[-1].q_end, home):
+            run = build_station(planner, stations, k, runs[-1].q_end, keep_samples)
+        runs.append(run)
     return runs

@@ -44,11 +44,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydantic import ValidationError
 
+from drake_masonry.parallel import default_workers, pool_map
 from drake_masonry.spec.cell import Workcell
 from drake_masonry.spec.errors import InputError
 from drake_masonry.spec.tolerance import ToleranceConfig
 from drake_masonry.spec.wall import WallDesign
-from drake_masonry.tolerance.study import Simulator, default_workers, pool_map
+from drake_masonry.tolerance.study import Simulator
 from drake_masonry.tolerance.world import TrialSeeds, TrueWorld, sample_world
 
 METHODS = ("morris", "sobol")

@@ -41,15 +41,13 @@ the results do not depend on the number of workers.
 from __future__ import annotations
 
 import multiprocessing
-import os
 import time
-from collections.abc import Callable, Iterator
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 
+from drake_masonry.parallel import default_workers, pool_map
 from drake_masonry.spec.cell import Workcell
 from drake_masonry.spec.errors import InputError
 from drake_masonry.spec.poses import yaw_of, yaw_transform
@@ -464,13 +462,6 @@ class Simulator:
         return _collect(per_trial, modes, n, progress, self.wall.name)
 
 
-def default_workers() -> int:
-    """The cores this process may run on (Linux affinity, else the CPU count)."""
-    if hasattr(os, "sched_getaffinity"):
-        return len(os.sched_getaffinity(0))
-    return os.cpu_count() or 1
-
-
 def _collect(per_trial, modes: list[str], n: int, progress: bool, name: str,
              ) -> dict[str, list[TrialResult]]:
     """Results by mode, in trial order, from an iterable of per-trial lists."""
@@ -483,25 +474,3 @@ def _collect(per_trial, modes: list[str], n: int, progress: bool, name: str,
         for m, r in zip(modes, results, strict=True):
             out[m].append(r)
     return out
-
-
-def pool_map(fn: Callable, *iterables, workers: int, chunksize: int) -> Iterator:
-    """``fn`` over ``zip(*iterables)`` in ``workers`` processes (forked where the platform
-    allows, so ``fn`` and the state it holds are inherited, not pickled); results in order."""
-    ctx = multiprocessing.get_context(
-        "fork" if "fork" in multiprocessing.get_all_start_methods() else None)
-    with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
-                             initargs=(fn,)) as pool:
-        yield from pool.map(_worker_call, *iterables, chunksize=chunksize)
-
-
-_WORKER_FN: Callable | None = None
-
-
-def _init_worker(fn: Callable) -> None:
-    global _WORKER_FN
-    _WORKER_FN = fn
-
-
-def _worker_call(*args):
-    return _WORKER_FN(*args)

@@ -23,8 +23,9 @@ import tracemalloc
 import pytest
 
 from drake_masonry.cli.inputs import load_inputs
+from drake_masonry.parallel import default_workers
 from drake_masonry.spec.tolerance import load_config
-from drake_masonry.tolerance.study import Simulator, default_workers
+from drake_masonry.tolerance.study import Simulator
 
 TARGET = 100.0  # adaptive trials/s per core (model sensor)
 

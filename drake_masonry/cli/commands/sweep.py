@@ -45,7 +45,7 @@ def _client(args, needed: bool):
         with Client(args.scheduler) as client:
             yield client
         return
-    from drake_masonry.tolerance.study import default_workers
+    from drake_masonry.parallel import default_workers
 
     with LocalCluster(n_workers=args.workers or default_workers(), threads_per_worker=1,
                       processes=True, host="127.0.0.1", dashboard_address=None) as cluster, \
