@@ -22,6 +22,7 @@ from shapely.geometry import Polygon
 from drake_masonry.spec.durations import Duration
 from drake_masonry.spec.errors import InputError
 from drake_masonry.spec.io import load_yaml_model, save_yaml_model
+from drake_masonry.spec.pickup import LongPickupSpec
 from drake_masonry.spec.poses import PoseSpec, Schema, Vector3
 from drake_masonry.spec.sensors import (  # noqa: F401  (re-exported: the cell's schema)
     MIN_SAMPLE_SPACING,
@@ -348,6 +349,8 @@ class Workcell(Schema):
     tool: ToolSpec
     pickup_platform: BoxSpec
     pickup_X_WO: PoseSpec = Field(description="nominal brick pose on the pickup platform")
+    pickup_long: LongPickupSpec | None = Field(
+        None, description="pickup pose of long bricks (lintels); None = every brick at pickup_X_WO")
     construction_platform: BoxSpec
     safety_zone: ZoneSpec
     motion: MotionSpec = Field(default_factory=MotionSpec)
@@ -359,21 +362,28 @@ class Workcell(Schema):
         None, description="linear track carrying the robot (7th axis); None = fixed base")
 
     @model_serializer(mode="wrap")
-    def _without_absent_track(self, handler):
-        """A cell without a track is written (YAML, canonical content) as before tracks
-        existed: no ``track`` key."""
+    def _without_absent_blocks(self, handler):
+        """A cell without a track or a long-brick pickup is written (YAML, canonical content)
+        as before these blocks existed: no ``track`` / ``pickup_long`` key."""
         data = handler(self)
-        if self.track is None:
-            data.pop("track", None)
+        for key in ("track", "pickup_long"):
+            if getattr(self, key) is None:
+                data.pop(key, None)
         return data
 
     @model_validator(mode="after")
     def _pickup_on_platform(self) -> Workcell:
-        z = self.pickup_X_WO.xyz[2]
-        if z <= self.pickup_platform.top_z:
-            raise ValueError(
-                f"pickup_X_WO z = {z} m must be above the pickup platform top "
-                f"{self.pickup_platform.top_z} m (it is the brick's top-face centre)")
+        poses = {"pickup_X_WO": self.pickup_X_WO}
+        if self.pickup_long is not None:
+            poses["pickup_long.X_WO"] = self.pickup_long.X_WO
+        for name, pose in poses.items():
+            if pose.xyz[2] <= self.pickup_platform.top_z:
+                raise ValueError(
+                    f"{name} z = {pose.xyz[2]} m must be above the pickup platform top "
+                    f"{self.pickup_platform.top_z} m (it is the brick's top-face centre)")
+            if not self.pickup_platform.contains_xy(pose.xyz):
+                raise ValueError(f"{name} xy = {pose.xyz[:2]} m is off the pickup platform "
+                                 "(the brick's centre must rest on it)")
         return self
 
     @model_validator(mode="after")
@@ -412,10 +422,13 @@ class Workcell(Schema):
                              "at track position 0. Use a cell without a track, or validate "
                              "the wall on this one")
 
-    def pickup_pose(self, brick_height: float, s: float = 0.0) -> RigidTransform:
+    def pickup_pose(self, brick_height: float, s: float = 0.0, length: float = 0.0
+                    ) -> RigidTransform:
         """Nominal X_WO of a brick of ``brick_height`` [m] resting on the pickup platform (at
-        track position ``s`` [m]: the platform rides on the carriage)."""
-        X = self.pickup_X_WO.to_rigid_transform()
+        track position ``s`` [m]: the platform rides on the carriage): at ``pickup_X_WO``, or
+        at ``pickup_long.X_WO`` if its ``length`` [m] is at least ``pickup_long.min_length``."""
+        long = self.pickup_long is not None and length >= self.pickup_long.min_length
+        X = (self.pickup_long.X_WO if long else self.pickup_X_WO).to_rigid_transform()
         p = X.translation() + self.carriage_offset(s)
         p[2] = self.pickup_platform.top_z + brick_height
         return RigidTransform(X.rotation(), p)
@@ -565,9 +578,12 @@ def shipped_irb4600_track_cell() -> Workcell:
         "home_deg": [0.0, -40.0, 0.0, 0.0, 90.0, 0.0], "pedestal_height": 0.5,
         "pedestal_size_xy": [0.6, 0.6, 0.0],
         "X_WB": PoseSpec(xyz=[0.45, -1.3, 0.5], rpy_deg=[0.0, 0.0, 90.0])})
+    # bricks longer than a full one lie across the platform: along the radius from the base,
+    # a raster longer than 0.21 m reaches into the arm's inner workspace (IK or self-collision)
+    across = PoseSpec(xyz=base.pickup_X_WO.xyz, rpy_deg=[0.0, 0.0, 90.0])
     return base.model_copy(update={
         "name": "irb4600_track_cell", "robot": robot, "construction_platform": construction,
-        "safety_zone": zone,
+        "safety_zone": zone, "pickup_long": LongPickupSpec(min_length=0.2, X_WO=across),
         "track": TrackSpec(axis=[1.0, 0.0, 0.0], travel=[-0.5, 10.0], max_speed=0.5,
                            max_acceleration=0.5, settle_time=1.0, station_step=0.1)})
 

@@ -72,6 +72,11 @@ pickup_platform:
 pickup_X_WO:
   xyz: [-0.6, -1.0, 0.657]
   rpy_deg: [0.0, 0.0, 0.0]
+pickup_long:
+  min_length: 0.2
+  X_WO:
+    xyz: [-0.6, -1.0, 0.657]
+    rpy_deg: [0.0, 0.0, 90.0]
 construction_platform:
   X_WC:
     xyz: [5.2, 0.05, 0.2]
