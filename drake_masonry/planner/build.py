@@ -117,7 +117,7 @@ def build_station(planner, stations: list[Station], k: int, q: np.ndarray,
     tasks, prefer = [], None
     for brick in station.bricks:
         task = planner.plan_brick(brick, as_built, q,
-                                  cell.pickup_pose(brick.size[2], planner.station),
+                                  cell.pickup_pose(brick.size[2], planner.station, brick.size[0]),
                                   brick.X_WOdesign, sections.get(brick.order), prefer)
         if relocation is not None:
             task.steps.insert(0, relocation)

@@ -388,13 +388,12 @@ def test_cli_validate_passes_jobs_and_keeps_samples_only_when_read(tmp_path, mon
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="1 of 1,093 bricks fails (docs/track.md, Measured): the "
-                   "lintel c15lintel0, whose brick-scan raster on the pickup platform has its "
-                   "first pass inside the arm's inner workspace (no IK solution)")
 def test_the_whole_facade_is_built_station_by_station():
-    """facade_1000 (1,093 bricks) on the track cell: minutes of CPU (see
+    """facade_1000 (1,093 bricks) on the track cell, every brick built, the lintel c15lintel0
+    picked across the platform (the cell's pickup_long): minutes of CPU (see
     tests/benchmarks/bench_track.py)."""
     from drake_masonry.cli.inputs import load_inputs
+    from drake_masonry.spec.poses import yaw_of
 
     wall, cell = load_inputs(PLANNING_DIR / "walls" / "facade_1000.yaml",
                              PLANNING_DIR / "cells" / "irb4600_track_cell.yaml")
@@ -405,6 +404,8 @@ def test_the_whole_facade_is_built_station_by_station():
     assert [r.s_to for r in relocs] == [s.s for s in stations]  # the first is away from 0
     assert all(r.check.ok for r in relocs)
     assert plan.ok, [(t.brick_id, t.failure.step, t.failure.reason) for t in plan.failed()][:5]
+    lintel = next(t for t in plan.tasks if t.brick_id == "c15lintel0")
+    assert yaw_of(lintel.X_WOpickup.rotation()) == pytest.approx(np.pi / 2, abs=1e-12)
 
 
 def test_relocation_check_finds_a_brick_in_the_carriage_path():
