@@ -183,14 +183,16 @@ class SimBackend(Backend):
     def true_pickup(self, k: int) -> RigidTransform:
         """True pose of the ``k``-th brick on the pickup platform (its scatter applied)."""
         dx, dy, dpsi = self.world.pickup[k]
-        return self.cell.pickup_pose(self.world.size[k][2]) @ yaw_transform(dpsi, [dx, dy, 0.0])
+        X_WO = self.cell.pickup_pose(self.world.size[k][2], length=self.world.size[k][0])
+        return X_WO @ yaw_transform(dpsi, [dx, dy, 0.0])
 
     def scan_brick(self, k: int, brick: BrickSpec) -> Measurement:
         rng = np.random.default_rng([self.seed, k, 1])
         X_WO, size = self.simulator.sensor.measure_brick(brick, self.true_pickup(k),
                                                          self.world.size[k], rng)
         laser = self.cell.tool.laser
-        passes = brick_scan_raster(self.cell.pickup_pose(brick.size[2]), brick.size, laser)
+        passes = brick_scan_raster(self.cell.pickup_pose(brick.size[2], length=brick.size[0]),
+                                   brick.size, laser)
         length = sum(float(np.linalg.norm(b.translation() - a.translation())) for a, b in passes)
         return Measurement(X_WO, np.asarray(size, float), [
             Phase("scan", "scanning", length / laser.scan_speed, f"{len(passes)} passes"),

@@ -118,7 +118,7 @@ class NominalPoses:
         X_WS_scan, X_WS_course, grasp, release = [], [], [], []
         up = np.array([0.0, 0.0, wd])
         for b in bricks:
-            X_pick = cell.pickup_pose(b.size[2])
+            X_pick = cell.pickup_pose(b.size[2], length=b.size[0])
             grasp.append(X_pick @ X_OT)
             release.append(b.X_WOdesign @ X_OT)
             R_scan = sensor_down(yaw_of(X_pick.rotation()) + BRICK_PASS_ANGLE)

@@ -107,7 +107,7 @@ class TrialSensor:
             pp = self.cell.pickup_platform
             self._pickup_mesh = trimesh.creation.box(
                 extents=pp.size, transform=pp.X_WC.to_rigid_transform().GetAsMatrix4())
-        X_nom = self.cell.pickup_pose(brick.size[2])
+        X_nom = self.cell.pickup_pose(brick.size[2], length=brick.size[0])
         mesh = trimesh.util.concatenate([self._pickup_mesh, brick_mesh(X_WOtrue, s_true)])
         passes = brick_scan_raster(X_nom, brick.size, self.laser)
         M = None if err is None else err.read("scan", k)
@@ -283,7 +283,7 @@ def calibrate_measurement(cell: Workcell, cfg: ToleranceConfig, wall, n: int = 4
     for _ in range(n):
         dx, dy = rng.normal(0.0, ps.sigma_xy, 2)
         dpsi = rng.normal(0.0, math.radians(ps.sigma_yaw_deg))
-        X_true = cell.pickup_pose(brick.size[2]) @ RigidTransform(
+        X_true = cell.pickup_pose(brick.size[2], length=brick.size[0]) @ RigidTransform(
             RotationMatrix.MakeZRotation(dpsi), [dx, dy, 0.0])
         X_m, s_m = sensor.measure_brick(brick, X_true, np.asarray(brick.size, float), rng)
         d_p += list(X_m.translation()[:2] - X_true.translation()[:2])

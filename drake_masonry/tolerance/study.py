@@ -222,8 +222,9 @@ class Simulator:
         self.end0 = {b.id: protrusion(rect_of(b.X_WOdesign, b.size), al.end)
                      for b in self.bricks}
         self.last_in_course = {b.id: wall.last_in_course(b) for b in self.bricks}
-        X_pick0 = cell.pickup_pose(0.0)
-        self._X_pick0 = (X_pick0.rotation(), X_pick0.translation())
+        # per brick: a long one may lie elsewhere on the platform (cell.pickup_long)
+        self._X_pick0 = [(X.rotation(), X.translation()) for X in
+                         (cell.pickup_pose(0.0, length=b.size[0]) for b in self.bricks)]
 
     def __getstate__(self) -> dict:
         return {**self.__dict__, "_planner": None}  # a Drake planner stays in its process
@@ -263,7 +264,7 @@ class Simulator:
         s_true = world.size[k]
         dx, dy, dpsi = world.pickup[k]
         # the nominal pickup pose of a brick of height h is the one of height 0 raised by h
-        R_pick0, p_pick0 = self._X_pick0
+        R_pick0, p_pick0 = self._X_pick0[k]
         X_pick = RigidTransform(R_pick0, p_pick0 + (0.0, 0.0, s_true[2]))
         X_pick_true = X_pick @ yaw_transform(dpsi, [dx, dy, 0.0])
         if b.adaptive:
@@ -272,7 +273,8 @@ class Simulator:
                 return False
         else:
             cmd = _Command(brick.X_WOdesign,  # the believed platform top: + err.platform
-                           self.cell.pickup_pose(brick.size[2] + b.err.platform) @ self.X_OT)
+                           self.cell.pickup_pose(brick.size[2] + b.err.platform,
+                                                 length=brick.size[0]) @ self.X_OT)
         t0 = time.process_time()
         X_WTact, X_WOrel = self._release(k, world, b.err, X_pick_true, cmd)
         landing = self.execution.land(brick, X_WOrel, s_true, X_WTact,
