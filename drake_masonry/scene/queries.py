@@ -6,8 +6,9 @@ Frames: W world. Units: metres.
 (arm configuration, placed/pickup/held bricks at their own sizes); the scene class in
 :mod:`drake_masonry.scene.diagram` builds the diagram and keeps that context up to date.
 Point-pair penetration and ``HasCollisions`` come from SceneGraph, signed distances from
-``ComputeSignedDistancePairwiseClosestPoints``, ray casting from trimesh on meshes of the
-collision shapes.
+``ComputeSignedDistancePairwiseClosestPoints``. Rays cross boxes exactly (slab test); the
+round shapes (cylinders, capsules, spheres) as trimesh meshes, built and imported only for a
+shape that a segment passes within its bounding capsule.
 """
 
 from __future__ import annotations
@@ -65,10 +66,14 @@ def shape_mesh(shape, X_WG: np.ndarray, name: str = ""):
     elif isinstance(shape, Sphere):
         m = trimesh.creation.icosphere(radius=shape.radius())
     else:
-        raise TypeError(f"ray casting supports boxes, cylinders, capsules and spheres, not "
-                        f"{type(shape).__name__} ({name})")
+        raise _not_ray_castable(shape, name)
     m.apply_transform(X_WG)
     return m
+
+
+def _not_ray_castable(shape, name: str) -> TypeError:
+    return TypeError(f"ray casting supports boxes, cylinders, capsules and spheres, not "
+                     f"{type(shape).__name__} ({name})")
 
 
 class SceneQueries:
@@ -187,7 +192,9 @@ class SceneQueries:
 
         The shapes are those of :meth:`solid_meshes`: boxes are intersected exactly (slab
         test, :func:`ray_box_crossings`), other shapes as their meshes (:func:`shape_mesh`,
-        built once per shape in its own frame, the rays moved into that frame).
+        built once per shape in its own frame, the rays moved into that frame), tested only on
+        the segments whose part before the end gap comes within the shape's bounding capsule
+        (:func:`segment_axis_distances`; the mesh lies inside it, so the others miss it).
 
         Args:
           p_WA, p_WB: ``(n, 3)`` segment ends [m] (e.g. projector lens → footprint corners).
@@ -211,9 +218,15 @@ class SceneQueries:
             half = np.array([[s.width(), s.depth(), s.height()] for _, s, _ in
                              (solids[k] for k in boxes)]) / 2
             first[:, boxes] = ray_box_crossings(p_WA, u_W, X, half)
-        for k, (name, shape, X_WG) in enumerate(solids):
-            if k not in boxes:
-                first[:, k] = _mesh_crossings(shape, X_WG, name, p_WA, u_W)
+        others = [k for k in range(len(solids)) if k not in boxes]
+        if others:  # a mesh only where a tested part of a segment meets the bounding capsule
+            near = _near_capsules([solids[k] for k in others], p_WA,
+                                  u_W * np.maximum(length - end_gap, 0.0)[:, None])
+            for j, k in enumerate(others):
+                rows = np.flatnonzero(near[:, j])
+                if rows.size:
+                    name, shape, X_WG = solids[k]
+                    first[rows, k] = _mesh_crossings(shape, X_WG, name, p_WA[rows], u_W[rows])
         first[first >= (length - end_gap)[:, None]] = np.inf
         k_min = np.argmin(first, axis=1)
         return [(int(r), solids[k_min[r]][0]) for r in range(len(p_WA))
@@ -224,14 +237,10 @@ _LOCAL_MESHES: dict = {}  # shape parameters -> trimesh in the shape's frame (wi
 
 
 def _local_mesh(shape, name: str):
-    """The mesh of ``shape`` in its own frame G (:func:`shape_mesh`), built once per kind and
-    dimensions."""
-    if isinstance(shape, (Cylinder, Capsule)):
-        key = (type(shape).__name__, shape.radius(), shape.length())
-    elif isinstance(shape, Sphere):
-        key = ("Sphere", shape.radius())
-    else:
-        return shape_mesh(shape, np.eye(4), name)  # raises TypeError naming the shape
+    """The mesh of a cylinder, capsule or sphere ``shape`` in its own frame G
+    (:func:`shape_mesh`), built once per kind and dimensions."""
+    key = (type(shape).__name__, shape.radius(),
+           0.0 if isinstance(shape, Sphere) else shape.length())
     if key not in _LOCAL_MESHES:
         _LOCAL_MESHES[key] = shape_mesh(shape, np.eye(4), name)
     return _LOCAL_MESHES[key]
@@ -268,3 +277,57 @@ def ray_box_crossings(p_WA: np.ndarray, u_W: np.ndarray, X_WG: np.ndarray, half:
     t_in, t_out = lo.max(axis=2), hi.min(axis=2)
     hit = (t_in <= t_out) & (t_out >= 0.0)
     return np.where(hit, np.where(t_in >= 0.0, t_in, t_out), np.inf)
+
+
+# slack [m] of the bounding-capsule test: far above the rounding of a mesh crossing (float32)
+_CAPSULE_SLACK = 1e-5
+
+
+def _near_capsules(solids: list, p_WA: np.ndarray, d_W: np.ndarray) -> np.ndarray:
+    """``(n, m)`` bool: whether the segment ``p_WA → p_WA + d_W`` (n, 3) [m] comes within the
+    bounding capsule (axis segment and radius, slack :data:`_CAPSULE_SLACK`) of each round
+    solid ``(name, shape, X_WG (4, 4))``: a cylinder's or capsule's radius about its axis
+    between its end centres, a sphere's about its centre."""
+    half, radius = np.empty(len(solids)), np.empty(len(solids))
+    for j, (name, shape, _) in enumerate(solids):
+        if isinstance(shape, (Cylinder, Capsule)):
+            half[j], radius[j] = shape.length() / 2, shape.radius()
+        elif isinstance(shape, Sphere):
+            half[j], radius[j] = 0.0, shape.radius()
+        else:
+            raise _not_ray_castable(shape, name)
+    X = np.array([X_WG for _, _, X_WG in solids])
+    dist = segment_axis_distances(p_WA, d_W, X[:, :3, 3], X[:, :3, 2], half)
+    return dist <= radius[None] + _CAPSULE_SLACK
+
+
+def segment_axis_distances(p_WA: np.ndarray, d_W: np.ndarray, p_WC: np.ndarray,
+                           z_W: np.ndarray, half: np.ndarray) -> np.ndarray:
+    """``(n, m)`` [m]: distance between each segment ``p_WA + s d_W``, ``s ∈ [0, 1]``
+    (``p_WA``, ``d_W`` (n, 3) [m]) and each axis segment ``p_WC + t z_W``, ``|t| ≤ half``
+    (centres ``p_WC`` (m, 3) [m], unit directions ``z_W`` (m, 3), half lengths ``half`` (m,)
+    [m]; 0: a point).
+
+    The squared distance is a convex quadratic in ``(s, t)``: its minimum over the rectangle
+    is the unconstrained one (clamped, it is still a point of the rectangle) or on one of the
+    four sides, where each is a 1-D minimum (clamped); the least of these five is exact.
+    """
+    a = p_WA[:, None, :] - p_WC[None]  # (n, m, 3)
+    d = np.broadcast_to(d_W[:, None, :], a.shape)
+    dd = np.einsum("nmj,nmj->nm", d, d)
+    ad = np.einsum("nmj,nmj->nm", a, d)
+    az = np.einsum("nmj,mj->nm", a, z_W)
+    dz = np.einsum("nmj,mj->nm", d, z_W)
+    h = np.broadcast_to(half[None], dd.shape)
+
+    def dist(s, t):
+        return np.linalg.norm(a + s[..., None] * d - t[..., None] * z_W[None], axis=2)
+
+    with np.errstate(divide="ignore", invalid="ignore"):
+        perp = dd - dz**2  # |d|² sin² of the angle to the axis
+        s_free = np.where(perp > 0.0, (az * dz - ad) / perp, 0.0)
+        s_end = [np.where(dd > 0.0, (t * dz - ad) / dd, 0.0) for t in (-h, h)]
+    out = [dist(s, np.clip(az + s * dz, -h, h))
+           for s in (np.clip(s_free, 0.0, 1.0), np.zeros_like(dd), np.ones_like(dd))]
+    out += [dist(np.clip(s, 0.0, 1.0), t) for s, t in zip(s_end, (-h, h))]
+    return np.minimum.reduce(out)

@@ -11,7 +11,6 @@ import math
 from typing import Sequence
 
 import numpy as np
-import trimesh
 from pydrake.math import RigidTransform, RotationMatrix
 from shapely.geometry import LineString, Polygon
 
@@ -155,7 +154,7 @@ def course_top_raster(course_footprints: Sequence, working_distance: float, n_pa
             raise InputError(f"{who}: z_top is required when the footprints are polygons")
         z_top = max(zs)
     corners = np.concatenate([np.asarray(p.exterior.coords)[:, :2] for p in polys])
-    T2, ext = trimesh.bounds.oriented_bounds_2D(corners)
+    T2, ext = oriented_bounds_2d(corners)
     T_inv = np.linalg.inv(T2)
     ext = np.asarray(ext, dtype=float)
     axis_long = 0 if ext[0] >= ext[1] else 1
@@ -176,3 +175,48 @@ def course_top_raster(course_footprints: Sequence, working_distance: float, n_pa
         z = z_top + working_distance
         out.append((RigidTransform(R_WS, [a[0], a[1], z]), RigidTransform(R_WS, [b[0], b[1], z])))
     return out
+
+
+def oriented_bounds_2d(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The minimum-area rectangle around 2-D points, exactly as
+    ``trimesh.bounds.oriented_bounds_2D`` gives it (the same qhull hull, edge order and float
+    operations, so the same rectangle *and* the same direction along it), without importing
+    trimesh (0.65 CPU s at start-up, against 0.28 s for scipy's qhull).
+
+    Args:
+      points: ``(n, 2)`` float [m].
+
+    Returns:
+      ``(T (3, 3), extents (2,))``: the homogeneous 2-D transform that moves the points so that
+      their rectangle is axis-aligned and centred at the origin, longer side along +x, and
+      the rectangle's side lengths [m] (longer first).
+    """
+    from scipy.spatial import ConvexHull
+
+    hull = ConvexHull(points, qhull_options="QbB")
+    edges = hull.points[hull.simplices]  # (k, 2, 2)
+    corners = hull.points[hull.vertices]
+    u = edges[:, 1] - edges[:, 0]
+    norm = np.sqrt(np.dot(u**2, [1, 1]))
+    keep = norm > 1e-10
+    u = u[keep] / norm[keep].reshape((-1, 1))
+    x, y = np.dot(u, corners.T), np.dot(np.fliplr(u) * [-1.0, 1.0], corners.T)
+    bounds = np.column_stack((x.min(axis=1), y.min(axis=1), x.max(axis=1), y.max(axis=1)))
+    extents = np.diff(bounds.reshape((-1, 2, 2)), axis=1).reshape((-1, 2))
+    k = np.prod(extents, axis=1).argmin()
+    ext = extents[k]
+    T = _planar(-bounds[k][:2] - ext * 0.5, float(np.arctan2(*u[k][::-1])))
+    if ext[1] > ext[0]:
+        return np.dot(_planar(np.zeros(2), np.pi / 2), T), ext[::-1]
+    return T, ext
+
+
+def _planar(offset: np.ndarray, theta: float) -> np.ndarray:
+    """``(3, 3)``: 2-D homogeneous transform, rotation by ``-theta`` [rad] then ``offset`` [m]
+    (trimesh's ``planar_matrix``)."""
+    T = np.eye(3)
+    c, s = np.cos(theta), np.sin(theta)
+    T[0, :2] = [c, s]
+    T[1, :2] = [-s, c]
+    T[:2, 2] = offset
+    return T

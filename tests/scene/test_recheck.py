@@ -1,4 +1,5 @@
-"""Incremental re-checking (drake_masonry.scene.recheck) and the box ray test of the scene.
+"""Incremental re-checking (drake_masonry.scene.recheck) and the ray tests of the scene (boxes
+exactly, round shapes' meshes only inside their bounding capsules).
 
 Frames: W world. Units: metres, radians.
 """
@@ -14,7 +15,7 @@ from drake_masonry.kinematics.arm import arm_kinematics
 from drake_masonry.kinematics.line_ik import line_ik
 from drake_masonry.scene.diagram import PICKUP_BRICK, Scene
 from drake_masonry.scene.local import PoolScene
-from drake_masonry.scene.queries import ray_box_crossings
+from drake_masonry.scene.queries import ray_box_crossings, segment_axis_distances
 from drake_masonry.scene.recheck import any_near, brick_aabbs, near_mask
 from drake_masonry.scene.sweep import PathChecker
 from drake_masonry.state import AsBuiltWall, PlacedBrick
@@ -116,6 +117,31 @@ def test_ray_box_crossings_numbers():
     np.testing.assert_allclose(t[:2], [1.9, 0.1], atol=1e-12)  # entry; exit from inside
     assert t[2] == np.inf  # passes beside the box
     assert t[3] == pytest.approx(1.5)  # along a face (parallel slab, on its boundary)
+
+
+def test_segment_axis_distances_numbers(rng):
+    """Closed cases, then random segments against a dense sampling of both segments."""
+    C = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    z = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0]])
+    half = np.array([0.5, 0.0])  # an axis segment along z, and a point at (1, 0, 0)
+    A = np.array([[-1.0, 0.3, 0.2], [0.2, 0.0, 2.0], [0.4, 0.0, -1.0], [3.0, 0.0, 0.0]])
+    D = np.array([[2.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, 0.1], [0.0, 0.0, 0.0]])
+    got = segment_axis_distances(A, D, C, z, half)
+    np.testing.assert_allclose(got[:, 0], [0.3, np.hypot(0.2, 1.5), np.hypot(0.4, 0.4), 3.0],
+                               atol=1e-12)  # crossing, parallel beyond the end, short, a point
+    np.testing.assert_allclose(got[:, 1], [np.hypot(0.3, 0.2), np.hypot(0.8, 2.0),
+                                           np.hypot(0.6, 0.9), 2.0], atol=1e-12)
+    A, D = rng.normal(size=(50, 3)), rng.normal(size=(50, 3))
+    C, z = rng.normal(size=(3, 3)), rng.normal(size=(3, 3))
+    z /= np.linalg.norm(z, axis=1, keepdims=True)
+    half = np.array([0.0, 0.3, 1.0])
+    s = np.linspace(0.0, 1.0, 801)
+    P = A[:, None, :] + s[None, :, None] * D[:, None, :]  # (50, 801, 3)
+    got = segment_axis_distances(A, D, C, z, half)
+    for j in range(3):
+        Q = C[j] + np.linspace(-half[j], half[j], 401)[:, None] * z[j]
+        ref = np.linalg.norm(P[:, :, None] - Q[None, None], axis=3).min(axis=(1, 2))
+        assert np.all(got[:, j] <= ref + 1e-12) and np.all(ref - got[:, j] < 5e-3)
 
 
 def _mesh_crossings(scene, p_WA, p_WB, q, end_gap=1e-3):
