@@ -6,8 +6,8 @@ backend converts to its controller's units (RAPID mm/deg, URScript m/rad).
 Public API:
 
 - :func:`export_plan` ``(plan, cell, fmt, out_dir) -> list[Path]`` — validate the whole plan
-  (:func:`~drake_masonry.export.program.check_exportable`; raises
-  :class:`~drake_masonry.export.program.ExportRefused` naming the failing bricks), render every
+  (:func:`~drake_masonry.export.gate.check_exportable`; raises
+  :class:`~drake_masonry.export.gate.ExportRefused` naming the failing bricks), render every
   file in memory, then write them all at once (a fresh folder is filled under a temporary name
   and renamed; into an existing folder each file is written atomically, the manifest last;
   one export per folder at a time, and the files of an earlier export that the new manifest
@@ -51,14 +51,8 @@ from drake_masonry.export.neutral import (
     write_plan_json,
     write_trajectory_csv,
 )
-from drake_masonry.export.program import (
-    BrickProgram,
-    ExportRefused,
-    brick_program,
-    build_programs,
-    check_exportable,
-    task_problems,
-)
+from drake_masonry.export.gate import ExportRefused, check_exportable, task_problems
+from drake_masonry.export.program import BrickProgram, brick_program, build_programs
 from drake_masonry.plan import BrickTask, BuildPlan, content_sha256, load_plan
 from drake_masonry.sensing.projector import Projector
 from drake_masonry.spec.cell import Workcell

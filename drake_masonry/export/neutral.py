@@ -19,12 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_masonry.export.program import (
-    BrickProgram,
-    ExportRefused,
-    build_programs,
-    instruction_to_json,
-)
+from drake_masonry.export.gate import ExportRefused
+from drake_masonry.export.program import BrickProgram, build_programs, instruction_to_json
 from drake_masonry.kinematics.tcp import CellTcp
 from drake_masonry.plan import BuildPlan, MotionStep, Relocate, Scan
 from drake_masonry.spec.cell import Workcell
@@ -165,7 +161,7 @@ def write_trajectory_csv(plan: BuildPlan, path: str | Path, rate_hz: float = 250
                          cell: Workcell | None = None) -> Path:
     """Write :func:`trajectory_csv_text` atomically; returns ``path``.
 
-    Refuses (:class:`~drake_masonry.export.program.ExportRefused`) a plan with failed bricks;
+    Refuses (:class:`~drake_masonry.export.gate.ExportRefused`) a plan with failed bricks;
     :func:`drake_masonry.export.export_plan` with ``fmt="csv"`` checks the plan fully.
     """
     if not plan.ok:

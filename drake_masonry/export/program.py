@@ -63,8 +63,12 @@ import numpy as np
 from pydrake.math import RigidTransform
 
 from drake_masonry.export import names
+from drake_masonry.export.gate import (  # noqa: F401  (the gate, re-exported)
+    ExportRefused,
+    check_exportable,
+    task_problems,
+)
 from drake_masonry.export.payload import Load, brick_load
-from drake_masonry.export.track import track_problems
 from drake_masonry.kinematics.tcp import CellTcp
 from drake_masonry.plan import (
     BrickTask,
@@ -81,19 +85,8 @@ from drake_masonry.plan import (
 )
 from drake_masonry.planner.timing.joint_move import joint_line_gain
 from drake_masonry.spec.cell import Workcell
-from drake_masonry.spec.errors import PlanningError
-from drake_masonry.spec.poses import pose_error, pose_json_wxyz
+from drake_masonry.spec.poses import pose_json_wxyz
 
-#: Joint continuity between consecutive motions [rad].
-CONTINUITY_TOL = 1e-5
-#: Agreement of the planner's X_WT_end/X_WT_start with FK of the joint values [m], [rad].
-POSE_TOL = (1e-4, 1e-3)
-#: Distance of a JointMove's path samples from the joint line [rad].
-JOINT_LINE_TOL = 1e-6
-#: Distance of a LinearMove's TCP samples from the straight line [m].
-TCP_LINE_TOL = 2e-4
-#: Tolerance on the speed cap for the verified timing [m/s] (rounding in the verifier).
-SPEED_TOL = 1e-9
 #: Safety factor applied to every derived joint speed (samples of G are discrete).
 SPEED_FACTOR = 0.99
 #: The cell field (``cell.io.<field>``) of each output role.
@@ -101,23 +94,6 @@ OUTPUT_FIELD = {"grip": "grip_signal", "projector": "projector_signal",
                 "laser": "laser_log_signal"}
 #: The robot must stand this close to the checked start before a brick cycle [rad].
 START_TOL = math.radians(0.2)
-
-
-class ExportRefused(PlanningError):
-    """The plan (or a brick task) did not validate: nothing is exported.
-
-    ``problems`` maps each failing brick id to its reasons (the CLI exits with code 1).
-    """
-
-    def __init__(self, problems: dict[str, list[str]]):
-        self.problems = problems
-        parts = [f"brick '{names.comment_text(b)}': {'; '.join(r)}" for b, r in problems.items()]
-        super().__init__(f"refusing to export: {len(problems)} brick(s) did not validate: "
-                         + " | ".join(parts))
-
-    @property
-    def bricks(self) -> list[str]:
-        return list(self.problems)
 
 
 # --------------------------------------------------------------------------- instructions
@@ -260,127 +236,6 @@ def _max_rate(values: np.ndarray, t: np.ndarray) -> float:
         return float("nan")
     d = np.gradient(values, t)
     return float(np.max(np.abs(d))) if np.all(np.isfinite(d)) else float("nan")
-
-
-# --------------------------------------------------------------------------- the gate
-def _motion_problems(m: MotionStep, kin: CellTcp, cap: float) -> list[str]:
-    out = []
-    where = f"step '{names.comment_text(m.label)}'"
-    for name in ("q_start", "q_end"):
-        v = getattr(m, name)
-        if v is None or np.shape(v) != (6,) or not np.all(np.isfinite(v)):
-            return [f"{where}: {name} is missing or not 6 finite joint values"]
-    if m.check is None:
-        out.append(f"{where}: no collision check")
-    elif not m.check.ok:
-        out.append(f"{where}: collision check failed (clearance "
-                   f"{m.check.min_clearance * 1e3:.2f} mm < {m.check.required * 1e3:.2f} mm)")
-    if m.timing is None:
-        out.append(f"{where}: no validated timing")
-    elif not (m.timing.max_tcp_speed <= cap + SPEED_TOL):
-        out.append(f"{where}: verified TCP speed {m.timing.max_tcp_speed:.4f} m/s > cap "
-                   f"{cap:.4f} m/s")
-    if not kin.arm.within_limits(m.q_start, 1e-9) or not kin.arm.within_limits(m.q_end, 1e-9):
-        out.append(f"{where}: joint target outside the joint limits")
-    path = m.path_q
-    if path is None or np.ndim(path) != 2 or np.shape(path)[1] != 6 or len(path) < 2:
-        out.append(f"{where}: no checked path")
-        return out
-    path = np.asarray(path, float)
-    if (np.max(np.abs(path[0] - m.q_start)) > CONTINUITY_TOL
-            or np.max(np.abs(path[-1] - m.q_end)) > CONTINUITY_TOL):
-        out.append(f"{where}: checked path does not run from q_start to q_end")
-    X_BT_end = kin.X_BT(m.q_end)
-    if m.X_WT_end is not None:
-        dp, da = pose_error(kin.X_WB @ X_BT_end, m.X_WT_end)
-        if dp > POSE_TOL[0] or da > POSE_TOL[1]:
-            out.append(f"{where}: X_WT_end disagrees with FK of q_end by {dp * 1e3:.3f} mm, "
-                       f"{math.degrees(da):.4f} deg (wrong cell?)")
-    if isinstance(m, LinearMove):
-        if not (0.0 < m.tcp_speed <= cap + SPEED_TOL):
-            out.append(f"{where}: commanded tcp_speed {m.tcp_speed} m/s not in (0, {cap}]")
-        # the distance of every sample's TCP from the segment between the end points' TCPs
-        # (in W: a rigid transform keeps distances), one batched FK
-        P = kin.p_WT(np.vstack([m.q_start, m.q_end, path]))
-        p0, d, P = P[0], P[1] - P[0], P[2:]
-        L2 = float(d @ d)
-        s = np.zeros(len(P)) if L2 == 0.0 else np.clip((P - p0) @ d / L2, 0.0, 1.0)
-        dev = float(np.linalg.norm(P - (p0 + s[:, None] * d), axis=1).max())
-        if dev > TCP_LINE_TOL:
-            out.append(f"{where}: checked path leaves the straight TCP line by "
-                       f"{dev * 1e3:.3f} mm (a controller MoveL/movel would not follow it)")
-    else:
-        dq = np.asarray(m.q_end, float) - np.asarray(m.q_start, float)
-        n2 = float(dq @ dq)
-        if n2 > 0.0:
-            s = np.clip((path - m.q_start) @ dq / n2, 0.0, 1.0)
-            dev = float(np.max(np.abs(path - (m.q_start + s[:, None] * dq))))
-        else:
-            dev = float(np.max(np.abs(path - m.q_start)))
-        if dev > JOINT_LINE_TOL:
-            out.append(f"{where}: checked path is not joint-linear (deviation {dev:.2e} rad; "
-                       "a controller MoveAbsJ/movej would not follow it)")
-    return out
-
-
-def task_problems(task: BrickTask, cell: Workcell, q_prev=None, s_prev=None) -> list[str]:
-    """Why ``task`` may not be exported (empty when it may); ``q_prev`` [rad] the previous end,
-    ``s_prev`` [m] the previous brick's track station."""
-    out = []
-    if task.failure is not None:
-        out.append(f"failed validation at step '{names.comment_text(task.failure.step)}': "
-                   f"{names.comment_text(task.failure.reason, 200)}")
-    out += track_problems(task, cell, s_prev)
-    kin = CellTcp.of(cell, task.station or 0.0)
-    cap = cell.motion.tcp_speed_max
-    motions = task.motions()
-    if not motions:
-        out.append("no motions")
-    q = None if q_prev is None else np.asarray(q_prev, float)
-    for m in motions:
-        probs = _motion_problems(m, kin, cap)
-        out.extend(probs)
-        if q is not None and m.q_start is not None and np.shape(m.q_start) == (6,) \
-                and np.max(np.abs(np.asarray(m.q_start) - q)) > CONTINUITY_TOL:
-            out.append(f"step '{names.comment_text(m.label)}': q_start is not where the previous "
-                       "motion ended (the move in between was never checked)")
-        q = m.q_end if m.q_end is not None and np.shape(m.q_end) == (6,) else None
-    projections = [s for s in task.steps if isinstance(s, Project)]
-    for s in projections:
-        if s.X_WP is None or s.footprint_W is None or np.shape(s.footprint_W) != (4, 3):
-            out.append(f"step '{names.comment_text(s.label)}': projection without pose or "
-                       "footprint")
-    if any(isinstance(s, Grip) for s in task.steps) and (
-            task.X_WOpickup is None or not projections):
-        out.append("no pickup pose or projected footprint to size the brick payload")
-    return out
-
-
-def check_exportable(plan: BuildPlan, cell: Workcell) -> None:
-    """Raise :class:`ExportRefused` unless every brick validated and matches ``cell``.
-
-    Beyond ``task.ok`` this checks what the controller will actually do: every motion has a
-    passed collision check and a validated timing under the cap, its path is the one the
-    controller interpolates (joint-linear / straight TCP line), consecutive motions join, and
-    the planner's poses agree with FK of the joint values in this cell.
-    """
-    problems: dict[str, list[str]] = {}
-    if plan.robot != cell.robot.model:
-        problems["<plan>"] = [f"plan is for robot '{names.comment_text(plan.robot)}', the cell "
-                              f"has '{cell.robot.model}'"]
-    if not plan.tasks:
-        problems["<plan>"] = problems.get("<plan>", []) + ["plan has no bricks"]
-    q_prev = None
-    s_prev = None if cell.track is None else 0.0  # the carriage starts at 0
-    for task in plan.tasks:
-        probs = task_problems(task, cell, q_prev, s_prev)
-        if probs:
-            problems[task.brick_id] = probs
-        ms = task.motions()
-        q_prev = ms[-1].q_end if ms else q_prev
-        s_prev = task.station
-    if problems:
-        raise ExportRefused(problems)
 
 
 # --------------------------------------------------------------------------- speeds

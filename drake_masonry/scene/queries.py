@@ -329,5 +329,5 @@ def segment_axis_distances(p_WA: np.ndarray, d_W: np.ndarray, p_WC: np.ndarray,
         s_end = [np.where(dd > 0.0, (t * dz - ad) / dd, 0.0) for t in (-h, h)]
     out = [dist(s, np.clip(az + s * dz, -h, h))
            for s in (np.clip(s_free, 0.0, 1.0), np.zeros_like(dd), np.ones_like(dd))]
-    out += [dist(np.clip(s, 0.0, 1.0), t) for s, t in zip(s_end, (-h, h))]
+    out += [dist(np.clip(s, 0.0, 1.0), t) for s, t in zip(s_end, (-h, h), strict=True)]
     return np.minimum.reduce(out)

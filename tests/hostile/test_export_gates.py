@@ -13,7 +13,7 @@ import export_fixtures as fx
 import numpy as np
 import pytest
 
-import drake_masonry.export.program as mut
+import drake_masonry.export.gate as mut
 from drake_masonry.plan import Failure, JointMove, LinearMove, Project
 
 

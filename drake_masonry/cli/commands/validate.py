@@ -4,7 +4,7 @@
 Plans the whole build as the robot would run it and says, brick by brick, whether it can be
 built, with what clearance and in how long. The verdict is the one ``export`` applies: a
 brick the planner built but the export gate would refuse (see
-:func:`drake_masonry.export.program.task_problems`) is reported failed at step
+:func:`drake_masonry.export.gate.task_problems`) is reported failed at step
 ``export_check``. With ``--tolerance`` a Monte Carlo of the tolerance study adds, per brick,
 the probability of collision of its corrected cycle and its 5th-percentile descent clearance
 (:mod:`drake_masonry.tolerance.brick_risk`), bricks above ``--risk`` highlighted. Exit codes:
@@ -53,7 +53,7 @@ def register(subparsers) -> None:
 def apply_export_gate(plan: BuildPlan, cell) -> None:
     """Mark failed every brick the export gate refuses although the planner built it, so
     ``validate`` and ``export`` name the same bricks (the one verdict)."""
-    from drake_masonry.export.program import task_problems
+    from drake_masonry.export.gate import task_problems
     from drake_masonry.plan import Failure
 
     q_prev = None
