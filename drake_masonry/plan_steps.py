@@ -14,7 +14,9 @@ matrix (exact round trip), objects one key per line with numeric arrays inline.
 
 from __future__ import annotations
 
+import functools
 import json
+import math
 import re
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Literal
@@ -127,18 +129,33 @@ def json_leaf(o: Any) -> str:
     """``json.dumps(o, allow_nan=False)``, byte for byte, written by orjson where that is
     exact (several times faster on long numeric arrays).
 
-    orjson writes a key (a string) or an array of numbers and booleans; :mod:`json` writes
-    the rest, and every text orjson's could differ in: a ``null`` (orjson writes NaN and
-    infinity as null, json refuses them), a string inside an array, an escape or a non-ASCII
-    character (json writes ``\\uXXXX``), an integer beyond 64 bits. orjson's compact ``,``
-    becomes json's ``, ``, and numbers below 1e-4 in magnitude are rewritten with Python's
-    ``repr``.
+    A finite float, an int, a bool or None is written here as json writes it (``repr``,
+    ``true``/``false``/``null``). orjson writes a string or an array of numbers and booleans;
+    :mod:`json` writes the rest, and every text orjson's could differ in: a ``null`` (orjson
+    writes NaN and infinity as null, json refuses them), a string inside an array, an escape
+    or a non-ASCII character (json writes ``\\uXXXX``), an integer beyond 64 bits. orjson's
+    compact ``,`` becomes json's ``, ``, and numbers below 1e-4 in magnitude are rewritten
+    with Python's ``repr``.
     """
+    kind = type(o)
+    if kind is float and math.isfinite(o):
+        return float.__repr__(o)  # what json writes for a float
+    if kind is int:
+        return int.__repr__(o)
+    if o is None or kind is bool:
+        return "null" if o is None else "true" if o else "false"
     if isinstance(o, str):
-        b = orjson.dumps(o)
-        return b.decode() if b.isascii() and b"\\" not in b else json.dumps(o)
+        return _string_text(o)
     text = _orjson_numbers(o)
     return json.dumps(o, allow_nan=False) if text is None else text
+
+
+@functools.lru_cache(maxsize=1 << 16)
+def _string_text(o: str) -> str:
+    """``json.dumps(o)`` of a string (by orjson unless it holds an escape or a non-ASCII
+    character), remembered: a plan repeats its keys and labels thousands of times."""
+    b = orjson.dumps(o)
+    return b.decode() if b.isascii() and b"\\" not in b else json.dumps(o)
 
 
 def _rows(o: list, ind: int) -> str | None:

@@ -49,14 +49,16 @@ def test_every_float_is_written_as_json_writes_it():
 @pytest.mark.parametrize("value", [
     [1, 2, 3], [True, False], [None, 1.5], [], {}, "pregrasp", "pre-grasp 1e-5",
     "ümlaut ≥ 2 mm", "tab\there", ["a", "b,c"], [2 ** 70, 1], [[1e-5, 2.0], [3.0]],
-    [[1.0, [2.0]], [3.0]], [[], [1.0]], np.float64(1.5e-7), 7, -0.0,
+    [[1.0, [2.0]], [3.0]], [[], [1.0]], np.float64(1.5e-7), 7, -0.0, True, False, None, 2 ** 70,
+    -5, 1e-5, "",
 ])
 def test_fallbacks_write_what_json_writes(value):
     assert json_leaf(value) == json.dumps(value, allow_nan=False)
     assert dumps({"k": value}) == json_dumps_reference({"k": value})
 
 
-@pytest.mark.parametrize("value", [float("nan"), [1.0, float("inf")], [[1.0], [float("-inf")]]])
+@pytest.mark.parametrize("value", [float("nan"), float("-inf"), [1.0, float("inf")],
+                                   [[1.0], [float("-inf")]]])
 def test_non_finite_numbers_are_refused_as_json_refuses_them(value):
     with pytest.raises(ValueError, match="Out of range float values are not JSON compliant"):
         dumps({"k": value})
