@@ -5,6 +5,11 @@ Each sub-command lives in its own module in :mod:`drake_masonry.cli.commands` an
 arguments, returning the exit code). Exit codes: 0 ok, 1 a plan/check failed (named),
 2 bad input or usage (one line naming the file and field or option).
 
+NumPy's and SciPy's OpenBLAS start one thread per process instead of one per core (unless
+``OPENBLAS_NUM_THREADS`` is set): the package parallelises over processes (``--jobs``, the
+tolerance study's workers), and idle BLAS threads spinning at start-up cost about 0.15 CPU s
+per run on a 2-core machine.
+
 Before a command runs, every input path is checked (:func:`~drake_masonry.cli.inputs.check_inputs`)
 and every output path (:func:`~drake_masonry.cli.outputs.check_outputs`). Text printed to
 standard output, and every error line, has control characters escaped (``\\x1b``, ``\\r``,
@@ -15,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
 import re
 import sys
@@ -78,6 +84,7 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy loads (module docstring)
     parser = build_parser()
     err = sys.stderr
     try:
@@ -98,8 +105,6 @@ def main(argv: list[str] | None = None) -> int:
         print("error: interrupted", file=err)
         return 130
     except BrokenPipeError:  # e.g. `drake-masonry validate ... | head`: the reader left
-        import os
-
         os.dup2(os.open(os.devnull, os.O_WRONLY), stdout.fileno())
         return 141
     except OSError as e:  # e.g. the disk filled up while writing: one line, no traceback

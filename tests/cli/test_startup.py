@@ -1,25 +1,29 @@
 """Start-up of the command line: building the parser imports no processing code.
 
 Every command's heavy imports (Drake, trimesh, matplotlib, ...) happen when that command runs,
-so ``drake-masonry --help`` and a usage error answer at once. Checked in a fresh interpreter
+so ``drake-masonry --help`` and a usage error answer at once; ``validate`` never imports
+trimesh, and the CLI keeps OpenBLAS to one thread per process. Checked in a fresh interpreter
 (``sys.modules`` of a subprocess), since this test process has imported everything already.
 """
 
+import os
 import subprocess
 import sys
 
 import pytest
 
+from drake_masonry.spec.wall import running_bond
+
 HEAVY = ("pydrake", "trimesh", "matplotlib", "scipy", "PIL", "shapely", "pydantic",
          "drake_masonry.spec.cell", "drake_masonry.plan", "drake_masonry.export")
 
 
-def _heavy_modules_after(code: str) -> list[str]:
-    """The HEAVY modules loaded by running ``code`` in a fresh interpreter."""
+def _heavy_modules_after(code: str, heavy=HEAVY, env=None) -> list[str]:
+    """The ``heavy`` modules loaded by running ``code`` in a fresh interpreter."""
     probe = (f"import sys\n{code}\n"
-             f"print('HEAVY:' + ','.join(m for m in {HEAVY!r} if m in sys.modules))\n")
+             f"print('HEAVY:' + ','.join(m for m in {tuple(heavy)!r} if m in sys.modules))\n")
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
-                         check=True).stdout.splitlines()
+                         check=True, env=env).stdout.splitlines()
     return [m for m in out[-1].removeprefix("HEAVY:").split(",") if m]
 
 
@@ -52,3 +56,29 @@ def test_export_offers_the_exporters_formats():
     from drake_masonry.spec.export_formats import FORMATS as LIGHT
 
     assert FORMATS is LIGHT and FORMATS == ("rapid", "urscript", "json", "csv")
+
+
+def test_validate_plans_without_trimesh(tmp_path):
+    """A whole validate (course scans, projections, rays, export gate, table, JSON) imports
+    neither trimesh nor its graph, image and plotting dependencies."""
+    wall = tmp_path / "w.yaml"
+    running_bond(2, 2).save(wall)
+    out = tmp_path / "p.json"
+    code = ("from drake_masonry.cli.main import main\n"
+            f"assert main(['validate', {str(wall)!r}, '--quiet', '--json', {str(out)!r}]) == 0\n")
+    heavy = ("trimesh", "networkx", "matplotlib", "PIL", "embreex", "pydrake")
+    assert _heavy_modules_after(code, heavy) == ["pydrake"]
+    assert out.stat().st_size > 10_000  # it did plan
+
+
+@pytest.mark.parametrize("preset, threads", [(None, "1"), ("2", "2")])
+def test_the_cli_starts_one_blas_thread_unless_told(preset, threads):
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    if preset is not None:
+        env["OPENBLAS_NUM_THREADS"] = preset
+    code = ("import os\nfrom drake_masonry.cli.main import main\n"
+            "try:\n    main(['--version'])\nexcept SystemExit:\n    pass\n"
+            "print(os.environ['OPENBLAS_NUM_THREADS'])\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                       env=env)
+    assert r.stdout.splitlines()[-1] == threads
