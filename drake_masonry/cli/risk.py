@@ -50,13 +50,13 @@ def add_risk_arguments(p) -> None:
 def risk_config(args):
     """The tolerance config of ``args`` with the command line's overrides, or None without
     ``--tolerance``; InputError (one line) for an option without it or an absurd trial count."""
-    from drake_masonry.spec.tolerance import load_config
-
     if args.tolerance is None:
         given = [n for n in _NEEDS_CONFIG if getattr(args, n) not in (None, False)]
         if given:
             raise InputError(f"--{given[0].replace('_', '-')} needs --tolerance CONFIG")
         return None
+    from drake_masonry.spec.tolerance import load_config  # its schemas only when needed
+
     cfg = load_config(args.tolerance)
     if args.trials is None and cfg.trials > MAX_TRIALS:
         raise InputError(f"{args.tolerance}: field 'trials': {cfg.trials} exceeds the "

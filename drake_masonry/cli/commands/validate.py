@@ -14,6 +14,7 @@ the probability of collision of its corrected cycle and its 5th-percentile desce
 
 from __future__ import annotations
 
+import gc
 import sys
 from typing import TYPE_CHECKING
 
@@ -73,6 +74,7 @@ def validated_plan(wall, cell, progress: bool = False, jobs: int | None = None,
     (:func:`~drake_masonry.planner.build.build`)."""
     from drake_masonry.planner.planner import plan_build
 
+    gc.freeze()  # the imported modules' objects stay out of the collector's full passes
     plan = plan_build(wall, cell, progress=progress, jobs=jobs, keep_samples=keep_samples)
     apply_export_gate(plan, cell)
     return plan
