@@ -44,7 +44,8 @@ def to_array(v) -> np.ndarray | None:
 def pose_to_json(X: RigidTransform | None) -> dict | None:
     if X is None:
         return None
-    return {"xyz": json_array(X.translation()), "R": json_array(X.rotation().matrix())}
+    M = X.GetAsMatrix34().round(12)  # one copy out of Drake: [R | p], rounded as json_array
+    return {"xyz": M[:, 3].tolist(), "R": M[:, :3].tolist()}
 
 
 def pose_from_json(d: dict | None) -> RigidTransform | None:
