@@ -56,13 +56,14 @@ from drake_masonry.reports.table import format_table
 from drake_masonry.spec.io import atomic_write_text
 import drake_masonry.export.gate
 import gc
-gc.freeze()  # as validated_plan does
 c.append(T())
 wall, cell = load_inputs(sys.argv[1])
 c.append(T())
+gc.freeze()  # as validated_plan does, for the plan and the gate
 plan = plan_build(wall, cell, keep_samples=False)
 c.append(T())
 apply_export_gate(plan, cell)
+gc.unfreeze()
 c.append(T())
 format_table(plan, None)
 c.append(T())

@@ -105,3 +105,21 @@ def test_fixed_base_jobs_refuse_a_track_cell_before_any_work(tmp_path, capsys):
         assert err.startswith(f"error: cell 'irb4600_track_cell': {what} models a robot on a "
                               "fixed base")
     assert list(tmp_path.iterdir()) == []  # nothing written
+
+
+def test_validated_plan_freezes_the_collector_only_while_it_plans(monkeypatch):
+    """The plan runs with the objects alive before it frozen (gc.freeze) and unfreezes them
+    afterwards, so nothing alive at the call stays out of collection (no leak in a long
+    session that validates many walls)."""
+    import gc
+
+    from drake_masonry.cli.commands.validate import validated_plan
+    from drake_masonry.spec.cell import shipped_ur10e_cell
+
+    frozen = []
+    freeze = gc.freeze
+    monkeypatch.setattr(gc, "freeze", lambda: (freeze(), frozen.append(gc.get_freeze_count())))
+    plan = validated_plan(running_bond(1, 2), shipped_ur10e_cell())
+    assert plan.ok and len(plan.tasks) == 2
+    assert len(frozen) == 1 and frozen[0] > 10_000  # the modules' objects were frozen
+    assert gc.get_freeze_count() == 0

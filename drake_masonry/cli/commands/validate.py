@@ -74,9 +74,12 @@ def validated_plan(wall, cell, progress: bool = False, jobs: int | None = None,
     (:func:`~drake_masonry.planner.build.build`)."""
     from drake_masonry.planner.planner import plan_build
 
-    gc.freeze()  # the imported modules' objects stay out of the collector's full passes
-    plan = plan_build(wall, cell, progress=progress, jobs=jobs, keep_samples=keep_samples)
-    apply_export_gate(plan, cell)
+    gc.freeze()  # while planning, the collector's full passes skip what is alive now (modules)
+    try:
+        plan = plan_build(wall, cell, progress=progress, jobs=jobs, keep_samples=keep_samples)
+        apply_export_gate(plan, cell)
+    finally:
+        gc.unfreeze()  # collectable again: nothing is kept beyond the call
     return plan
 
 
