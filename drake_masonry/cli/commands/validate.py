@@ -4,7 +4,7 @@
 Plans the whole build as the robot would run it and says, brick by brick, whether it can be
 built, with what clearance and in how long. The verdict is the one ``export`` applies: a
 brick the planner built but the export gate would refuse (see
-:func:`drake_masonry.export.program.task_problems`) is reported failed at step
+:func:`drake_masonry.export.gate.task_problems`) is reported failed at step
 ``export_check``. With ``--tolerance`` a Monte Carlo of the tolerance study adds, per brick,
 the probability of collision of its corrected cycle and its 5th-percentile descent clearance
 (:mod:`drake_masonry.tolerance.brick_risk`), bricks above ``--risk`` highlighted. Exit codes:
@@ -14,6 +14,7 @@ the probability of collision of its corrected cycle and its 5th-percentile desce
 
 from __future__ import annotations
 
+import gc
 import sys
 from typing import TYPE_CHECKING
 
@@ -53,7 +54,7 @@ def register(subparsers) -> None:
 def apply_export_gate(plan: BuildPlan, cell) -> None:
     """Mark failed every brick the export gate refuses although the planner built it, so
     ``validate`` and ``export`` name the same bricks (the one verdict)."""
-    from drake_masonry.export.program import task_problems
+    from drake_masonry.export.gate import task_problems
     from drake_masonry.plan import Failure
 
     q_prev = None
@@ -73,8 +74,12 @@ def validated_plan(wall, cell, progress: bool = False, jobs: int | None = None,
     (:func:`~drake_masonry.planner.build.build`)."""
     from drake_masonry.planner.planner import plan_build
 
-    plan = plan_build(wall, cell, progress=progress, jobs=jobs, keep_samples=keep_samples)
-    apply_export_gate(plan, cell)
+    gc.freeze()  # while planning, the collector's full passes skip what is alive now (modules)
+    try:
+        plan = plan_build(wall, cell, progress=progress, jobs=jobs, keep_samples=keep_samples)
+        apply_export_gate(plan, cell)
+    finally:
+        gc.unfreeze()  # collectable again: nothing is kept beyond the call
     return plan
 
 
