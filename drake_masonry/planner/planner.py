@@ -64,6 +64,7 @@ from drake_masonry.planner.timing.limits import JointLimits
 from drake_masonry.planner.timing.options import TimingOptions
 from drake_masonry.planner.timing.path_move import time_path
 from drake_masonry.scene.diagram import Scene
+from drake_masonry.scene.local import wall_scene
 from drake_masonry.scene.sweep import PathChecker
 from drake_masonry.sensing.projector import Projector, project
 from drake_masonry.sensing.raster import brick_scan_raster, course_top_raster
@@ -140,12 +141,13 @@ class _Attempt:
 
 
 class Planner:
-    """Plans the build of ``wall`` in ``cell``; one :class:`Scene` reused for every brick."""
+    """Plans the build of ``wall`` in ``cell``; one :class:`Scene` reused for every brick
+    (by default :func:`~drake_masonry.scene.local.wall_scene`'s)."""
 
     def __init__(self, wall: WallDesign, cell: Workcell, scene: Scene | None = None):
         self.wall = wall
         self.cell = cell
-        self.scene = scene or Scene(cell, wall)
+        self.scene = scene or wall_scene(cell, wall)
         self.arm = robot_arm(cell.robot)
         m = cell.motion
         self.far = max(0.05, 4 * m.clearance_margin)  # [m] reach of the clearance queries

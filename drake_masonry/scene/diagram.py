@@ -270,6 +270,9 @@ class Scene(SceneQueries):
       cell: the workcell.
       wall: the design whose bricks become (parked) bodies; None for an empty cell.
       meshcat: attach a ``MeshcatVisualizer`` (illustration role) to this Meshcat.
+      brick_bodies: False builds no body for the wall's bricks (only the held and pickup
+        bricks and the display twins of its sizes), for a scene that shows them otherwise
+        (:class:`~drake_masonry.scene.local.AnchoredScene`).
 
     State: :meth:`set_as_built` (placed bricks and the pickup brick), :meth:`set_holding` (the
     held brick's size or an empty gripper), :meth:`set_q` (arm joints). Queries: see
@@ -277,9 +280,10 @@ class Scene(SceneQueries):
     """
 
     def __init__(self, cell: Workcell, wall: WallDesign | None = None,
-                 meshcat: Meshcat | None = None):
+                 meshcat: Meshcat | None = None, brick_bodies: bool = True):
         self.cell = cell
         self.wall = wall
+        self._wall_ids = frozenset(b.id for b in wall.bricks) if wall else frozenset()
         builder = DiagramBuilder()
         plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
         self.plant: MultibodyPlant = plant
@@ -299,7 +303,7 @@ class Scene(SceneQueries):
         self.brick_sizes = sorted({tuple(float(x) for x in b.size) for b in wall.bricks}
                                   if wall else {US_MODULAR_BRICK})
         self._bodies = _add_bricks(plant, self.arm, self.frame_T, self.X_OT, self.brick_sizes,
-                                   wall)
+                                   wall if brick_bodies else None)
         self.held_body = self._bodies.held
         plant.Finalize()
         self._park = _park_poses(self._bodies)
@@ -320,10 +324,9 @@ class Scene(SceneQueries):
         # robot pairs at one distance at every configuration: reported, never computed again
         self.fixed_pairs = [FixedPair(*p) for p in exclude_fixed_pairs(
             self.diagram, plant, scene_graph, self.arm, self.chain)]
-        self._contexts: dict[tuple, object] = {}  # (holding, focused) -> diagram context
-        self._versions: dict[tuple, tuple] = {}  # context key -> state its bricks show
-        self._posed: dict[tuple, dict] = {}  # context key -> unparked id -> (X_WO, size)
-        self._focus: frozenset | None = None
+        self._contexts: dict[bool, object] = {}  # holding -> diagram context
+        self._versions: dict[bool, int] = {}  # context key -> as-built version its bricks show
+        self._posed: dict[bool, dict] = {}  # context key -> unparked id -> (X_WO, size)
         self._version = 0
         self._shapes: dict = {}  # (context key, body index) -> box size in that context
         self._names: dict = {}
@@ -344,12 +347,12 @@ class Scene(SceneQueries):
         """Brick id (and ``PICKUP_BRICK``) → free body."""
         return self._bodies.bricks
 
-    def _context_for(self, key: tuple[bool, bool]):
+    def _context_for(self, key: bool):
         """The diagram context of an empty (filters on the held brick) or full gripper
-        (``key[0]``), focused (:meth:`set_focus`) or not (``key[1]``)."""
+        (``key``)."""
         if key not in self._contexts:
             ctx = self.diagram.CreateDefaultContext()
-            if not key[0]:
+            if not key:
                 mgr = self.scene_graph.collision_filter_manager(
                     self.scene_graph.GetMyContextFromRoot(ctx))
                 mgr.Apply(CollisionFilterDeclaration().ExcludeBetween(self._sets.held,
@@ -364,19 +367,9 @@ class Scene(SceneQueries):
         self._held_size = None if size is None else tuple(float(s) for s in size)
         self._activate()
 
-    def set_focus(self, ids: frozenset | None) -> None:
-        """Let the queries see only the free bricks whose ids (``PICKUP_BRICK`` for the pickup
-        brick) are in ``ids``, the others parked; None: every brick. A device for callers
-        that have shown the others cannot take part in their queries (the collision check:
-        farther than the query range during the motion); it runs in contexts of its own, so
-        :meth:`present_bricks` and every query after ``set_focus(None)`` see the whole
-        as-built state."""
-        self._focus = ids
-        self._activate()
-
     def _activate(self) -> None:
-        """Make the context of the current gripper state and focus the active one."""
-        self._ckey = (self._held_size is not None, self._focus is not None)
+        """Make the context of the current gripper state the active one."""
+        self._ckey = self._held_size is not None
         self.context = self._context_for(self._ckey)
         self.plant_context = self.plant.GetMyContextFromRoot(self.context)
         self.sg_context = self.scene_graph.GetMyContextFromRoot(self.context)
@@ -403,7 +396,7 @@ class Scene(SceneQueries):
         gripper is empty (once gripped it is the held brick). Bricks of ``as_built`` must be
         bricks of the design.
         """
-        unknown = [b.id for b in as_built.bricks if b.id not in self._bodies.bricks]
+        unknown = [b.id for b in as_built.bricks if b.id not in self._wall_ids]
         if unknown:
             raise ValueError(f"bricks {unknown} are not part of this scene's wall")
         self._placed = as_built.copy()
@@ -412,31 +405,34 @@ class Scene(SceneQueries):
         self._sync()
 
     def _sync(self) -> None:
-        """Bring the active context to the current state: brick bodies whose pose or size
-        differs from the one set in it are moved (and reshaped), bricks no longer shown go
-        back to the park, then the arm joints. The cost grows with the shown bricks, not with
-        the parked ones."""
-        state = (self._version, self._focus)
-        if self._versions.get(self._ckey) != state:
-            bricks = self._bodies.bricks
-            focus = self._focus
-            posed = self._posed[self._ckey]  # brick id -> (X_WO, size) of an unparked brick
-            shown = {b.id: b for b in self.shown_bricks() if focus is None or b.id in focus}
-            for bid in [bid for bid in posed if bid not in shown]:
-                self.plant.SetFreeBodyPose(self.plant_context, bricks[bid], self._park[bid])
-                del posed[bid]
-            for bid, b in shown.items():
-                was = posed.get(bid)
-                if was is None or was[0] is not b.X_WO or was[1] is not b.size:
-                    self._reshape(bricks[bid], tuple(float(x) for x in b.size))
-                    if was is None or was[0] is not b.X_WO:
-                        self.plant.SetFreeBodyPose(self.plant_context, bricks[bid], b.X_WO)
-                    posed[bid] = (b.X_WO, b.size)
-            self._versions[self._ckey] = state
+        """Bring the active context to the current state: its bricks
+        (:meth:`_show_bricks`) if the as-built state changed since, then the arm joints and the
+        track."""
+        if self._versions.get(self._ckey) != self._version:
+            self._show_bricks()
+            self._versions[self._ckey] = self._version
         self.plant.SetPositions(self.plant_context, self.arm, self.q)
         if self.carriage is not None:
             self.plant.SetPositions(self.plant_context, self.carriage.model_instance(),
                                     [self.s_track])
+
+    def _show_bricks(self) -> None:
+        """Brick bodies whose pose or size differs from the one set in the active context are
+        moved (and reshaped), bricks no longer shown go back to the park. The cost grows with
+        the shown bricks, not with the parked ones."""
+        bricks = self._bodies.bricks
+        posed = self._posed[self._ckey]  # brick id -> (X_WO, size) of an unparked brick
+        shown = {b.id: b for b in self.shown_bricks()}
+        for bid in [bid for bid in posed if bid not in shown]:
+            self.plant.SetFreeBodyPose(self.plant_context, bricks[bid], self._park[bid])
+            del posed[bid]
+        for bid, b in shown.items():
+            was = posed.get(bid)
+            if was is None or was[0] is not b.X_WO or was[1] is not b.size:
+                self._reshape(bricks[bid], tuple(float(x) for x in b.size))
+                if was is None or was[0] is not b.X_WO:
+                    self.plant.SetFreeBodyPose(self.plant_context, bricks[bid], b.X_WO)
+                posed[bid] = (b.X_WO, b.size)
 
     def set_track(self, s: float) -> None:
         """Hold the track at position ``s`` [m] (a station) for the queries that follow."""

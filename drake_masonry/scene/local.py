@@ -1,63 +1,131 @@
-"""A small scene for the collision check of one motion: the cell, the robot and a pool of
-brick bodies that stand in for the wall's bricks near the motion.
+"""The scene of a large wall: the cell and the robot as bodies, the wall's bricks as anchored
+geometry.
 
-Frames: W world, O brick (top-face centre). Units: metres.
+Frames: W world, O brick (top-face centre), G a brick's box (centre). Units: metres.
 
-Every free body of a SceneGraph is posed and bounded again at every query, so the cost of a
-query in the scene of a whole wall grows with the number of bricks even when they are parked
-far away (``tests/benchmarks/bench_scaling.py``). :class:`PoolScene` is a
-:class:`~drake_masonry.scene.diagram.Scene` built for the same cell with ``capacity`` brick
-bodies (a one-course stand-in wall of the largest brick size); :meth:`PoolScene.load` poses
-bodies of the pool at the poses and sizes of the given bricks (reshaped like every brick of a
-scene) and parks the rest, and :meth:`PoolScene.geometry_name` reports each pool body under
-the name of the brick it stands for. The robot, tool, held brick, pickup brick and static
-geometry are built by the same code as in the wall's scene, so for any configuration the
-signed-distance pairs within range are the same pairs with the same distances, as long as
-every brick that can come within range is loaded (the checker's focus,
-:meth:`~drake_masonry.scene.sweep.PathChecker.check_polyline`).
+A :class:`~drake_masonry.scene.diagram.Scene` has one free body per brick of its wall, and
+SceneGraph poses and bounds every free body again at every query — parked or not — so the
+cost of a query grows with the size of the wall (facade_1000 on the IRB 4600 track cell,
+693 bricks placed: 3.4 ms CPU per signed-distance query with a body per brick, 58 µs with
+the bricks anchored; ``tests/benchmarks/bench_scene.py``), and so does its memory (260 MB
+for the 1,093 bodies). :class:`AnchoredScene` is a scene of the same cell and wall without a
+body per brick (its free bodies: the held brick, an always parked pickup-brick body and the
+display twins) that shows its *present bricks* (the placed bricks and the pickup brick, each
+at its own pose and size; :meth:`~drake_masonry.scene.diagram.Scene.present_bricks`) as
+geometry registered on the world frame in each of its contexts
+(``SceneGraph.RegisterGeometry`` / ``RemoveGeometry`` on the context): anchored geometry is
+never re-posed, and SceneGraph's broad phase leaves the far bricks out at the cost of a tree
+search. Only the bricks added or removed since a context was last used are registered or
+removed there (≈ 0.8 ms each with 900 bricks registered: SceneGraph updates its tree of
+anchored geometry).
+
+The robot, tool, held brick and static geometry are built by the same code as in
+:class:`~drake_masonry.scene.diagram.Scene`, and every brick keeps the collision filters it
+has there: against the other bricks (anchored geometry never collides with anchored
+geometry), the world and what rides on the carriage, and — while the gripper is empty — the
+held brick; each brick is reported under its body's name there (``brick_<id>``,
+``pickup_brick``). So for any state and configuration the signed-distance pairs within range
+are the same pairs with the same distances, and the same rays are blocked
+(``tests/scene/test_anchored.py``). It has no Meshcat: the bricks have no illustration role.
+
+:func:`wall_scene` chooses: an :class:`AnchoredScene` for a wall of more than
+:data:`ANCHOR_ABOVE` bricks, else a :class:`~drake_masonry.scene.diagram.Scene` (a query of
+its own scene costs as little, and its bricks are bodies that Meshcat can animate).
 """
 
 from __future__ import annotations
 
-from drake_masonry.scene.diagram import Scene
+import numpy as np
+from pydrake.geometry import (
+    Box,
+    CollisionFilterDeclaration,
+    GeometryInstance,
+    GeometrySet,
+    ProximityProperties,
+)
+from pydrake.math import RigidTransform, RotationMatrix
+
+from drake_masonry.scene.diagram import PICKUP_BRICK, Scene
+from drake_masonry.scene.recheck import brick_aabbs
 from drake_masonry.spec.cell import Workcell
-from drake_masonry.spec.wall import running_bond
-from drake_masonry.state import AsBuiltWall, PlacedBrick
+from drake_masonry.spec.wall import WallDesign
+
+#: walls of more bricks than this get an :class:`AnchoredScene` (:func:`wall_scene`)
+ANCHOR_ABOVE = 32
 
 
-class PoolScene(Scene):
-    """The cell with ``capacity`` stand-in brick bodies of size ``largest`` (3,) [m]."""
+class AnchoredScene(Scene):
+    """The cell ``cell`` and the wall ``wall`` with the present bricks as anchored geometry
+    (module docstring); state and queries as :class:`~drake_masonry.scene.diagram.Scene`'s."""
 
-    def __init__(self, cell: Workcell, largest: tuple, capacity: int):
-        stand_in = running_bond(1, capacity, brick_size=largest,
-                                origin=(0.0, 0.0, cell.construction_platform.top_z),
-                                name="pool")
-        super().__init__(cell, stand_in)
-        self.capacity = capacity
-        self._free = [b.id for b in stand_in.in_build_order()]
-        self._slot_of: dict[str, str] = {}  # brick id -> pool id
-        self._real_name: dict[str, str] = {}  # pool body name -> brick body name
+    def __init__(self, cell: Workcell, wall: WallDesign | None = None):
+        self._anchored: dict = {}  # context key -> {present_bricks item: GeometryId}
+        self._brick_name: dict = {}  # GeometryId of an anchored brick -> its name
+        super().__init__(cell, wall, brick_bodies=False)
 
-    def load(self, bricks: list[PlacedBrick], pickup: PlacedBrick | None,
-             held_size: tuple | None) -> None:
-        """Show ``bricks`` (at most :attr:`capacity`; each keeps the pool body it had, when it
-        had one), the pickup brick ``pickup`` and the held brick of ``held_size`` [m] (None:
-        empty gripper), like :meth:`Scene.set_as_built` and :meth:`Scene.set_holding`."""
-        if len(bricks) > self.capacity:
-            raise ValueError(f"PoolScene holds {self.capacity} bricks, not {len(bricks)}")
-        wanted = {b.id for b in bricks}
-        for bid in [k for k in self._slot_of if k not in wanted]:
-            self._free.append(self._slot_of.pop(bid))
-        for b in bricks:
-            if b.id not in self._slot_of:
-                self._slot_of[b.id] = self._free.pop()
-        self._real_name = {f"brick_{self._slot_of[b.id]}": f"brick_{b.id}" for b in bricks}
-        self.set_as_built(AsBuiltWall([PlacedBrick(self._slot_of[b.id], b.X_WO, b.size)
-                                       for b in bricks]), pickup)
-        self.set_holding(held_size)
+    def _show_bricks(self) -> None:
+        """The present bricks in the active context: register those not there yet, remove
+        those no longer present (each with the filters of a brick, module docstring)."""
+        shown = self.present_bricks()
+        there = self._anchored.setdefault(self._ckey, {})
+        sg, ctx = self.scene_graph, self.scene_graph.GetMyMutableContextFromRoot(self.context)
+        source = self.plant.get_source_id()
+        for item in [item for item in there if item not in shown]:
+            gid = there.pop(item)
+            sg.RemoveGeometry(ctx, source, gid)
+            del self._brick_name[gid]
+        new = [item for item in shown if item not in there]
+        if not new:
+            return
+        world = sg.model_inspector().world_frame_id()
+        for item in new:
+            there[item] = gid = sg.RegisterGeometry(ctx, source, world, _brick_box(item))
+            self._brick_name[gid] = item[0] if item[0] == PICKUP_BRICK else f"brick_{item[0]}"
+        mine = GeometrySet([there[item] for item in new])
+        decl = (CollisionFilterDeclaration().ExcludeBetween(mine, self._sets.world)
+                .ExcludeBetween(mine, self._sets.bricks))
+        if not self._ckey:  # the empty gripper's held brick collides with nothing
+            decl.ExcludeBetween(mine, self._sets.held)
+        sg.collision_filter_manager(ctx).Apply(decl)
 
     def geometry_name(self, geometry_id) -> str:
-        """The name of :meth:`Scene.geometry_name`; a pool body's is the brick's it stands
-        for."""
-        name = super().geometry_name(geometry_id)
-        return self._real_name.get(name, name)
+        """:meth:`Scene.geometry_name`; an anchored brick's is its body's in a
+        :class:`~drake_masonry.scene.diagram.Scene`."""
+        name = self._brick_name.get(geometry_id)
+        return super().geometry_name(geometry_id) if name is None else name
+
+    def is_present(self, geometry_id, query_object=None) -> bool:
+        """:meth:`Scene.is_present`; an anchored brick is present (only those are there)."""
+        return geometry_id in self._brick_name or super().is_present(geometry_id, query_object)
+
+    def present_ids(self, ids: list, region=None) -> list:
+        """:meth:`Scene.present_ids` of ``ids`` (the model's geometry), then the anchored
+        bricks of the active context whose boxes come within 1 mm of ``region`` (all of them
+        if None)."""
+        out = super().present_ids(ids, region)
+        there = self._anchored.get(self._ckey, {})
+        items = list(there)
+        if region is None or not items:
+            return out + [there[item] for item in items]
+        boxes = brick_aabbs(items)
+        lo, hi = (np.asarray(c, float) for c in region)
+        inside = ~((boxes[:, 0] > hi + 1e-3) | (boxes[:, 1] < lo - 1e-3)).any(axis=1)
+        return out + [there[items[k]] for k in np.flatnonzero(inside)]
+
+
+def _brick_box(item: tuple) -> GeometryInstance:
+    """The proximity box of a :meth:`Scene.present_bricks` item ``(id, X_WO bytes, size)``
+    at ``X_WG = X_WO · X_OG`` (its top face at O, as every brick body's box)."""
+    bid, pose, size = item
+    M = np.frombuffer(pose).reshape(3, 4)
+    X_WO = RigidTransform(RotationMatrix(M[:, :3]), M[:, 3])
+    box = GeometryInstance(X_WO @ RigidTransform([0.0, 0.0, -size[2] / 2]), Box(*size),
+                           f"anchored_{bid}")
+    box.set_proximity_properties(ProximityProperties())
+    return box
+
+
+def wall_scene(cell: Workcell, wall: WallDesign) -> Scene:
+    """The scene to plan ``wall`` in ``cell`` with: an :class:`AnchoredScene` for a wall of
+    more than :data:`ANCHOR_ABOVE` bricks, else a :class:`~drake_masonry.scene.diagram.Scene`."""
+    return AnchoredScene(cell, wall) if len(wall.bricks) > ANCHOR_ABOVE else Scene(cell, wall)

@@ -1,5 +1,5 @@
 """Incremental re-checking: a motion certified once is re-certified against the bricks that
-changed since, not against the whole wall; and a full check sees only the bricks near it.
+changed since, not against the whole wall.
 
 Frames: W world. Units: metres.
 
@@ -21,15 +21,6 @@ contains the geometry). A changed brick's box (its own axis-aligned bound in W) 
 ``far`` + 1 µm that overlaps none of those boxes is farther than ``far`` from the robot at
 every sample (the distance between two sets is at least the gap between boxes containing
 them). Any overlap, or a key not seen before, means a full check.
-
-**Bricks near a motion** (:meth:`RecheckCache.near`, used to focus a full check on them with
-:meth:`~drake_masonry.scene.diagram.Scene.set_focus`). During a motion no robot point travels
-farther from its start position than the static sweep bound ``Σ_i V_i r_i`` of the whole path
-(module docstring of :mod:`~drake_masonry.scene.sweep`), so every robot geometry stays in its
-start box grown by that bound; a brick whose box keeps more than that bound + ``far`` from
-every such start box is never within ``far`` of the robot and never in a query's answer.
-Leaving it out of the queries (parked) changes no answer, while each query's cost no longer
-grows with the size of the wall.
 """
 
 from __future__ import annotations
@@ -96,8 +87,6 @@ class RecheckCache:
         self.gap = far + 1e-6
         self._entries: dict = {}
         self.n_reused = 0
-        self._boxes: tuple = (None, [], np.empty((0, 2, 3)))  # bricks, their ids and boxes
-        self._box_of: dict = {}  # brick item (Scene.present_bricks) -> its box (2, 3) [m]
 
     def lookup(self, key, bricks: frozenset) -> CheckResult | None:
         """The stored result for ``key`` if still valid with the free bricks ``bricks`` now
@@ -115,16 +104,3 @@ class RecheckCache:
 
     def store(self, key, bricks: frozenset, result: CheckResult, sample_boxes: np.ndarray) -> None:
         self._entries[key] = _Entry(bricks, result, sample_boxes)
-
-    def near(self, bricks: frozenset, robot_boxes: np.ndarray, gap: float) -> frozenset:
-        """The ids of the bricks of ``bricks`` whose boxes come within ``gap`` [m] of a box of
-        ``robot_boxes`` (g, 2, 3) [m] (:func:`near_mask`)."""
-        if self._boxes[0] is not bricks:
-            new = [b for b in bricks if b not in self._box_of]
-            self._box_of.update(zip(new, brick_aabbs(new), strict=True))
-            items = list(bricks)
-            self._boxes = (bricks, [b[0] for b in items],
-                           np.array([self._box_of[b] for b in items]).reshape(-1, 2, 3))
-        _, ids, boxes = self._boxes
-        return frozenset(i for i, near in zip(ids, near_mask(boxes, robot_boxes, gap),
-                                              strict=True) if near)

@@ -100,8 +100,7 @@ from drake_masonry.kinematics.arm import ArmKinematics
 from drake_masonry.plan import CheckResult
 from drake_masonry.scene.bound import SweepBound, joint_radii
 from drake_masonry.scene.broadphase import GapBound
-from drake_masonry.scene.diagram import PICKUP_BRICK, Scene
-from drake_masonry.scene.local import PoolScene
+from drake_masonry.scene.diagram import Scene
 from drake_masonry.scene.polyline import Polyline, TightAdvance
 from drake_masonry.scene.queries import NO_CLEARANCE, Clearance
 from drake_masonry.scene.recheck import RecheckCache
@@ -136,8 +135,6 @@ class PathChecker:
     gap_bound: bool = False  # measured: fewer queries, but no less CPU (see the docstring)
     radii: Callable[[tuple | None], np.ndarray] | None = None
     REFRESH = 0.1  # [m] re-evaluate the radii once the accumulated inflation exceeds this
-    FOCUS_PIECE = 0.1  # [m] robot-point travel per piece of a path when choosing its bricks
-    POOL = 32  # brick bodies of the pool scene (walls of more bricks are checked in it)
 
     def __post_init__(self):
         self.n_queries = 0
@@ -145,7 +142,6 @@ class PathChecker:
         self._static: dict = {}  # held size (None: empty) -> static radii
         # results reused while the bricks changed since stay out of range (scene.recheck)
         self.recheck = RecheckCache(self.far) if self.tight else None
-        self._pool = None  # (PoolScene, its SweepBound), built when first used
         self._active = (self.scene, self.sweep)  # the scene and bound a check queries
         self._gaps: dict = {}  # id of a SweepBound -> its GapBound
 
@@ -189,13 +185,9 @@ class PathChecker:
         hit, bricks = self._reused(key)
         if hit is not None:
             return hit
-        try:
-            self._focus(Polyline(q[None], self.static_radii()), bricks)
-            scene, sweep = self._active
-            c = scene.clearance(q, self.far, ignore)
-            X_WC = None if sweep is None else sweep.carrier_poses()
-        finally:
-            self._unfocus()
+        scene, sweep = self._active
+        c = scene.clearance(q, self.far, ignore)
+        X_WC = None if sweep is None else sweep.carrier_poses()
         self.n_queries += 1
         d = c.distance if np.isfinite(c.distance) else self.far
         res = CheckResult(min_clearance=c.distance, pair=(c.body_a, c.body_b), n_samples=1,
@@ -265,51 +257,7 @@ class PathChecker:
         if hit is not None:
             return hit
         line = Polyline(path_q, self.static_radii())
-        try:
-            self._focus(line, bricks)
-            return self._advance_along(line, required, ignore, stop_at_violation, key, bricks)
-        finally:
-            self._unfocus()
-
-    def _focus(self, line: Polyline, bricks: frozenset) -> None:
-        """Query only the bricks that can come within ``far`` of the robot along ``line``:
-        those within ``FOCUS_PIECE + far`` of the robot's geometry boxes at the start of some
-        piece of the line along which no robot point travels more than ``FOCUS_PIECE`` (static
-        bound; :meth:`~drake_masonry.scene.recheck.RecheckCache.near`), in the pool scene
-        (:mod:`drake_masonry.scene.local`) when they fit, else in the wall's scene with the
-        others parked (:meth:`Scene.set_focus`); only for walls of more than ``POOL`` bricks."""
-        scene = self.scene
-        if self.recheck is None or len(scene.brick_bodies) - 1 <= self.POOL:
-            return  # a wall that fits the pool: a query of its own scene costs as little
-        if self._pool is None:
-            pool = PoolScene(scene.cell, max(scene.brick_sizes, key=np.prod), self.POOL)
-            self._pool = (pool, SweepBound(pool))
-        kin, sweep = self._pool  # its kinematics cost less than the wall scene's
-        kin.set_holding(scene.holding)
-        if scene.carriage is not None:  # the pool's robot stands where the wall scene's does
-            kin.set_track(scene.s_track)
-        X_WC, t = [], (0, 0.0)
-        while True:
-            kin.set_q(line.at(t))
-            X_WC.append(sweep.carrier_poses())
-            if line.at_end(t):
-                break
-            t = line.normalised(line.walk(t, self.FOCUS_PIECE, line.inc_static))
-        boxes = sweep.geometry_aabbs(np.array(X_WC)).reshape(-1, 2, 3)
-        near = self.recheck.near(bricks, boxes, self.FOCUS_PIECE + self.far + 1e-6)
-        wall_near = near - {PICKUP_BRICK}
-        if len(wall_near) <= self.POOL:
-            self._pool[0].load([b for b in scene.shown_bricks() if b.id in wall_near],
-                               scene.pickup, scene.holding)
-            self._active = self._pool
-        else:
-            scene.set_focus(near)
-
-    def _unfocus(self) -> None:
-        """Back to the whole scene after a check (:meth:`_focus`)."""
-        if self.recheck is not None:
-            self.scene.set_focus(None)
-        self._active = (self.scene, self.sweep)
+        return self._advance_along(line, required, ignore, stop_at_violation, key, bricks)
 
     def _advance_along(self, line: Polyline, required: float, ignore, stop_at_violation: bool,
                        key, bricks: frozenset) -> CheckResult:

@@ -79,55 +79,43 @@ def _bench_mixed_sizes():
 
 
 def _bench_broad_phase():
-    """The brick broad phase of the collision check on a 300-brick wall (IRB 4600 cell,
-    tests/benchmarks/bench_scaling.py), at configurations along one planned cycle: bricks
-    certified out of query range of the robot's geometry boxes per second (numpy, batched),
-    and a signed-distance query in the wall's scene against one in the pool scene that holds
-    only the bricks near the robot."""
+    """A signed-distance query on a 300-brick wall (IRB 4600 cell,
+    tests/benchmarks/bench_scaling.py), every brick placed, at configurations along one
+    planned cycle: in the scene with a body per brick against the anchored scene
+    (drake_masonry.scene.local, the planner's for walls of more than ANCHOR_ABOVE bricks);
+    and the anchored scene's update when a brick is placed."""
     import sys
     from pathlib import Path
 
     sys.path.insert(0, str(Path(__file__).parent))
     from bench_scaling import _cell, _wall
 
-    from drake_masonry.scene.bound import SweepBound
-    from drake_masonry.scene.local import PoolScene
-    from drake_masonry.scene.recheck import RecheckCache
+    from drake_masonry.scene.local import AnchoredScene
 
     cell = _cell()
     wall = _wall(30, 10, cell)
-    scene = Scene(cell, wall)
-    scene.set_as_built(AsBuiltWall.from_design(wall))
-    sweep, cache = SweepBound(scene), RecheckCache(0.05)
-    bricks = scene.present_bricks()
-    qs = _along_a_cycle(cell, wall, 200, "c16b5")
-    X_WC = []
-    for q in qs:
-        scene.set_q(q)
-        X_WC.append(sweep.carrier_poses())
-    boxes = sweep.geometry_aabbs(np.array(X_WC))  # (200, g, 2, 3)
-    cache.near(bricks, boxes[0], 0.1)  # the bricks' boxes, once per as-built state
+    n = len(wall.bricks)
+    scene, anchored = Scene(cell, wall), AnchoredScene(cell, wall)
     t0 = time.process_time()
-    n_near = sum(len(cache.near(bricks, b, 0.1)) for b in boxes)
-    dt = time.process_time() - t0
-    pool = PoolScene(cell, max(scene.brick_sizes, key=np.prod), 32)
-    t_wall = t_pool = 0.0
-    fit = [(q, near) for q, near in ((q, cache.near(bricks, b, 0.1)) for q, b in
-                                     zip(qs, boxes, strict=True)) if len(near) <= 32]
-    for q, near in fit:  # as the checker does: the pool only when the near bricks fit
-        pool.load([x for x in scene.shown_bricks() if x.id in near], None, None)
+    anchored.set_as_built(AsBuiltWall.from_design(wall, before_order=n - 20))
+    t_load = time.process_time() - t0
+    t0 = time.process_time()
+    for k in range(n - 20, n):  # then one brick more at a time
+        anchored.set_as_built(AsBuiltWall.from_design(wall, before_order=k + 1))
+    t_add = (time.process_time() - t0) / 20
+    scene.set_as_built(AsBuiltWall.from_design(wall))
+    qs = _along_a_cycle(cell, wall, 200, "c16b5")
+    t_wall = t_anchored = 0.0
+    for q in qs:
         t0 = time.process_time()
         scene.distance_pairs(q, 0.05)
         t1 = time.process_time()
-        pool.distance_pairs(q, 0.05)
-        t_wall, t_pool = t_wall + t1 - t0, t_pool + time.process_time() - t1
-    print(f"  brick broad phase, {len(bricks)} bricks x {boxes.shape[1]} robot geometry boxes: "
-          f"{len(qs) * len(bricks) / dt:,.0f} brick-configurations/s certified or sent on "
-          f"({len(qs) * len(bricks) - n_near} of {len(qs) * len(bricks)} certified out of "
-          "range)")
-    print(f"  signed-distance query (0.05 m) at the {len(fit)} configurations whose near "
-          f"bricks fit the pool: 300-brick wall scene {t_wall / len(fit) * 1e6:.0f} us, pool "
-          f"scene with those bricks {t_pool / len(fit) * 1e6:.0f} us")
+        anchored.distance_pairs(q, 0.05)
+        t_wall, t_anchored = t_wall + t1 - t0, t_anchored + time.process_time() - t1
+    print(f"  signed-distance query (0.05 m), {n} bricks placed, {len(qs)} configurations: "
+          f"a body per brick {t_wall / len(qs) * 1e6:.0f} us, anchored "
+          f"{t_anchored / len(qs) * 1e6:.0f} us CPU; anchored scene loaded with {n - 20} "
+          f"bricks in {t_load:.2f} s, then {t_add * 1e3:.2f} ms per brick placed")
 
 
 def _bench_gap_bound(n: int = 20000, chunk: int = 1000, required: float = 0.005):

@@ -12,8 +12,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 
 from drake_masonry.kinematics.arm import arm_kinematics
 from drake_masonry.kinematics.line_ik import line_ik
-from drake_masonry.scene.diagram import PICKUP_BRICK, Scene
-from drake_masonry.scene.local import PoolScene
+from drake_masonry.scene.diagram import Scene
 from drake_masonry.scene.queries import ray_box_crossings
 from drake_masonry.scene.recheck import any_near, brick_aabbs, near_mask
 from drake_masonry.scene.sweep import PathChecker
@@ -151,75 +150,6 @@ def test_ray_blockers_match_the_mesh_reference(rng):
     assert [r for r, _ in got] == [r for r, hits in enumerate(ref) if hits]
     for r, name in got:
         assert ref[r][name] == pytest.approx(min(ref[r].values()), abs=1e-9)
-
-
-def test_focused_check_equals_the_full_scene_and_leaves_it_whole(descent):
-    """A full check of a wall larger than the pool, with more bricks near the motion than the
-    pool holds, runs in the wall's scene with only those bricks; its result equals the check
-    on the whole scene, and the scene's other queries see every brick afterwards."""
-    wall, cell, scene, chk, pickup, path = descent
-    as_built = AsBuiltWall.from_design(wall)
-    scene.set_as_built(as_built, pickup)
-    seen = []
-    focus = scene.set_focus
-
-    def spy(ids):
-        seen.append(ids)
-        focus(ids)
-
-    scene.set_focus = spy
-    chk.POOL = 4  # 28 bricks: focused; more than 4 near: in the wall's own scene
-    res = chk.check_polyline(path, 0.005)
-    assert seen[0] is not None and PICKUP_BRICK in seen[0]
-    assert len(seen[0] & set(as_built.ids)) < len(as_built.ids)  # the far ones left out
-    assert seen[-1] is None
-    static = PathChecker(scene, chk.arm, step=chk.step, far=chk.far, tight=False)
-    unfocused = static.check_polyline(path, 0.005)
-    assert res.ok == unfocused.ok and res.pair == unfocused.pair
-    assert res.min_clearance == pytest.approx(unfocused.min_clearance, abs=chk.step)
-    # every placed brick takes part in the queries again: one in the robot's way collides
-    b = wall.in_build_order()[0]
-    X_WO = RigidTransform(scene.X_WT(path[-1]).translation() + [0.0, 0.0, 0.02])
-    moved = AsBuiltWall([PlacedBrick(b.id, X_WO, np.asarray(b.size))])
-    scene.set_as_built(moved, pickup)
-    chk.check_config(path[-1], 0.005)
-    scene.set_focus(frozenset())
-    assert not scene.in_collision(path[-1])  # focused on nothing: the brick is parked
-    scene.set_focus(None)
-    assert scene.in_collision(path[-1])
-    assert len(scene.present_bricks()) == 2
-
-
-def test_pool_scene_check_equals_the_wall_scene(monkeypatch):
-    """A wall of more bricks than the pool is checked in the pool scene with the bricks near
-    the motion: the same samples, clearance and pair (named after the real bricks)."""
-    wall, cell = shipped("nonstandard_28", "ur10e_cell")
-    arm = arm_kinematics(cell.robot.model)
-    loads, load = [], PoolScene.load
-
-    def spy(self, bricks, *args):
-        loads.append(bricks)
-        load(self, bricks, *args)
-
-    monkeypatch.setattr(PoolScene, "load", spy)
-    results = []
-    for pool in (27, 64):  # 28 bricks: the pool scene, then the wall's own scene
-        scene = Scene(cell, wall)
-        scene.set_as_built(AsBuiltWall.from_design(wall))
-        chk = PathChecker(scene, arm, step=0.002, far=0.05)
-        chk.POOL = pool
-        # straight down onto the top of a brick of the top course, gripper empty
-        X_WT = wall.brick("c6b1").X_WOdesign @ cell.tool.X_OT.to_rigid_transform()
-        X_BF = [cell.robot.X_WBase.inverse() @ RigidTransform(
-            X_WT.rotation(), X_WT.translation() + [0, 0, dz])
-            @ cell.tool.X_FT.to_rigid_transform().inverse() for dz in (0.15, 0.01)]
-        q0 = arm.ik_all(X_BF[0], q_ref=cell.robot.q_home)[0].q
-        path = line_ik(arm, X_BF[0], X_BF[1], q0)
-        results.append((chk.check_polyline(path, 0.0005), chk.check_config(path[-1], 0.0005)))
-        assert len(loads) == 2  # both checks in the pool scene at 27, none at 64
-    assert 0 < len(loads[0]) < 27 and all(b.id != PICKUP_BRICK for b in loads[0])
-    assert results[0] == results[1]
-    assert any(name.startswith("brick_c") for name in results[0][0].pair)
 
 
 def test_near_mask_equals_the_pairwise_overlap_test(rng):
