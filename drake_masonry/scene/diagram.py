@@ -7,7 +7,9 @@ Units: metres, radians.
 One diagram (``MultibodyPlant`` + ``SceneGraph``) per (workcell, wall): every brick of the wall
 is a free body that is *parked* far below the floor until it is placed, so a new as-built
 state only moves bodies (microseconds) instead of rebuilding the diagram (tens of
-milliseconds, see ``tests/benchmarks/bench_scene.py``). Besides the wall's bricks there is one
+milliseconds, see ``tests/benchmarks/bench_scene.py``); a wall of many bricks is better served
+by :class:`~drake_masonry.scene.local.AnchoredScene` (its bricks as anchored geometry: no free
+body to re-pose at every query). Besides the wall's bricks there is one
 *pickup brick* (the brick waiting on the pickup platform) and one *held brick* welded to the
 tool at ``X_TO = X_OT⁻¹``. Every brick's collision box is reshaped to the size of the brick it
 stands for (``SceneGraph.ChangeShape`` in the query context): the placed bricks, the pickup

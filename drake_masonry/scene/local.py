@@ -62,6 +62,7 @@ class AnchoredScene(Scene):
         self._anchored: dict = {}  # context key -> {present_bricks item: GeometryId}
         self._brick_name: dict = {}  # GeometryId of an anchored brick -> its name
         super().__init__(cell, wall, brick_bodies=False)
+        self._model_ids = frozenset(self.scene_graph.model_inspector().GetAllGeometryIds())
 
     def _show_bricks(self) -> None:
         """The present bricks in the active context: register those not there yet, remove
@@ -99,10 +100,10 @@ class AnchoredScene(Scene):
         return geometry_id in self._brick_name or super().is_present(geometry_id, query_object)
 
     def present_ids(self, ids: list, region=None) -> list:
-        """:meth:`Scene.present_ids` of ``ids`` (the model's geometry), then the anchored
-        bricks of the active context whose boxes come within 1 mm of ``region`` (all of them
-        if None)."""
-        out = super().present_ids(ids, region)
+        """:meth:`Scene.present_ids` of the model's geometry among ``ids``, then the anchored
+        bricks of the active context (whichever of them ``ids`` holds) whose boxes come within
+        1 mm of ``region`` (all of them if None)."""
+        out = super().present_ids([gid for gid in ids if gid in self._model_ids], region)
         there = self._anchored.get(self._ckey, {})
         items = list(there)
         if region is None or not items:

@@ -179,6 +179,13 @@ def test_the_same_rays_are_blocked(both, rng):
     got = dut.ray_blockers(A, B, q)
     assert got == scene.ray_blockers(A, B, q)
     assert sum(name.startswith("brick_") for _, name in got) >= 10
+    hit = {name for _, name in got if name.startswith("brick_")}
+    fewer = AsBuiltWall([b for b in AsBuiltWall.from_design(wall).bricks
+                         if f"brick_{b.id}" not in hit])  # every brick that blocked removed
+    _set((scene, dut), fewer, _pickup(cell, wall), tuple(wall.bricks[0].size))
+    again = dut.ray_blockers(A, B, q)
+    assert again == scene.ray_blockers(A, B, q)
+    assert not {name for _, name in again} & hit
 
 
 def test_the_relocation_along_the_wall(both):
