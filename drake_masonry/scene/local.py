@@ -5,19 +5,20 @@ Frames: W world, O brick (top-face centre), G a brick's box (centre). Units: met
 
 A :class:`~drake_masonry.scene.diagram.Scene` has one free body per brick of its wall, and
 SceneGraph poses and bounds every free body again at every query — parked or not — so the
-cost of a query grows with the size of the wall (facade_1000 on the IRB 4600 track cell,
-693 bricks placed: 3.4 ms CPU per signed-distance query with a body per brick, 58 µs with
-the bricks anchored; ``tests/benchmarks/bench_scene.py``), and so does its memory (260 MB
-for the 1,093 bodies). :class:`AnchoredScene` is a scene of the same cell and wall without a
-body per brick (its free bodies: the held brick, an always parked pickup-brick body and the
-display twins) that shows its *present bricks* (the placed bricks and the pickup brick, each
-at its own pose and size; :meth:`~drake_masonry.scene.diagram.Scene.present_bricks`) as
-geometry registered on the world frame in each of its contexts
-(``SceneGraph.RegisterGeometry`` / ``RemoveGeometry`` on the context): anchored geometry is
-never re-posed, and SceneGraph's broad phase leaves the far bricks out at the cost of a tree
-search. Only the bricks added or removed since a context was last used are registered or
-removed there (≈ 0.8 ms each with 900 bricks registered: SceneGraph updates its tree of
-anchored geometry).
+cost of a query grows with the size of the wall (``tests/benchmarks/bench_scene.py``: 1.0 ms
+against 0.47 ms CPU per certified signed-distance query with 300 bricks placed), and so does
+its memory (260 MB for the 1,093 bricks of facade_1000). :class:`AnchoredScene` is a scene of
+the same cell and wall without a body per brick (its free bodies: the held brick, an always
+parked pickup-brick body and the display twins) that shows its *present bricks* (the placed
+bricks and the pickup brick, each at its own pose and size;
+:meth:`~drake_masonry.scene.diagram.Scene.present_bricks`) as geometry registered on the world
+frame in each of its contexts (``SceneGraph.RegisterGeometry`` / ``RemoveGeometry`` on the
+context): anchored geometry is never re-posed, and SceneGraph's broad phase leaves the far
+bricks out at the cost of a tree search. Only the bricks added or removed since a context was
+last used are registered or removed there; a registration costs more the more geometry is
+there (about 3 ms per new as-built state with one brick more, 280–300 bricks, in the same
+benchmark), and SceneGraph's collision filters keep an entry per pair of geometries (some
+75 MB per context with the 1,093 bricks of facade_1000).
 
 The robot, tool, held brick and static geometry are built by the same code as in
 :class:`~drake_masonry.scene.diagram.Scene`, and every brick keeps the collision filters it
@@ -100,9 +101,10 @@ class AnchoredScene(Scene):
         return geometry_id in self._brick_name or super().is_present(geometry_id, query_object)
 
     def present_ids(self, ids: list, region=None) -> list:
-        """:meth:`Scene.present_ids` of the model's geometry among ``ids``, then the anchored
-        bricks of the active context (whichever of them ``ids`` holds) whose boxes come within
-        1 mm of ``region`` (all of them if None)."""
+        """:meth:`Scene.present_ids` of the model's geometry among ``ids`` (ids read from a
+        context's inspector may hold anchored bricks of another state: they are left out),
+        then every anchored brick of the active context whose box comes within 1 mm of
+        ``region`` (all of them if None)."""
         out = super().present_ids([gid for gid in ids if gid in self._model_ids], region)
         there = self._anchored.get(self._ckey, {})
         items = list(there)
