@@ -64,7 +64,7 @@ class SweepBound:
         self.revolves = chain.revolves  # GeometryId -> bodies of revolution (pair_key)
         self._range = chain.pair_range
         self.slot = {}  # GeometryId of every moving robot geometry -> its row index
-        self._keys = {}  # (GeometryId, GeometryId) -> pair_key
+        self.pair_keys = {}  # (GeometryId, GeometryId) -> pair_key, as met
         self._base_parts = []  # [(carrier, p_C, radius, slot)] of the geometry always present
         self._held_geoms = []  # [(gid, carrier, X_CB, slot)] of the held brick (reshaped)
         fixed = []  # covers in W of the robot's geometry that no joint moves
@@ -97,11 +97,11 @@ class SweepBound:
         None for a pair whose distance is the same at every configuration (both on one
         carrier, or only joints remain about whose axes one of the two is a body of
         revolution; :meth:`~drake_masonry.scene.chain.ArmChain.pair_range`)."""
-        key = self._keys.get((id_A, id_B), False)
+        key = self.pair_keys.get((id_A, id_B), False)
         if key is False:
             lo, hi, dist = self._range(id_A, id_B)
             key = (lo, hi, self.slot[dist]) if lo < hi else None
-            self._keys[(id_A, id_B)] = key
+            self.pair_keys[(id_A, id_B)] = key
         return key
 
     def carrier_poses(self) -> np.ndarray:
@@ -109,6 +109,13 @@ class SweepBound:
         ctx = self.scene.plant_context
         return np.array([self.plant.EvalBodyPoseInWorld(ctx, b).GetAsMatrix34()
                          for b in self.carriers])
+
+    def carrier_poses_at(self, Q: np.ndarray) -> np.ndarray:
+        """``X_WC`` (n, 6, 3, 4) of the six carriers at the configurations ``Q`` (n, 6) [rad]
+        with the scene's track position (closed form,
+        :meth:`~drake_masonry.scene.chain.ArmChain.carrier_poses`)."""
+        chain = self.scene.chain
+        return chain.carrier_poses(Q, chain.base_pose(self.scene.plant_context))
 
     def _point_set(self):
         """The point set of every moving geometry, the held brick included while the gripper

@@ -12,6 +12,18 @@ drops joint ``lo`` when the proximal geometry is a body of revolution about its 
 joint ``hi − 1`` when the distal one is (the argument is in the module docstring of
 :mod:`drake_masonry.scene.sweep`). A pair of robot geometries left with no joint keeps its
 distance at every configuration (:meth:`ArmChain.fixed_pairs`).
+
+**Carrier poses in closed form** (:meth:`ArmChain.carrier_poses`). Joint ``k`` joins the
+frame ``F_k`` fixed in carrier ``C_{k−1}`` (in W for ``k = 0``: the robot's base, on the
+track's carriage if there is one) to the frame ``M_k`` fixed in carrier ``C_k`` by the
+rotation ``R_k(q_k) = I + sin q_k K_k + (1 − cos q_k) K_k²`` about the unit axis ``a_k``
+(``K_k`` its cross-product matrix; Rodrigues), so with the constant ``A_k = X_{C_{k−1}F_k}``
+and ``B_k = X_{M_k C_k}`` (4 × 4)
+
+    ``X_WC_k = X_WC_{k−1} (A_k B_k + sin q_k A_k K_k B_k + (1 − cos q_k) A_k K_k² B_k)``,
+
+the plant's own kinematics (agreeing with ``EvalBodyPoseInWorld`` to rounding), vectorised
+over configurations.
 """
 
 from __future__ import annotations
@@ -56,6 +68,7 @@ class ArmChain:
             self.p_CJ[i] = X_CJ.translation()
             a = X_CJ.rotation().multiply(np.asarray(j.revolute_axis(), float))
             self.a_C[i] = a / np.linalg.norm(a)
+        self._terms = self._joint_terms(plant, ctx, revolute)
         self.inspector = inspector = scene_graph.model_inspector()
         self.level = {}  # GeometryId -> 1 + index of the last joint that moves it (0: static)
         self.carrier_body = {}  # GeometryId of the robot -> its carrier (None: static)
@@ -71,6 +84,42 @@ class ArmChain:
             if body.model_instance() == arm:
                 self.carrier_body[gid] = carrier
                 self.revolves[gid] = self._revolves(gid, body, self.level[gid])
+
+    def _joint_terms(self, plant, ctx, revolute) -> np.ndarray:
+        """``(6, 3, 4, 4)``: ``A_k B_k``, ``A_k K_k B_k``, ``A_k K_k² B_k`` of every joint (module
+        docstring), ``A_0`` taken as the identity (the base pose is applied apart)."""
+        terms = np.empty((6, 3, 4, 4))
+        for k, j in enumerate(revolute):
+            parent = plant.world_frame() if k == 0 else self.carriers[k - 1].body_frame()
+            if k > 0 and self.carrier(j.parent_body()).index() != self.carriers[k - 1].index():
+                raise ValueError(f"ArmChain: joint {j.name()} is not carried by the joint before")
+            A = np.eye(4) if k == 0 else plant.CalcRelativeTransform(
+                ctx, parent, j.frame_on_parent()).GetAsMatrix4()
+            B = j.frame_on_child().CalcPoseInBodyFrame(ctx).inverse().GetAsMatrix4()
+            a = np.asarray(j.revolute_axis(), float)
+            a = a / np.linalg.norm(a)
+            K = np.zeros((4, 4))
+            K[:3, :3] = [[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]]
+            terms[k] = [A @ B, A @ K @ B, A @ K @ K @ B]
+        return terms
+
+    def base_pose(self, plant_context) -> np.ndarray:
+        """``X_WF_0`` (4, 4): the frame on the parent of joint 1 in W at ``plant_context``
+        (its track position; the arm's joints do not move it)."""
+        return self.joints[0].frame_on_parent().CalcPoseInWorld(plant_context).GetAsMatrix4()
+
+    def carrier_poses(self, Q: np.ndarray, X_WF0: np.ndarray) -> np.ndarray:
+        """``X_WC`` (n, 6, 3, 4) of the six carriers at the arm configurations ``Q`` (n, 6)
+        [rad], the parent frame of joint 1 at ``X_WF0`` (4, 4) (:meth:`base_pose`)."""
+        Q = np.asarray(Q, float).reshape(-1, 6)
+        s, c = np.sin(Q)[:, :, None, None], 1.0 - np.cos(Q)[:, :, None, None]
+        T0, T1, T2 = self._terms[:, 0], self._terms[:, 1], self._terms[:, 2]
+        M = T0 + s * T1 + c * T2  # (n, 6, 4, 4): X_{C_{k−1} C_k}
+        out = np.empty((len(Q), 6, 4, 4))
+        out[:, 0] = X_WF0 @ M[:, 0]
+        for k in range(1, 6):
+            np.matmul(out[:, k - 1], M[:, k], out=out[:, k])
+        return out[:, :, :3]
 
     def carrier(self, body):
         """The carrier of ``body`` (walking towards the world to the first child of a revolute

@@ -145,6 +145,19 @@ class TightAdvance:
             (("group", j), max(far, L) - self.inflate - d_required)
             for j, L in enumerate(self.L)]
 
+    @property
+    def refresh_due(self) -> bool:
+        """Whether the next :meth:`advance` evaluates the radii again (at its sample)."""
+        return self.cache is None or self.inflate > self.refresh
+
+    def state(self) -> tuple:
+        """The state :meth:`advance` changes (for :meth:`restore`)."""
+        return self.cache, self.R, self.Rg, self.L, self.inflate
+
+    def restore(self, state: tuple) -> None:
+        """Back to a :meth:`state` (the advancement continues from there)."""
+        self.cache, self.R, self.Rg, self.L, self.inflate = state
+
     def advance(self, t, t_static, combos: dict, d_required: float, X_WC=None
                 ) -> tuple[int, float]:
         """The next sample from ``t``: the farther of the static advancement ``t_static`` and
@@ -153,7 +166,7 @@ class TightAdvance:
         be exceeded. ``X_WC``: the carrier poses (6, 3, 4) at ``t`` if known (else read from
         the scene)."""
         line = self.line
-        if self.cache is None or self.inflate > self.refresh:
+        if self.refresh_due:
             self._refresh(X_WC)
         # the reported pairs' (small) budgets first: each walk stops at the nearest so far
         rows = [(key, max(self.step, d - d_required)) for key, d in combos.items()]

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.geometry import Box, Capsule, Cylinder, GeometrySet, Role, Sphere
 
-from drake_masonry.scene.exact import certify
+from drake_masonry.scene.exact import certify, needs_certificate
 
 
 @dataclass(frozen=True)
@@ -110,15 +110,38 @@ class SceneQueries:
         """``(QueryObject, pairs)``: every unfiltered ``SignedDistancePair`` within
         ``max_distance`` [m] at ``q`` (a pair with a cylinder or capsule at its certified
         distance, :func:`~drake_masonry.scene.exact.certify`) and every :class:`FixedPair`
-        within it (:attr:`fixed_pairs`), minus the pairs of names in ``ignore``."""
+        within it (:attr:`fixed_pairs`), minus the pairs of names in ``ignore``.
+
+        Whether a pair needs a certificate (:func:`~drake_masonry.scene.exact.needs_certificate`)
+        is decided once per pair of GeometryIds: a geometry's kind of shape never changes
+        (bricks are reshaped as boxes)."""
         qo = self.query_object(q)
-        pairs = [certify(qo, r)
-                 for r in qo.ComputeSignedDistancePairwiseClosestPoints(max_distance)]
-        pairs += [p for p in self.fixed_pairs if p.distance <= max_distance]
+        rounds = self.__dict__.setdefault("_needs_certificate", {})
+        pairs = []
+        for r in qo.ComputeSignedDistancePairwiseClosestPoints(max_distance):
+            key = (r.id_A, r.id_B)
+            cert = rounds.get(key)
+            if cert is None:
+                inspector = qo.inspector()
+                cert = rounds[key] = needs_certificate(inspector.GetShape(r.id_A),
+                                                       inspector.GetShape(r.id_B))
+            pairs.append(certify(qo, r) if cert else r)
         if ignore:
             name = self.geometry_name
             pairs = [r for r in pairs if frozenset((name(r.id_A), name(r.id_B))) not in ignore]
-        return qo, pairs
+        return qo, pairs + self.fixed_within(max_distance, ignore)
+
+    def fixed_within(self, max_distance: float = 0.05,
+                     ignore: frozenset[frozenset[str]] | set = frozenset()) -> list:
+        """The :attr:`fixed_pairs` within ``max_distance`` [m] but the pairs of names in
+        ``ignore``: what :meth:`distance_pairs` reports when SceneGraph finds no pair."""
+        cache = self.__dict__.setdefault("_fixed_cache", {})
+        key = (max_distance, frozenset(ignore))
+        if key not in cache:
+            name = self.geometry_name
+            cache[key] = [p for p in self.fixed_pairs if p.distance <= max_distance
+                          and frozenset((name(p.id_A), name(p.id_B))) not in ignore]
+        return cache[key]
 
     def clearance_of(self, qo, r) -> Clearance:
         """The :class:`Clearance` of one ``SignedDistancePair`` or :class:`FixedPair`

@@ -101,8 +101,10 @@ from drake_masonry.plan import CheckResult
 from drake_masonry.scene.bound import SweepBound, joint_radii
 from drake_masonry.scene.broadphase import GapBound
 from drake_masonry.scene.diagram import Scene
+from drake_masonry.scene.farfield import TOL as FAR_TOL
+from drake_masonry.scene.farfield import FarField
 from drake_masonry.scene.polyline import Polyline, TightAdvance
-from drake_masonry.scene.queries import NO_CLEARANCE, Clearance
+from drake_masonry.scene.queries import Clearance
 from drake_masonry.scene.recheck import RecheckCache
 from drake_masonry.scene.tool import tool_radius
 
@@ -133,8 +135,10 @@ class PathChecker:
     far: float = 0.05  # [m] signed-distance query range
     tight: bool = True
     gap_bound: bool = False  # measured: fewer queries, but no less CPU (see the docstring)
+    far_field: bool = True  # certify samples far from everything without a query (farfield)
     radii: Callable[[tuple | None], np.ndarray] | None = None
     REFRESH = 0.1  # [m] re-evaluate the radii once the accumulated inflation exceeds this
+    FAR_BATCH = 8  # samples ahead certified at once in the far field
 
     def __post_init__(self):
         self.n_queries = 0
@@ -144,12 +148,19 @@ class PathChecker:
         self.recheck = RecheckCache(self.far) if self.tight else None
         self._active = (self.scene, self.sweep)  # the scene and bound a check queries
         self._gaps: dict = {}  # id of a SweepBound -> its GapBound
+        self._fields: dict = {}  # id of a SweepBound -> its FarField
 
     def _gap_bound(self, sweep: SweepBound) -> GapBound:
         """The :class:`~drake_masonry.scene.broadphase.GapBound` of ``sweep`` (built once)."""
         if id(sweep) not in self._gaps:
             self._gaps[id(sweep)] = GapBound(sweep)
         return self._gaps[id(sweep)]
+
+    def _far_field(self, sweep: SweepBound) -> FarField:
+        """The :class:`~drake_masonry.scene.farfield.FarField` of ``sweep`` (built once)."""
+        if id(sweep) not in self._fields:
+            self._fields[id(sweep)] = FarField(sweep)
+        return self._fields[id(sweep)]
 
     def static_radii(self) -> np.ndarray:
         """The static radii [m] (one per joint) with the scene's current held brick at its own
@@ -171,12 +182,13 @@ class PathChecker:
         hit = self.recheck.lookup((*key, self.scene.holding), bricks)
         return (None if hit is None else replace(hit)), bricks
 
-    def _remember(self, key, bricks: frozenset, result: CheckResult, X_WC: list) -> None:
-        """Store ``result`` with the robot's geometry boxes at the carrier poses ``X_WC`` of
-        its samples (each (6, 3, 4))."""
+    def _remember(self, key, bricks: frozenset, result: CheckResult, samples: list) -> None:
+        """Store ``result`` with the robot's geometry boxes at its samples (configurations
+        (6,) [rad])."""
         if self.recheck is not None:
+            sweep = self.sweep
             self.recheck.store((*key, self.scene.holding), bricks, result,
-                               self.sweep.geometry_aabbs(np.array(X_WC)))
+                               sweep.geometry_aabbs(sweep.carrier_poses_at(np.array(samples))))
 
     def check_config(self, q, required: float, ignore=frozenset()) -> CheckResult:
         """Check one configuration ``q`` (6,) [rad] at the clearance ``required`` [m]."""
@@ -185,30 +197,41 @@ class PathChecker:
         hit, bricks = self._reused(key)
         if hit is not None:
             return hit
-        scene, sweep = self._active
-        c = scene.clearance(q, self.far, ignore)
-        X_WC = None if sweep is None else sweep.carrier_poses()
+        d, r, _, _, _ = self._query_raw(q, ignore)
+        res = self._result(d, r, 1, required, (d if np.isfinite(d) else self.far) >= required,
+                           ignore, 0.0)
         self.n_queries += 1
-        d = c.distance if np.isfinite(c.distance) else self.far
-        res = CheckResult(min_clearance=c.distance, pair=(c.body_a, c.body_b), n_samples=1,
-                          max_sample_displacement=0.0, required=required, ok=d >= required,
-                          allowed_contacts=tuple(tuple(sorted(p)) for p in ignore))
-        if X_WC is not None:
-            self._remember(key, bricks, res, [X_WC])
+        self._remember(key, bricks, res, [q])
         return res
 
+    def _result(self, d: float, r, n: int, required: float, ok: bool, ignore,
+                displacement: float | None = None) -> CheckResult:
+        """The :class:`CheckResult` of ``n`` samples whose closest pair was ``r`` at the
+        distance ``d`` [m] (None and inf: none within range), named in the active scene."""
+        name = self._active[0].geometry_name
+        pair = ("", "") if r is None else (name(r.id_A), name(r.id_B))
+        return CheckResult(
+            min_clearance=float(d), pair=pair, n_samples=n,
+            max_sample_displacement=self.step if displacement is None else displacement,
+            required=required, ok=ok, allowed_contacts=tuple(tuple(sorted(p)) for p in ignore))
+
     def _query_raw(self, q, ignore):
-        """``(d, r, qo, combos)`` at ``q``: the closest unfiltered, not ignored pair within
+        """``(d, r, qo, combos, n)`` at ``q``: the closest unfiltered, not ignored pair within
         ``far`` (its distance ``d`` — inf if none — and ``SignedDistancePair`` ``r``, the
         pair :meth:`Scene.clearance` reports; of equally close pairs the first by names), the
-        QueryObject, and ``combos``:
-        ``(lo, hi, slot) -> smallest distance`` over the reported pairs whose geometry levels
-        (:attr:`SweepBound.level`) are ``lo < hi``, ``slot`` being the distal (level ``hi``)
-        geometry's row in :meth:`SweepBound.radii_by_geometry` (empty without ``tight``)."""
+        QueryObject, ``combos`` (:meth:`_closest`) and the number ``n`` of pairs reported."""
+        qo, pairs = self._active[0].distance_pairs(q, self.far, ignore)
+        return (*self._closest(pairs, qo), len(pairs))
+
+    def _closest(self, pairs: list, qo) -> tuple:
+        """``(d, r, qo, combos)`` of the pairs ``pairs`` of a query (:meth:`_query_raw`):
+        ``combos`` is ``(lo, hi, slot) -> smallest distance`` over the pairs whose geometry
+        levels (:attr:`SweepBound.level`) are ``lo < hi``, ``slot`` being the distal (level
+        ``hi``) geometry's row in :meth:`SweepBound.radii_by_geometry` (empty without
+        ``tight``)."""
         scene, sweep = self._active
-        qo, pairs = scene.distance_pairs(q, self.far, ignore)
         best_r, best_d, combos = None, np.inf, {}
-        key_of = None if sweep is None else sweep.pair_key
+        keys = None if sweep is None else sweep.pair_keys
         name = scene.geometry_name
         for r in pairs:
             d = r.distance
@@ -216,14 +239,17 @@ class PathChecker:
                               and (name(r.id_A), name(r.id_B)) < (name(best_r.id_A),
                                                                   name(best_r.id_B))):
                 best_r, best_d = r, d
-            key = None if key_of is None else key_of(r.id_A, r.id_B)
-            if key is not None and d < combos.get(key, np.inf):
-                combos[key] = d
+            if keys is not None:
+                key = keys.get((r.id_A, r.id_B), False)
+                if key is False:
+                    key = sweep.pair_key(r.id_A, r.id_B)
+                if key is not None and d < combos.get(key, np.inf):
+                    combos[key] = d
         return best_d, best_r, qo, combos
 
     def _query(self, q, ignore) -> tuple[Clearance, dict]:
         """``(closest Clearance, combos)`` at ``q`` (see :meth:`_query_raw`)."""
-        d, r, qo, combos = self._query_raw(q, ignore)
+        d, r, qo, combos, _ = self._query_raw(q, ignore)
         return self._active[0].clearance_of(qo, r), combos
 
     def check_polyline(self, path_q: np.ndarray, required: float, ignore=frozenset(),
@@ -261,20 +287,27 @@ class PathChecker:
 
     def _advance_along(self, line: Polyline, required: float, ignore, stop_at_violation: bool,
                        key, bricks: frozenset) -> CheckResult:
-        """The conservative advancement of :meth:`check_polyline` on ``line``."""
+        """The conservative advancement of :meth:`check_polyline` on ``line``; with
+        ``far_field``, the samples ahead of a query that found only the fixed pairs are
+        certified in batches where they can be (:meth:`_far_ahead`)."""
         scene, sweep = self._active
         gap = None if sweep is None or not self.gap_bound else (self._gap_bound(sweep),
                                                                 self.scene.present_bricks())
         tight = None if sweep is None else TightAdvance(
             sweep, line, self.step, self.REFRESH, self.far, gap)
-        best, n, ok, t = NO_CLEARANCE, 0, True, (0, 0.0)
-        poses = []  # carrier poses at every sample, for re-use
+        fixed = scene.fixed_within(self.far, ignore)  # a query's answer in the far field
+        d_fixed = self._closest(fixed, None)[0]
+        far = (None if tight is None or not self.far_field or d_fixed < required
+               else (self._far_field(sweep), scene.present_bricks()))
+        best_d, best_r, n, ok, t = np.inf, None, 0, True, (0, 0.0)
+        samples = []  # the configuration of every sample, for re-use
         while True:
-            d, r, qo, combos = self._query_raw(line.at(t), ignore)
-            if tight is not None:
-                poses.append(sweep.carrier_poses())
-            if d < best.distance:
-                best = scene.clearance_of(qo, r)
+            q = line.at(t)
+            samples.append(q)
+            d, r, _, combos, n_pairs = self._query_raw(q, ignore)
+            self.n_queries += 1
+            if d < best_d:
+                best_d, best_r = d, r
             d = d if np.isfinite(d) else self.far
             n += 1
             if d < required:
@@ -285,12 +318,54 @@ class PathChecker:
                 break
             t_next = line.walk(t, max(self.step, d - required), line.inc_static)
             if tight is not None:
-                t_next = tight.advance(t, t_next, combos, required, poses[-1])
+                t_next = tight.advance(t, t_next, combos, required)
             t = line.normalised(t_next)
-        self.n_queries += n
-        res = CheckResult(
-            min_clearance=best.distance, pair=(best.body_a, best.body_b), n_samples=n,
-            max_sample_displacement=self.step, required=required, ok=ok,
-            allowed_contacts=tuple(tuple(sorted(p)) for p in ignore))
-        self._remember(key, bricks, res, poses)
+            if far is not None and n_pairs == len(fixed):  # SceneGraph found no pair here
+                t, skipped = self._far_ahead(line, tight, t, d_fixed, required, far)
+                samples += skipped
+                n += len(skipped)
+                if t is None:  # the last sample skipped was the end
+                    break
+        res = self._result(best_d, best_r, n, required, ok, ignore)
+        self._remember(key, bricks, res, samples)
         return replace(res)
+
+    def _far_ahead(self, line: Polyline, tight: TightAdvance, t, d_fixed: float,
+                   required: float, far: tuple) -> tuple[tuple | None, list]:
+        """``(next position, skipped samples)``: from the sample at position ``t`` on, the
+        samples the advancement takes if every query there answers with the fixed pairs
+        alone (distance ``d_fixed`` [m]) are certified in batches (``FAR_BATCH`` samples, twice
+        as many after a batch certified whole;
+        :meth:`FarField.lower_bounds <drake_masonry.scene.farfield.FarField.lower_bounds>`);
+        the leading run of certified ones is taken without a query — the same samples, each
+        with the answer its query would give (module docstring of
+        :mod:`drake_masonry.scene.farfield`) — and the advancement continues after it (next
+        position None: the run reached the end of the line).
+        ``far``: ``(FarField, present bricks)``."""
+        field, present = far
+        budget = max(self.step, (d_fixed if np.isfinite(d_fixed) else self.far) - required)
+        skipped, size = [], self.FAR_BATCH
+        while True:
+            start, ahead = tight.state(), []  # (position, next position, state after it)
+            pos = t
+            while len(ahead) < size and pos is not None:
+                nxt = None
+                if not line.at_end(pos):
+                    if tight.refresh_due:  # the radii are read at the sample's configuration
+                        self._active[0].set_q(line.at(pos))
+                    t_next = line.walk(pos, budget, line.inc_static)
+                    nxt = line.normalised(tight.advance(pos, t_next, {}, required))
+                ahead.append((pos, nxt, tight.state()))
+                pos = nxt
+            Q = np.array([line.at(p) for p, _, _ in ahead])
+            free = field.lower_bounds(Q, present, self.far + FAR_TOL) > self.far + FAR_TOL
+            k = len(free) if free.all() else int(np.argmin(free))
+            skipped += list(Q[:k])
+            if k == 0:
+                tight.restore(start)
+                return t, skipped
+            t, state = ahead[k - 1][1:]
+            tight.restore(state)
+            if k < len(free) or t is None:
+                return t, skipped
+            size = min(2 * size, 8 * self.FAR_BATCH)
