@@ -68,7 +68,7 @@ class ArmChain:
             self.p_CJ[i] = X_CJ.translation()
             a = X_CJ.rotation().multiply(np.asarray(j.revolute_axis(), float))
             self.a_C[i] = a / np.linalg.norm(a)
-        self._terms = self._joint_terms(plant, ctx, revolute)
+        self.joint_terms = self._joint_terms(plant, ctx, revolute)
         self.inspector = inspector = scene_graph.model_inspector()
         self.level = {}  # GeometryId -> 1 + index of the last joint that moves it (0: static)
         self.carrier_body = {}  # GeometryId of the robot -> its carrier (None: static)
@@ -87,8 +87,10 @@ class ArmChain:
 
     def _joint_terms(self, plant, ctx, revolute) -> np.ndarray:
         """``(6, 3, 4, 4)``: ``A_k B_k``, ``A_k K_k B_k``, ``A_k K_k² B_k`` of every joint (module
-        docstring), ``A_0`` taken as the identity (the base pose is applied apart)."""
+        docstring), ``A_0`` taken as the identity (the base pose is applied apart); also sets
+        :attr:`joint_frames` ``(A (6, 4, 4), B (6, 4, 4), a (6, 3))``."""
         terms = np.empty((6, 3, 4, 4))
+        frames = (np.empty((6, 4, 4)), np.empty((6, 4, 4)), np.empty((6, 3)))
         for k, j in enumerate(revolute):
             parent = plant.world_frame() if k == 0 else self.carriers[k - 1].body_frame()
             if k > 0 and self.carrier(j.parent_body()).index() != self.carriers[k - 1].index():
@@ -101,6 +103,8 @@ class ArmChain:
             K = np.zeros((4, 4))
             K[:3, :3] = [[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]]
             terms[k] = [A @ B, A @ K @ B, A @ K @ K @ B]
+            frames[0][k], frames[1][k], frames[2][k] = A, B, a
+        self.joint_frames = frames
         return terms
 
     def base_pose(self, plant_context) -> np.ndarray:
@@ -113,7 +117,7 @@ class ArmChain:
         [rad], the parent frame of joint 1 at ``X_WF0`` (4, 4) (:meth:`base_pose`)."""
         Q = np.asarray(Q, float).reshape(-1, 6)
         s, c = np.sin(Q)[:, :, None, None], 1.0 - np.cos(Q)[:, :, None, None]
-        T0, T1, T2 = self._terms[:, 0], self._terms[:, 1], self._terms[:, 2]
+        T0, T1, T2 = self.joint_terms[:, 0], self.joint_terms[:, 1], self.joint_terms[:, 2]
         M = T0 + s * T1 + c * T2  # (n, 6, 4, 4): X_{C_{k−1} C_k}
         out = np.empty((len(Q), 6, 4, 4))
         out[:, 0] = X_WF0 @ M[:, 0]

@@ -131,6 +131,8 @@ class FarField:
     :class:`~drake_masonry.scene.bound.SweepBound` ``sweep`` in its scene, vectorised over
     configurations."""
 
+    JIT_BATCH = 20000  # configurations from which certified_free runs compiled
+
     def __init__(self, sweep: SweepBound):
         scene, chain = sweep.scene, sweep.scene.chain
         self.scene, self.chain = scene, chain
@@ -262,3 +264,40 @@ class FarField:
             balls[:, near] = np.maximum(balls[:, near],
                                         slab_bounds(tA, RA, cA, tB, RB, cB, n_W))
         return np.minimum(out, balls.min(axis=1))
+
+    def certified_free(self, Q: np.ndarray, bricks: frozenset, clearance: float) -> np.ndarray:
+        """``(n,)`` bool: the configurations of ``Q`` (n, 6) [rad] at which every unfiltered
+        pair of geometries — the fixed robot pairs at their one distance included — keeps
+        more than ``clearance`` [m] (the bounds of :meth:`lower_bounds`); batches of
+        ``JIT_BATCH`` or more are evaluated compiled (:mod:`drake_masonry.scene.freebatch`)."""
+        Q = np.ascontiguousarray(Q, float).reshape(-1, 6)
+        if min((p.distance for p in self.scene.fixed_pairs), default=np.inf) <= clearance:
+            return np.zeros(len(Q), bool)
+        if len(Q) < self.JIT_BATCH:
+            return self.lower_bounds(Q, bricks, clearance) > clearance
+        from drake_masonry.scene.freebatch import (
+            carrier_balls,
+            free_kernel,
+            pair_groups,
+            pair_reach2,
+            turned_chain,
+        )
+
+        X_CG, terms, radius, core = self._geometry_now()
+        env, (A, B) = self._pairs_of()
+        partners, n_static = self._partner_boxes(bricks)
+        present = np.ones(len(self.ids), bool)
+        if self.scene.holding is None:
+            present[self.held] = False
+        keep = present[A] & present[B]
+        A, B, chain = A[keep], B[keep], self.chain
+        balls = carrier_balls(self.carrier, X_CG, radius, present)
+        order, groups, group_reach2 = pair_groups(self.carrier, A, B, balls, clearance)
+        A, B = A[order], B[order]
+        W0, D, points, Rp, ball_points = turned_chain(
+            chain, chain.base_pose(self.scene.plant_context), self.carrier, X_CG, balls)
+        return free_kernel(Q, W0, D, self.carrier, points, Rp, terms, radius, core,
+                           self.n_moving, present, np.ascontiguousarray(env), partners,
+                           n_static, A, B, pair_reach2(radius, A, B, clearance),
+                           float(clearance), ball_points, balls[:, 3].copy(), groups,
+                           group_reach2)

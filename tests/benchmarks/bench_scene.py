@@ -55,6 +55,7 @@ def test_bench_scene_build_and_queries():
     _bench_mixed_sizes()
     _bench_broad_phase()
     _bench_gap_bound()
+    _bench_far_field()
 
 
 def _bench_mixed_sizes():
@@ -155,6 +156,56 @@ def _bench_gap_bound(n: int = 20000, chunk: int = 1000, required: float = 0.005)
           f"configurations/s evaluated, {n_free / best:,.0f}/s certified free of the static "
           f"geometry and bricks by > {required * 1e3:.0f} mm ({n_free} of {n}); carrier poses "
           f"from the plant {n / t_poses:,.0f}/s (CPU, best of 3)")
+
+
+def _bench_far_field(n: int = 200000, required: float = 0.005):
+    """The compiled far-field broad phase (drake_masonry.scene.farfield.FarField.certified_free,
+    drake_masonry.scene.freebatch): ``n`` configurations along a planned cycle of
+    nonstandard_28 on the UR10e cell (brick 15 held, the 14 before it placed), from the joint
+    angles (carrier poses in closed form included), certified to keep more than ``required``
+    [m] between every unfiltered pair — the robot's own pairs included; CPU seconds, one
+    thread, best of 3 after the compilation, Drake's HasCollisions on the same configurations
+    for comparison; then with every numba thread (wall-clock)."""
+    import numba
+
+    from drake_masonry.scene.bound import SweepBound
+    from drake_masonry.scene.farfield import FarField
+
+    wall, cell = load_inputs(PLANNING_DIR / "walls" / "nonstandard_28.yaml")
+    brick = wall.in_build_order()[14]
+    qs = _along_a_cycle(cell, wall, n, brick.id)
+    scene = Scene(cell, wall)
+    scene.set_as_built(AsBuiltWall.from_design(wall, before_order=brick.order))
+    scene.set_holding(brick.size)
+    field, bricks = FarField(SweepBound(scene)), scene.present_bricks()
+    t0 = time.process_time()
+    field.certified_free(qs, bricks, required)  # compiles (or loads the cache)
+    t_first = time.process_time() - t0
+    rates = {}
+    for threads in (1, numba.config.NUMBA_NUM_THREADS):
+        numba.set_num_threads(threads)
+        best_cpu = best_wall = np.inf
+        for _ in range(3):
+            t0, w0 = time.process_time(), time.perf_counter()
+            free = field.certified_free(qs, bricks, required)
+            best_cpu = min(best_cpu, time.process_time() - t0)
+            best_wall = min(best_wall, time.perf_counter() - w0)
+        rates[threads] = (n / best_cpu, free.sum() / best_cpu, free.sum() / best_wall)
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    sub = qs[:: max(1, n // 5000)]
+    t0 = time.process_time()
+    hits = sum(scene.in_collision(q) for q in sub)
+    t_drake = (time.process_time() - t0) / len(sub)
+    one = rates[1]
+    print(f"  far-field broad phase (nonstandard_28, {len(bricks)} bricks, {n} configurations "
+          f"along a cycle, robot pairs included, from the joint angles): one thread "
+          f"{one[0]:,.0f} configurations/s evaluated, {one[1]:,.0f}/s certified free by > "
+          f"{required * 1e3:.0f} mm ({free.sum()} of {n}), CPU, best of 3; first call "
+          f"{t_first:.2f} s (numba compile or cache load); Drake HasCollisions "
+          f"{1 / t_drake:,.0f}/s on {len(sub)} of them ({hits} in collision)")
+    for threads, (_, cpu, wall) in rates.items():
+        print(f"    {threads} thread(s): {cpu:,.0f} certified free per CPU second, "
+              f"{wall:,.0f} per wall-clock second")
 
 
 def _along_a_cycle(cell, wall, n: int, brick_id: str) -> np.ndarray:

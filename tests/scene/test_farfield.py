@@ -179,3 +179,29 @@ def test_an_unsound_far_field_changes_results(monkeypatch):
                      if len(m.path_q) > 1])
     assert runs[0] == runs[2]
     assert runs[1] != runs[2]
+
+
+@pytest.mark.parametrize("cell", CELLS)
+def test_compiled_batch_certifies_only_free_configurations(cell, rng, monkeypatch):
+    """The compiled batch (freebatch) on random configurations and configurations near home:
+    every configuration it certifies keeps more than the clearance in Drake's query (every
+    pair, the fixed ones included); it certifies every configuration the numpy bound does
+    (its bounding balls can only add) and both verdicts occur. Run at a clearance 10 mm
+    smaller — what a bound 10 mm too large amounts to — it certifies a configuration that
+    Drake finds within the clearance, so the first assertion can fail."""
+    chk = _half_built(cell, holding=True)
+    field = FarField(chk.sweep)
+    monkeypatch.setattr(FarField, "JIT_BATCH", 1)
+    home = chk.scene.cell.robot.q_home
+    Q = np.array([random_q(chk, rng) for _ in range(150)]
+                 + list(home + rng.uniform(-0.5, 0.5, (150, 6))))
+    bricks = chk.scene.present_bricks()
+    clearance = 0.015  # below the UR10e's fixed pairs (20 mm)
+    free = field.certified_free(Q, bricks, clearance)
+    nearest = np.array([min([_nearest(chk, q)] + [p.distance for p in chk.scene.fixed_pairs])
+                        for q in Q])
+    assert 0 < free.sum() < len(Q), free.sum()
+    assert (nearest[free] > clearance - CERT_TOL).all(), nearest[free].min()
+    assert (free | ~(field.lower_bounds(Q, bricks, np.inf) > clearance)).all()
+    loose = field.certified_free(Q, bricks, clearance - 0.01)
+    assert (nearest[loose] <= clearance).any()
