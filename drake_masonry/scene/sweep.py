@@ -70,6 +70,16 @@ guarantee is unchanged (derivation in that module); ``nonstandard_28`` on the UR
 7 814 → 6 456 queries. Off by default: the bounds cost as much CPU as the queries they save
 (the whole plan 2.80 s without, 3.24 s with them, best of 4 alternated runs in one process).
 
+**Far field** (:mod:`drake_masonry.scene.farfield`, ``far_field``, on by default). After a
+query that found no pair but the fixed ones (below), the samples the advancement would take
+if every following query answered the same are computed ahead (the advancement needs nothing
+else from a query that finds no pair) and their configurations bounded at once: box gaps to
+the static geometry and the bricks, ball and separating-slab bounds for the robot's own
+pairs, each never above the true distance. The leading run of samples at which every bound
+exceeds ``far`` (+ 10 µm) is taken without a query — SceneGraph would return no pair there —
+so every sample and every result is the one of the plain check (tested on the shipped walls:
+identical results, ``nonstandard_28`` on the UR10e cell 7 814 → 4 510 queries).
+
 **Bodies of revolution** (:meth:`SweepBound.pair_key`, :mod:`drake_masonry.scene.chain`).
 Let a pair's proximal geometry ``A`` be a body of revolution about the axis of joint ``lo``,
 the first joint between the two (a sphere centred on the axis, a cylinder or capsule whose
@@ -138,7 +148,7 @@ class PathChecker:
     far_field: bool = True  # certify samples far from everything without a query (farfield)
     radii: Callable[[tuple | None], np.ndarray] | None = None
     REFRESH = 0.1  # [m] re-evaluate the radii once the accumulated inflation exceeds this
-    FAR_BATCH = 8  # samples ahead certified at once in the far field
+    FAR_BATCH = 16  # samples ahead certified at once in the far field
 
     def __post_init__(self):
         self.n_queries = 0
