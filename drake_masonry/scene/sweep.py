@@ -136,7 +136,8 @@ class PathChecker:
     required clearance, ignored pairs, held brick) returns the earlier result while every
     brick changed since stays out of the query range of its samples
     (:mod:`drake_masonry.scene.recheck`: the same samples would be taken, the same result
-    found); ``n_queries`` counts the signed-distance queries actually run.
+    found); ``n_queries`` counts the signed-distance queries actually run, ``n_far`` the
+    samples taken in the far field without one (``far_field``).
     """
 
     scene: Scene
@@ -152,6 +153,7 @@ class PathChecker:
 
     def __post_init__(self):
         self.n_queries = 0
+        self.n_far = 0  # samples taken in the far field, without a query
         self.sweep = SweepBound(self.scene) if self.tight else None
         self._static: dict = {}  # held size (None: empty) -> static radii
         # results reused while the bricks changed since stay out of range (scene.recheck)
@@ -334,6 +336,7 @@ class PathChecker:
                 t, skipped = self._far_ahead(line, tight, t, d_fixed, required, far)
                 samples += skipped
                 n += len(skipped)
+                self.n_far += len(skipped)
                 if t is None:  # the last sample skipped was the end
                     break
         res = self._result(best_d, best_r, n, required, ok, ignore)

@@ -41,5 +41,6 @@ def test_bench_validate_nonstandard_28():
     print(f"  other      {rest:6.2f} s  (projection search, occlusion rays, bookkeeping)")
     print(f"  peak resident memory of the process: {peak:.0f} MiB (includes Drake)")
     chk = planner.checker
-    print(f"  signed-distance queries: {chk.n_queries}; checks reused without a query "
+    print(f"  signed-distance queries: {chk.n_queries}; samples certified in the far field "
+          f"without a query: {chk.n_far}; checks reused without a query "
           f"(incremental re-checking): {chk.recheck.n_reused}")

@@ -140,6 +140,7 @@ def test_far_field_same_results_fewer_queries(cell):
         a, b = chk.check_polyline(path, req), plain.check_polyline(path, req)
         assert a == b
         assert chk.n_queries - n0 <= plain.n_queries - m0
+    assert chk.n_queries + chk.n_far == plain.n_queries  # every sample: a query or certified
     if cell == "ur10e_cell":
         assert chk.n_queries < plain.n_queries - 10, (chk.n_queries, plain.n_queries)
     _, arm, q_home, q_pre, X_BF = _home_and_grasp(cell)
