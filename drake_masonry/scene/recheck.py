@@ -76,7 +76,13 @@ def any_near(boxes: np.ndarray, sample_boxes: np.ndarray, gap: float) -> bool:
 class _Entry:
     bricks: frozenset  # the free bricks at the time of the check (Scene.present_bricks)
     result: CheckResult
-    sample_boxes: np.ndarray  # (n_samples, n_geometries, 2, 3) [m]
+    boxes: object  # (n_samples, n_geometries, 2, 3) [m], or a callable that computes them
+
+    def sample_boxes(self) -> np.ndarray:
+        """The boxes at the samples (computed on the first call when stored as a callable)."""
+        if callable(self.boxes):
+            self.boxes = self.boxes()
+        return self.boxes
 
 
 class RecheckCache:
@@ -95,12 +101,16 @@ class RecheckCache:
         entry = self._entries.get(key)
         if entry is None:
             return None
-        if entry.bricks is not bricks and any_near(brick_aabbs(entry.bricks ^ bricks),
-                                                   entry.sample_boxes, self.gap):
+        changed = entry.bricks ^ bricks if entry.bricks is not bricks else None
+        if changed and any_near(brick_aabbs(changed), entry.sample_boxes(), self.gap):
             return None
         entry.bricks = bricks
         self.n_reused += 1
         return entry.result
 
-    def store(self, key, bricks: frozenset, result: CheckResult, sample_boxes: np.ndarray) -> None:
+    def store(self, key, bricks: frozenset, result: CheckResult, sample_boxes) -> None:
+        """Keep ``result`` of the check ``key`` made with the free bricks ``bricks``, with the
+        robot's geometry boxes at its samples ``sample_boxes`` (n_samples, n_geometries, 2, 3)
+        [m] — or a callable that computes them, called only if a lookup finds a brick changed
+        (most entries never need them)."""
         self._entries[key] = _Entry(bricks, result, sample_boxes)

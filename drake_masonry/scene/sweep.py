@@ -196,11 +196,13 @@ class PathChecker:
 
     def _remember(self, key, bricks: frozenset, result: CheckResult, samples: list) -> None:
         """Store ``result`` with the robot's geometry boxes at its samples (configurations
-        (6,) [rad])."""
+        (6,) [rad]), computed only when a lookup needs them: the key holds the held brick's
+        size, which with the samples and the base pose taken now fixes the boxes."""
         if self.recheck is not None:
-            sweep = self.sweep
+            sweep, chain = self.sweep, self.scene.chain
+            Q, X_WF0 = np.array(samples), chain.base_pose(self.scene.plant_context)
             self.recheck.store((*key, self.scene.holding), bricks, result,
-                               sweep.geometry_aabbs(sweep.carrier_poses_at(np.array(samples))))
+                               lambda: sweep.geometry_aabbs(chain.carrier_poses(Q, X_WF0)))
 
     def check_config(self, q, required: float, ignore=frozenset()) -> CheckResult:
         """Check one configuration ``q`` (6,) [rad] at the clearance ``required`` [m]."""
