@@ -22,6 +22,9 @@ program's bound. Either way the distance reported is never above the true one, a
 
 from __future__ import annotations
 
+import math
+from typing import NamedTuple
+
 import numpy as np
 from pydrake.geometry import Box, Capsule, Cylinder, SignedDistancePair, Sphere
 from pydrake.math import RigidTransform
@@ -31,24 +34,44 @@ CERT_TOL = 1e-5  # [m] largest gap between SceneGraph's distance and its certifi
 _SOLVER_TOL = 1e-14  # Clarabel's feasibility and duality-gap tolerances (points to ~1e-8 m)
 _CERTIFIED = (Box, Capsule, Cylinder, Sphere)  # shapes with a closed-form support function
 _ROUND = (Capsule, Cylinder)  # shapes whose SceneGraph distance needs a certificate
+_BOX, _SPHERE, _CYLINDER, _CAPSULE = range(4)  # kinds of :func:`shape_params`
 
 
 def support(shape, X_WG: RigidTransform, n_W: np.ndarray) -> float:
     """``h_G(n) = max_{p ∈ G} n·p`` [m] of a Box, Cylinder, Capsule or Sphere at ``X_WG``
     along ``n_W`` (3,) (a unit vector in W)."""
-    R, c = X_WG.rotation().matrix(), X_WG.translation()
-    n_G = R.T @ n_W
-    h = float(n_W @ c)
+    X = X_WG.GetAsMatrix34()
+    return _support(shape_params(shape), X[:, :3], X[:, 3], n_W)
+
+
+def shape_params(shape) -> tuple[int, tuple]:
+    """``(kind, dimensions)`` of a Box (half sizes), Sphere (radius), Cylinder or Capsule
+    (radius, half length) [m], as :func:`support` evaluates them."""
     if isinstance(shape, Box):
-        return h + 0.5 * float(np.abs(n_G) @ [shape.width(), shape.depth(), shape.height()])
+        return _BOX, (0.5 * shape.width(), 0.5 * shape.depth(), 0.5 * shape.height())
     if isinstance(shape, Sphere):
-        return h + shape.radius()
-    h += 0.5 * shape.length() * abs(n_G[2])
+        return _SPHERE, (shape.radius(),)
     if isinstance(shape, Cylinder):
-        return h + shape.radius() * float(np.hypot(n_G[0], n_G[1]))
+        return _CYLINDER, (shape.radius(), 0.5 * shape.length())
     if isinstance(shape, Capsule):
-        return h + shape.radius() * float(np.linalg.norm(n_G))
+        return _CAPSULE, (shape.radius(), 0.5 * shape.length())
     raise TypeError(f"support: no support function for {shape}")
+
+
+def _support(params: tuple, R: np.ndarray, c: np.ndarray, n_W: np.ndarray) -> float:
+    """:func:`support` of the shape ``params`` (:func:`shape_params`) with ``R_WG`` (3, 3)
+    and ``p_WG`` (3,) [m] along the unit ``n_W`` (3,)."""
+    kind, dims = params
+    x, y, z = (R.T @ n_W).tolist()  # n in G
+    h = float(n_W @ c)
+    if kind == _BOX:
+        return h + abs(x) * dims[0] + abs(y) * dims[1] + abs(z) * dims[2]
+    if kind == _SPHERE:
+        return h + dims[0]
+    h += dims[1] * abs(z)
+    if kind == _CYLINDER:
+        return h + dims[0] * math.hypot(x, y)
+    return h + dims[0] * math.sqrt(x * x + y * y + z * z)  # capsule
 
 
 def lower_bound(shape_A, X_WA: RigidTransform, shape_B, X_WB: RigidTransform,
@@ -124,24 +147,66 @@ def needs_certificate(shape_A, shape_B) -> bool:
             and not any(isinstance(s, Sphere) for s in shapes))
 
 
-def certify(query_object, pair: SignedDistancePair) -> SignedDistancePair:
+class CertifiedPair(NamedTuple):
+    """A ``SignedDistancePair`` at its certified distance (the same fields: witness points
+    ``p_ACa``, ``p_BCb`` (3,) [m] in the geometries' frames, ``distance`` [m], ``nhat_BA_W``
+    (3,)), as :func:`certify` returns it."""
+
+    id_A: object
+    id_B: object
+    p_ACa: np.ndarray
+    p_BCb: np.ndarray
+    distance: float
+    nhat_BA_W: np.ndarray
+
+
+def certify(query_object, pair: SignedDistancePair, params: dict | None = None
+            ) -> SignedDistancePair | CertifiedPair:
     """``pair`` (from ``query_object``) unchanged if no certificate is needed
     (:func:`needs_certificate`) or it penetrates (distance ≤ 0); else the pair at its
     separating-slab bound (SceneGraph's closest points) when that bound is within
     :data:`CERT_TOL` of SceneGraph's distance, otherwise at :func:`exact_distance` (with that
-    program's closest points). The distance returned is never above the true one."""
-    inspector = query_object.inspector()
-    shape_A, shape_B = inspector.GetShape(pair.id_A), inspector.GetShape(pair.id_B)
-    if pair.distance <= 0.0 or not needs_certificate(shape_A, shape_B):
+    program's closest points), as a :class:`CertifiedPair`. The distance returned is never
+    above the true one.
+
+    ``params``: a cache GeometryId → :func:`shape_params` of the round shapes (cylinders,
+    capsules, spheres), kept by the caller across the queries of one scene; boxes are read
+    from the query's inspector every time (a scene reshapes its brick boxes in place)."""
+    if pair.distance <= 0.0:
         return pair
-    X_WA, X_WB = query_object.GetPoseInWorld(pair.id_A), query_object.GetPoseInWorld(pair.id_B)
-    p_WCa, p_WCb = X_WA @ pair.p_ACa, X_WB @ pair.p_BCb
-    n_W = (p_WCb - p_WCa) / np.linalg.norm(p_WCb - p_WCa)
-    d = lower_bound(shape_A, X_WA, shape_B, X_WB, n_W)
-    nhat = pair.nhat_BA_W
-    if pair.distance - d > CERT_TOL:
-        d, p_WCa, p_WCb = exact_distance(shape_A, X_WA, shape_B, X_WB)
-        gap = p_WCa - p_WCb
-        nhat = gap / np.linalg.norm(gap) if d > 0.0 else nhat
-    return SignedDistancePair(id_A=pair.id_A, id_B=pair.id_B, p_ACa=X_WA.inverse() @ p_WCa,
-                              p_BCb=X_WB.inverse() @ p_WCb, distance=d, nhat_BA_W=nhat)
+    inspector = query_object.inspector()
+    pa = _params_of(inspector, pair.id_A, params)
+    pb = _params_of(inspector, pair.id_B, params)
+    kinds = (pa[0], pb[0])
+    if -1 in kinds or _SPHERE in kinds or not (_CYLINDER in kinds or _CAPSULE in kinds):
+        return pair  # certified (needs_certificate): a box with a round one, or two round
+    X_WA = query_object.GetPoseInWorld(pair.id_A).GetAsMatrix34()
+    X_WB = query_object.GetPoseInWorld(pair.id_B).GetAsMatrix34()
+    R_A, c_A, R_B, c_B = X_WA[:, :3], X_WA[:, 3], X_WB[:, :3], X_WB[:, 3]
+    gap = (R_B @ pair.p_BCb + c_B) - (R_A @ pair.p_ACa + c_A)
+    n_W = gap / math.sqrt(float(gap @ gap))
+    d = -_support(pa, R_A, c_A, n_W) - _support(pb, R_B, c_B, -n_W)
+    if pair.distance - d <= CERT_TOL:
+        return CertifiedPair(pair.id_A, pair.id_B, pair.p_ACa, pair.p_BCb, d, pair.nhat_BA_W)
+    X_A, X_B = RigidTransform(X_WA), RigidTransform(X_WB)
+    d, p_WCa, p_WCb = exact_distance(inspector.GetShape(pair.id_A), X_A,
+                                     inspector.GetShape(pair.id_B), X_B)
+    gap = p_WCa - p_WCb
+    nhat = gap / np.linalg.norm(gap) if d > 0.0 else pair.nhat_BA_W
+    return CertifiedPair(pair.id_A, pair.id_B, X_A.inverse() @ p_WCa, X_B.inverse() @ p_WCb,
+                         d, nhat)
+
+
+def _params_of(inspector, geometry_id, params: dict | None) -> tuple:
+    """:func:`shape_params` of a geometry (``(-1, ())`` for a shape without a support
+    function), round shapes cached in ``params`` (:func:`certify`)."""
+    got = None if params is None else params.get(geometry_id)
+    if got is not None:
+        return got
+    shape = inspector.GetShape(geometry_id)
+    if not isinstance(shape, _CERTIFIED):
+        return -1, ()
+    got = shape_params(shape)
+    if params is not None and got[0] != _BOX:
+        params[geometry_id] = got
+    return got

@@ -117,6 +117,7 @@ class SceneQueries:
         (bricks are reshaped as boxes)."""
         qo = self.query_object(q)
         rounds = self.__dict__.setdefault("_needs_certificate", {})
+        shapes = self.__dict__.setdefault("_round_shapes", {})  # certify's cache
         pairs = []
         for r in qo.ComputeSignedDistancePairwiseClosestPoints(max_distance):
             key = (r.id_A, r.id_B)
@@ -125,7 +126,7 @@ class SceneQueries:
                 inspector = qo.inspector()
                 cert = rounds[key] = needs_certificate(inspector.GetShape(r.id_A),
                                                        inspector.GetShape(r.id_B))
-            pairs.append(certify(qo, r) if cert else r)
+            pairs.append(certify(qo, r, shapes) if cert else r)
         if ignore:
             name = self.geometry_name
             pairs = [r for r in pairs if frozenset((name(r.id_A), name(r.id_B))) not in ignore]

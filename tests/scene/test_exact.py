@@ -187,3 +187,27 @@ def test_scene_reports_certified_link_brick_distance():
     assert exact == pytest.approx(0.0486642, abs=1e-6)
     assert got.distance == pytest.approx(exact, abs=1e-9)
     assert scene.clearance(q, 0.05).distance <= exact
+
+
+def test_scene_certifies_a_reshaped_brick_at_its_new_size():
+    # the scene keeps certify's shape cache across queries; a brick reshaped in place (same
+    # GeometryId, new box) must be certified at its new size, not a cached one
+    wall, cell = shipped("nonstandard_28", "ur10e_cell")
+    scene = Scene(cell, wall)
+    c4b1 = [b for b in AsBuiltWall.from_design(wall).bricks if b.id == "c4b1"]
+    q = np.radians([-215.525, -118.128, -136.723, -15.149, 90.0, 54.475])
+    dists = []
+    for shrink in (0.02, 0.0):  # grown: a stale smaller box would certify too long
+        b = c4b1[0]
+        scene.set_as_built(AsBuiltWall([type(b)(b.id, b.X_WO, np.asarray(b.size) - shrink)]))
+        qo, pairs = scene.distance_pairs(q, 0.06)
+        got = [r for r in pairs if {scene.geometry_name(r.id_A), scene.geometry_name(r.id_B)}
+               == {"link_5", "brick_c4b1"}]
+        assert got
+        inspector = qo.inspector()
+        for r in got:
+            exact = exact_distance(inspector.GetShape(r.id_A), qo.GetPoseInWorld(r.id_A),
+                                   inspector.GetShape(r.id_B), qo.GetPoseInWorld(r.id_B))[0]
+            assert exact - CERT_TOL <= r.distance <= exact + 1e-9
+        dists.append(min(r.distance for r in got))
+    assert dists[0] - dists[1] > 0.005  # the smaller brick is farther from the link
