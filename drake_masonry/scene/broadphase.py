@@ -18,8 +18,8 @@ it). Its *partners* here are
 * every free brick taking part in queries (the placed bricks, the pickup brick while the
   gripper is empty: :meth:`Scene.present_bricks
   <drake_masonry.scene.diagram.Scene.present_bricks>`) in its box
-  (:func:`~drake_masonry.scene.recheck.brick_aabbs`) — a superset of the bricks of a focused
-  or pool scene; bricks in the park wait 100 m below the floor, farther than ``CAP``.
+  (:func:`~drake_masonry.scene.recheck.brick_aabbs`); bricks in the park wait 100 m below
+  the floor, farther than ``CAP``.
 
 For points ``p ∈ A`` and ``q ∈ B`` of two boxes, ``|p − q|`` is at least the box gap
 ``‖max(0, lo_B − hi_A, lo_A − hi_B)‖`` (per axis the coordinates differ by at least that
