@@ -11,7 +11,7 @@ import trimesh
 
 from drake_masonry.sensing.course_top import footprint_polygon_of
 from drake_masonry.sensing.raster import course_top_raster, oriented_bounds_2d
-from tests.conftest import shipped
+from conftest import shipped
 
 
 def _course_corners(wall, course: int) -> np.ndarray:
