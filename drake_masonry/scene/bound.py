@@ -16,6 +16,7 @@ from pydrake.geometry import Box, Capsule, Cylinder, Sphere
 from pydrake.math import RigidTransform
 
 from drake_masonry.kinematics.arm import ArmKinematics
+from drake_masonry.scene.chain import cover_points
 from drake_masonry.scene.diagram import Scene
 
 
@@ -65,6 +66,8 @@ class SweepBound:
         self._range = chain.pair_range
         self.slot = {}  # GeometryId of every moving robot geometry -> its row index
         self.pair_keys = {}  # (GeometryId, GeometryId) -> pair_key, as met
+        for fp in scene.fixed_pairs:  # reported at one distance: no budget (pair_key)
+            self.pair_keys[(fp.id_A, fp.id_B)] = self.pair_keys[(fp.id_B, fp.id_A)] = None
         self._base_parts = []  # [(carrier, p_C, radius, slot)] of the geometry always present
         self._held_geoms = []  # [(gid, carrier, X_CB, slot)] of the held brick (reshaped)
         fixed = []  # covers in W of the robot's geometry that no joint moves
@@ -73,7 +76,8 @@ class SweepBound:
             body = plant.GetBodyFromFrameId(inspector.GetFrameId(gid))
             if carrier is None:  # welded to the world: static
                 X_WG = plant.EvalBodyPoseInWorld(ctx, body) @ inspector.GetPoseInFrame(gid)
-                fixed.append(_cover(inspector.GetShape(gid), X_WG, inspector.GetName(gid)))
+                fixed.append(cover_points(inspector.GetShape(gid), X_WG,
+                                          inspector.GetName(gid)))
                 continue
             k = self.level[gid] - 1
             X_CB = plant.CalcRelativeTransform(ctx, carrier.body_frame(), body.body_frame())
@@ -81,8 +85,8 @@ class SweepBound:
             if body.index() == scene.held_body.index():
                 self._held_geoms.append((gid, k, X_CB, slot))
                 continue
-            p_C, rad = _cover(inspector.GetShape(gid), X_CB @ inspector.GetPoseInFrame(gid),
-                              inspector.GetName(gid))
+            p_C, rad = cover_points(inspector.GetShape(gid),
+                                    X_CB @ inspector.GetPoseInFrame(gid), inspector.GetName(gid))
             self._base_parts.append((np.full(len(p_C), k), p_C, rad, np.full(len(p_C), slot)))
         self._sets = {}  # holding -> (signature of the held shapes, point set)
         self._last: tuple = (None, None)  # (held size, its point set) of the last call
@@ -96,7 +100,9 @@ class SweepBound:
         the radii of the distal geometry (row ``slot`` of :meth:`radii_by_geometry`) — or
         None for a pair whose distance is the same at every configuration (both on one
         carrier, or only joints remain about whose axes one of the two is a body of
-        revolution; :meth:`~drake_masonry.scene.chain.ArmChain.pair_range`)."""
+        revolution; :meth:`~drake_masonry.scene.chain.ArmChain.pair_range`) and for a fixed
+        pair of the scene reported at a lower bound that no check's clearance exceeds
+        (:func:`~drake_masonry.scene.chain.exclude_fixed_pairs`)."""
         key = self.pair_keys.get((id_A, id_B), False)
         if key is False:
             lo, hi, dist = self._range(id_A, id_B)
@@ -139,7 +145,7 @@ class SweepBound:
             return cached[1]
         full = list(self._base_parts)
         for _, k, X_CB, slot, shape, X_BG in held:
-            p_C, rad = _cover(shape, X_CB @ X_BG, "held_brick")
+            p_C, rad = cover_points(shape, X_CB @ X_BG, "held_brick")
             full.append((np.full(len(p_C), k), p_C, rad, np.full(len(p_C), slot)))
         slots = np.concatenate([p[3] for p in full]).astype(int)
         carrier = np.concatenate([p[0] for p in full]).astype(int)
@@ -240,33 +246,11 @@ def _shape_key(shape) -> tuple:
     return (type(shape).__name__, id(shape))
 
 
-def _cover(shape, X_CG: RigidTransform, name: str = "") -> tuple[np.ndarray, np.ndarray]:
-    """Points ``(m, 3)`` in the carrier frame C and radii ``(m,)`` [m] whose balls cover the
-    geometry's extreme points for the distance to any line: a box's 8 corners (radius 0; the
-    distance to a line is convex, so its maximum over the box is at a corner), a cylinder's
-    or capsule's two end-cap centres with its radius, a sphere's centre and radius."""
-    if isinstance(shape, Box):
-        h = np.array([shape.width(), shape.depth(), shape.height()]) / 2
-        local = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1)
-                          for sz in (-1, 1)]) * h
-        rad = np.zeros(8)
-    elif isinstance(shape, (Cylinder, Capsule)):
-        local = np.array([[0, 0, -shape.length() / 2], [0, 0, shape.length() / 2]])
-        rad = np.full(2, shape.radius())
-    elif isinstance(shape, Sphere):
-        local = np.zeros((1, 3))
-        rad = np.full(1, shape.radius())
-    else:
-        raise TypeError(f"SweepBound covers boxes, cylinders, capsules and spheres, not "
-                        f"{type(shape).__name__} ({name})")
-    return (X_CG @ local.T).T, rad
-
-
 def shape_aabb(shape, X_WG: RigidTransform, name: str = "") -> np.ndarray:
     """``(2, 3)`` [m]: lower and upper corners in W of an axis-aligned box containing the
     geometry ``shape`` at ``X_WG`` (the box around its covering balls, :func:`_cover`: a
     cylinder or capsule lies in the balls' convex hull)."""
-    p, rad = _cover(shape, X_WG, name)
+    p, rad = cover_points(shape, X_WG, name)
     return np.array([(p - rad[:, None]).min(axis=0), (p + rad[:, None]).max(axis=0)])
 
 

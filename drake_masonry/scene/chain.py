@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.geometry import (
+    Box,
     Capsule,
     CollisionFilterDeclaration,
     Cylinder,
@@ -43,6 +44,7 @@ from pydrake.multibody.tree import RevoluteJoint
 from drake_masonry.scene.exact import certify
 
 AXIS_TOL = 1e-12  # [m], [rad]: a shape's axis lies on a joint axis
+_LEAST: dict = {}  # model key -> (name, name, joint, within) -> least distance [m]
 
 
 class ArmChain:
@@ -168,43 +170,129 @@ class ArmChain:
         hi -= self.revolves.get(dist, (False, False))[1]
         return lo, hi, dist
 
-    def fixed_pairs(self) -> list[tuple]:
+    def _robot_pairs(self) -> list[tuple]:
         """``(id_A, id_B)`` (``id_A < id_B``) of every pair of robot geometries that SceneGraph
-        does not filter and whose distance is the same at every configuration (no joint left
-        by :meth:`pair_range`). The held brick is left out: its shape changes with the brick
-        held."""
+        does not filter, the held brick left out (its shape changes with the brick held)."""
         ids = sorted((g for g in self.revolves
                       if self.plant.GetBodyFromFrameId(self.inspector.GetFrameId(g)).index()
                       != self._held), key=lambda g: g.get_value())
         return [(a, b) for i, a in enumerate(ids) for b in ids[i + 1:]
-                if not self.inspector.CollisionFiltered(a, b)
-                and self.pair_range(a, b)[0] >= self.pair_range(a, b)[1]]
+                if not self.inspector.CollisionFiltered(a, b)]
+
+    def fixed_pairs(self) -> list[tuple]:
+        """``(id_A, id_B)`` (``id_A < id_B``) of every unfiltered pair of robot geometries (not
+        the held brick) whose distance is the same at every configuration (no joint left by
+        :meth:`pair_range`)."""
+        return [(a, b) for a, b in self._robot_pairs()
+                if self.pair_range(a, b)[0] >= self.pair_range(a, b)[1]]
+
+    def one_joint_pairs(self) -> list[tuple]:
+        """``(id_A, id_B, j)`` of every unfiltered pair of robot geometries (not the held
+        brick) whose distance changes only through joint ``j`` (:meth:`pair_range` leaves that
+        joint alone) and whose distal geometry is carried by that joint's child: its distance
+        is a function of ``q_j`` alone, whose rate is at most :meth:`turn_radius` per radian."""
+        out = []
+        for a, b in self._robot_pairs():
+            lo, hi, distal = self.pair_range(a, b)
+            if hi - lo == 1 and self.level[distal] == hi:
+                out.append((a, b, lo))
+        return out
+
+    def turn_radius(self, gid, j: int) -> float:
+        """The largest distance [m] from the axis of joint ``j`` of the geometry ``gid``
+        carried by that joint's child (:func:`cover_points`): the speed [m/s] of its fastest
+        point per rad/s of joint ``j``, and so a bound on the rate [m/rad] of the distance of
+        a pair that only joint ``j`` moves apart."""
+        body = self.plant.GetBodyFromFrameId(self.inspector.GetFrameId(gid))
+        X_CB = self.plant.CalcRelativeTransform(self.ctx, self.carriers[j].body_frame(),
+                                                body.body_frame())
+        p_C, rad = cover_points(self.inspector.GetShape(gid),
+                                X_CB @ self.inspector.GetPoseInFrame(gid),
+                                self.inspector.GetName(gid))
+        arm = np.linalg.norm(np.cross(p_C - self.p_CJ[j], self.a_C[j]), axis=1)
+        return float(np.max(arm + rad))
 
 
-def exclude_fixed_pairs(diagram, plant, scene_graph, arm, chain: ArmChain, n: int = 16
+def exclude_fixed_pairs(diagram, plant, scene_graph, arm, chain: ArmChain, floor: float,
+                        within: float = 0.05, n: int = 16, model_key: str | None = None
                         ) -> list[tuple]:
-    """``(id_A, id_B, distance [m])`` of every pair of :meth:`ArmChain.fixed_pairs` that keeps
-    apart (distance > 0), now excluded from SceneGraph's queries (model filter: every context
-    created afterwards). Its distance is the smallest certified distance
-    (:func:`~drake_masonry.scene.exact.certify`: never above the true one, within
-    ``CERT_TOL`` of it) of the pair at ``n`` configurations drawn with a fixed seed (the true
-    distance is the same at every configuration; SceneGraph's own cylinder distances err
-    long)."""
+    """``(id_A, id_B, distance [m], joint)`` of the robot pairs now excluded from SceneGraph's
+    queries (model filter: every context created afterwards), each reported at one distance:
+
+    * every pair of :meth:`ArmChain.fixed_pairs` that keeps apart (distance > 0), ``joint``
+      None: its smallest certified distance (:func:`~drake_masonry.scene.exact.certify`:
+      never above the true one, within ``CERT_TOL`` of it) at ``n`` configurations drawn
+      with a fixed seed (the true distance is the same at every configuration; SceneGraph's
+      own cylinder distances err long);
+    * every pair of :meth:`ArmChain.one_joint_pairs` whose distance stays at least ``floor``
+      [m] at every angle of its joint and comes within ``within`` [m] (the query range; a
+      pair farther at every angle is never computed anyway) (:func:`least_distance`): that
+      lower bound, and the joint. Its true distance is never below the distance reported, and that is at least
+      ``floor`` — the largest clearance any check of the cell requires — so it can fail no
+      check and needs no sampling budget (:mod:`drake_masonry.scene.sweep`). The bounds
+      depend on the arm and tool models alone: with ``model_key`` (a text naming both) they
+      are computed once per process."""
     ctx = diagram.CreateDefaultContext()
     plant_ctx, sg_ctx = plant.GetMyContextFromRoot(ctx), scene_graph.GetMyContextFromRoot(ctx)
+
+    def certified(q, a, b) -> float:
+        plant.SetPositions(plant_ctx, arm, q)
+        qo = scene_graph.get_query_output_port().Eval(sg_ctx)
+        return certify(qo, qo.ComputeSignedDistancePairClosestPoints(a, b)).distance
+
     pairs = chain.fixed_pairs()
     dist = np.full(len(pairs), np.inf)
     for q in np.random.default_rng(0).uniform(-np.pi, np.pi, (n, 6)):
-        plant.SetPositions(plant_ctx, arm, q)
-        qo = scene_graph.get_query_output_port().Eval(sg_ctx)
-        dist = np.minimum(dist, [certify(qo, qo.ComputeSignedDistancePairClosestPoints(a, b))
-                                 .distance for a, b in pairs])
-    out = [(a, b, float(d)) for (a, b), d in zip(pairs, dist, strict=True) if d > 0.0]
+        dist = np.minimum(dist, [certified(q, a, b) for a, b in pairs])
+    out = [(a, b, float(d), None) for (a, b), d in zip(pairs, dist, strict=True) if d > 0.0]
+    name = chain.inspector.GetName
+    known = _LEAST.setdefault(model_key, {}) if model_key is not None else {}
+    for a, b, j in chain.one_joint_pairs():
+        distal = b if chain.level[b] > chain.level[a] else a
+
+        def at(theta, a=a, b=b, j=j) -> float:  # the other joints do not change it
+            q = np.zeros(6)
+            q[j] = theta
+            return certified(q, a, b)
+
+        key = (name(a), name(b), j, within)
+        if key not in known:
+            known[key] = least_distance(at, chain.turn_radius(distal, j), beyond=within)
+        if floor <= known[key] < within:
+            out.append((a, b, known[key], j))
     declaration = CollisionFilterDeclaration()
-    for a, b, _ in out:
+    for a, b, _, _ in out:
         declaration.ExcludeBetween(GeometrySet(a), GeometrySet(b))
     scene_graph.collision_filter_manager().Apply(declaration)
     return out
+
+
+def least_distance(distance_at, rate: float, n: int = 24, tol: float = 3e-4,
+                   beyond: float = np.inf, max_calls: int = 2000) -> float:
+    """A lower bound [m] on ``min f(θ)`` over ``θ ∈ [−π, π]`` of a distance ``f`` whose rate is
+    at most ``rate`` [m/rad], from ``distance_at(θ) ≤ f(θ)`` (certified values): on an
+    interval ``[a, b]`` with values ``f_a``, ``f_b`` the function stays above both cones
+    ``f_a − rate (θ − a)`` and ``f_b − rate (b − θ)``, so above ``(f_a + f_b − rate (b −
+    a)) / 2``. Starting from ``n`` intervals, every interval whose bound is more than ``tol``
+    [m] below the smallest value seen, and below ``beyond`` [m], is halved (at most
+    ``max_calls`` evaluations); the result is the smallest bound of the intervals kept,
+    within ``tol`` of the smallest value when the budget suffices and that is below
+    ``beyond``."""
+    theta = np.linspace(-np.pi, np.pi, n + 1)
+    f = [distance_at(t) for t in theta]
+    best, calls, lower = min(f), len(f), np.inf
+    stack = [(theta[k], theta[k + 1], f[k], f[k + 1]) for k in range(n)]
+    while stack:
+        a, b, fa, fb = stack.pop()
+        bound = 0.5 * (fa + fb - rate * (b - a))
+        if bound >= min(best - tol, beyond) or calls >= max_calls:
+            lower = min(lower, bound)
+            continue
+        m = 0.5 * (a + b)
+        fm = distance_at(m)
+        best, calls = min(best, fm), calls + 1
+        stack += [(a, m, fa, fm), (m, b, fm, fb)]
+    return float(min(lower, best))
 
 
 def turns_about(shape, X_FG: RigidTransform, p_F: np.ndarray, a_F: np.ndarray) -> bool:
@@ -219,3 +307,25 @@ def turns_about(shape, X_FG: RigidTransform, p_F: np.ndarray, a_F: np.ndarray) -
         return bool(on_line)
     z_F = X_FG.rotation().matrix()[:, 2]
     return bool(on_line and np.linalg.norm(np.cross(z_F, a_F)) <= AXIS_TOL)
+
+
+def cover_points(shape, X_CG: RigidTransform, name: str = "") -> tuple[np.ndarray, np.ndarray]:
+    """Points ``(m, 3)`` in the carrier frame C and radii ``(m,)`` [m] whose balls cover the
+    geometry's extreme points for the distance to any line: a box's 8 corners (radius 0; the
+    distance to a line is convex, so its maximum over the box is at a corner), a cylinder's
+    or capsule's two end-cap centres with its radius, a sphere's centre and radius."""
+    if isinstance(shape, Box):
+        h = np.array([shape.width(), shape.depth(), shape.height()]) / 2
+        local = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1)
+                          for sz in (-1, 1)]) * h
+        rad = np.zeros(8)
+    elif isinstance(shape, (Cylinder, Capsule)):
+        local = np.array([[0, 0, -shape.length() / 2], [0, 0, shape.length() / 2]])
+        rad = np.full(2, shape.radius())
+    elif isinstance(shape, Sphere):
+        local = np.zeros((1, 3))
+        rad = np.full(1, shape.radius())
+    else:
+        raise TypeError(f"SweepBound covers boxes, cylinders, capsules and spheres, not "
+                        f"{type(shape).__name__} ({name})")
+    return (X_CG @ local.T).T, rad

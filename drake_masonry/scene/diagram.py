@@ -325,7 +325,9 @@ class Scene(SceneQueries):
         self.chain = ArmChain(plant, scene_graph, self.arm, self.held_body)
         # robot pairs at one distance at every configuration: reported, never computed again
         self.fixed_pairs = [FixedPair(*p) for p in exclude_fixed_pairs(
-            self.diagram, plant, scene_graph, self.arm, self.chain)]
+            self.diagram, plant, scene_graph, self.arm, self.chain,
+            max(cell.motion.clearance_margin, cell.motion.place_clearance),
+            model_key=cell.robot.model_dump_json() + cell.tool.model_dump_json())]
         self._contexts: dict[bool, object] = {}  # holding -> diagram context
         self._versions: dict[bool, int] = {}  # context key -> as-built version its bricks show
         self._posed: dict[bool, dict] = {}  # context key -> unparked id -> (X_WO, size)

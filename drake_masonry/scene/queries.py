@@ -41,12 +41,16 @@ NO_CLEARANCE = Clearance(float("inf"), "", "", np.full(3, np.nan), np.full(3, np
 
 @dataclass(frozen=True)
 class FixedPair:
-    """A pair of geometries at the same distance [m] at every configuration, reported by
-    :meth:`SceneQueries.distance_pairs` next to SceneGraph's ``SignedDistancePair``s."""
+    """A pair of robot geometries excluded from SceneGraph's queries and reported by
+    :meth:`SceneQueries.distance_pairs` next to SceneGraph's ``SignedDistancePair``s at one
+    ``distance`` [m]: its distance at every configuration (``joint`` None), or a lower bound
+    on its distance at every configuration when only joint ``joint`` moves the two apart
+    (:func:`~drake_masonry.scene.chain.exclude_fixed_pairs`)."""
 
     id_A: object  # GeometryId
     id_B: object
     distance: float
+    joint: int | None = None
 
 
 def shape_mesh(shape, X_WG: np.ndarray, name: str = ""):

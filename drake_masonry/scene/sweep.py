@@ -97,6 +97,21 @@ budget. On the UR arms this removes the budgets of the four robot pairs that are
 and 6), ``link_5`` and the gripper housing (about joint 6). Such a pair is not computed at
 every sample: the scene filters it out of SceneGraph's queries and reports it at its one
 distance (:attr:`~drake_masonry.scene.diagram.Scene.fixed_pairs`).
+
+**Pairs of one joint** (:func:`~drake_masonry.scene.chain.exclude_fixed_pairs`). A robot pair
+left with one joint ``j`` whose child carries the distal geometry has a distance ``f(q_j)``
+of that joint alone, with rate at most the distal geometry's largest distance from the axis;
+a Lipschitz search over ``q_j ∈ [−π, π]`` on certified values gives a lower bound ``L ≤ f``
+at every configuration. When ``L`` is at least every clearance the cell requires (its
+``clearance_margin`` and ``place_clearance``) and within ``far``, the scene filters the pair
+out of SceneGraph's queries too and reports it at ``L`` with no budget: its true distance
+never falls below ``L``, which is at least the required clearance and at least the reported
+minimum, so the guarantee above holds for it without samples. On the IRB 4600 this is
+``link_5`` and the gripper housing (≈ 20 mm, in every query otherwise, which kept the far
+field from ever applying); on the UR10e the base and the upper-arm tube and ``link_3`` and
+``link_5``. Reported clearances of such a pair are lower bounds, up to 0.35 mm below the
+sampled value. Where attempts keep failing (``FAR_FAILS`` in a row) the far field backs off
+exponentially: the samples are the same, only fewer batches are bounded in vain.
 """
 
 from __future__ import annotations
@@ -150,6 +165,7 @@ class PathChecker:
     radii: Callable[[tuple | None], np.ndarray] | None = None
     REFRESH = 0.1  # [m] re-evaluate the radii once the accumulated inflation exceeds this
     FAR_BATCH = 16  # samples ahead certified at once in the far field
+    FAR_FAILS = 4  # far-field attempts that certify nothing, in a row, before backing off
 
     def __post_init__(self):
         self.n_queries = 0
@@ -161,6 +177,7 @@ class PathChecker:
         self._active = (self.scene, self.sweep)  # the scene and bound a check queries
         self._gaps: dict = {}  # id of a SweepBound -> its GapBound
         self._fields: dict = {}  # id of a SweepBound -> its FarField
+        self._far_wait, self._far_fails = 0, 0  # far-field attempts to skip; failures in a row
 
     def _gap_bound(self, sweep: SweepBound) -> GapBound:
         """The :class:`~drake_masonry.scene.broadphase.GapBound` of ``sweep`` (built once)."""
@@ -334,8 +351,16 @@ class PathChecker:
             if tight is not None:
                 t_next = tight.advance(t, t_next, combos, required)
             t = line.normalised(t_next)
-            if far is not None and n_pairs == len(fixed):  # SceneGraph found no pair here
+            if far is not None and n_pairs == len(fixed) and self._far_wait:
+                self._far_wait -= 1
+            elif far is not None and n_pairs == len(fixed):  # SceneGraph found no pair here
                 t, skipped = self._far_ahead(line, tight, t, d_fixed, required, far)
+                # where the bound keeps certifying nothing (a cell whose robot is always
+                # near something) the attempts back off exponentially after FAR_FAILS in a
+                # row; the samples are the same either way, only the queries differ
+                self._far_fails = 0 if skipped else self._far_fails + 1
+                over = self._far_fails - self.FAR_FAILS
+                self._far_wait = 0 if over < 0 else 2 ** min(over, 6)
                 samples += skipped
                 n += len(skipped)
                 self.n_far += len(skipped)

@@ -161,7 +161,7 @@ def test_ur10e_fixed_pairs_are_exact(ur_scene):
     inspector = ur_scene.scene_graph.model_inspector()
     qo = ur_scene.query_object(np.radians([10.0, -80.0, 70.0, -20.0, 35.0, 50.0]))
     assert len(ur_scene.fixed_pairs) >= 4
-    for p in ur_scene.fixed_pairs:
+    for p in (p for p in ur_scene.fixed_pairs if p.joint is None):
         exact = exact_distance(inspector.GetShape(p.id_A), qo.GetPoseInWorld(p.id_A),
                                inspector.GetShape(p.id_B), qo.GetPoseInWorld(p.id_B))[0]
         assert exact - CERT_TOL <= p.distance <= exact + 1e-9

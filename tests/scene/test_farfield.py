@@ -133,6 +133,7 @@ def test_far_field_same_results_fewer_queries(cell):
     plain, _ = _motions(cell)
     plain.far_field = False
     assert chk.far_field  # on by default
+    chk.FAR_FAILS = 10**6  # the far field itself, without backing off (next test)
     for c in (chk, plain):
         c.scene.set_holding(None)
     for path, req in motions:
@@ -206,3 +207,21 @@ def test_compiled_batch_certifies_only_free_configurations(cell, rng, monkeypatc
     assert (free | ~(field.lower_bounds(Q, bricks, np.inf) > clearance)).all()
     loose = field.certified_free(Q, bricks, clearance - 0.01)
     assert (nearest[loose] <= clearance).any()
+
+
+@pytest.mark.parametrize("cell", CELLS)
+def test_far_field_backs_off_after_failing_and_keeps_the_results(cell):
+    """After FAR_FAILS attempts in a row that certify nothing, the far field skips attempts
+    (exponentially more): the same samples and results as without it, never more queries."""
+    chk, motions = _motions(cell)
+    eager, _ = _motions(cell)
+    plain, _ = _motions(cell)
+    chk.FAR_FAILS, eager.FAR_FAILS, plain.far_field = 0, 10**6, False
+    for c in (chk, eager, plain):
+        c.scene.set_holding(None)
+    for path, req in motions * 3:
+        results = [c.check_polyline(path, req) for c in (chk, eager, plain)]
+        assert results[0] == results[1] == results[2]
+    for c in (chk, eager):
+        assert c.n_queries + c.n_far == plain.n_queries
+    assert chk.n_queries <= plain.n_queries

@@ -15,7 +15,7 @@ from drake_masonry.kinematics.arm import arm_kinematics
 from drake_masonry.kinematics.line_ik import line_ik
 from drake_masonry.scene.bound import sweep_displacement
 from drake_masonry.scene.diagram import Scene
-from drake_masonry.scene.exact import CERT_TOL
+from drake_masonry.scene.exact import CERT_TOL, certify
 from drake_masonry.scene.sweep import PathChecker
 
 
@@ -313,8 +313,8 @@ def test_bodies_of_revolution_keep_their_place_when_their_joint_turns(cell, rng)
 
 def test_pairs_of_revolution_need_no_budget_and_others_keep_their_joints():
     """UR10e: the four robot pairs always within range turn about the joints between them
-    (no budget); the base and the upper-arm tube keep joint 2 only; the held brick and a wall
-    brick keep all six joints."""
+    (no budget); the base and the upper-arm tube keep joint 2 only (reported at a lower bound:
+    no budget); the held brick and a wall brick keep all six joints."""
     chk = checker("ur10e_cell")
     sweep = chk.sweep
     insp = chk.scene.scene_graph.model_inspector()
@@ -327,7 +327,13 @@ def test_pairs_of_revolution_need_no_budget_and_others_keep_their_joints():
         assert sweep.pair_key(gid[a], gid[b]) is None
         assert sweep.pair_key(gid[b], gid[a]) is None
     tube = gid["link_2_collision_1"]
-    assert sweep.pair_key(gid["base_link_collision_0"], tube) == (1, 2, sweep.slot[tube])
+    # joint 2 only moves the base and the tube apart; they are reported at a lower bound of
+    # their distance over that joint (20.9 mm, above every clearance the cell requires), so
+    # they need no budget either (scene.chain.exclude_fixed_pairs)
+    assert chk.scene.chain.pair_range(gid["base_link_collision_0"], tube)[:2] == (1, 2)
+    assert sweep.pair_key(gid["base_link_collision_0"], tube) is None
+    assert [p.joint for p in chk.scene.fixed_pairs
+            if {p.id_A, p.id_B} == {gid["base_link_collision_0"], tube}] == [1]
     held = gid["held_brick"]
     wall_brick = next(g for g in sweep.level if chk.scene.geometry_name(g) == "brick_c0b1")
     assert sweep.pair_key(wall_brick, held) == (0, 6, sweep.slot[held])
@@ -342,7 +348,8 @@ def test_fixed_pairs_are_reported_at_their_one_distance_and_not_computed(rng):
     scene = checker("ur10e_cell").scene
     insp = scene.scene_graph.model_inspector()
     fixed = {(insp.GetName(p.id_A).split("::")[-1], insp.GetName(p.id_B).split("::")[-1]):
-             (p.id_A, p.id_B, p.distance) for p in scene.fixed_pairs}
+             (p.id_A, p.id_B, p.distance) for p in scene.fixed_pairs if p.joint is None}
+    bounded = [(p.id_A, p.id_B, p.distance) for p in scene.fixed_pairs if p.joint is not None]
     assert {("base_link_collision_0", "link_2_collision_0"),
             ("link_3_collision_2", "link_5_collision_0"),
             ("link_4_collision_1", "link_6_collision_0"),
@@ -350,7 +357,7 @@ def test_fixed_pairs_are_reported_at_their_one_distance_and_not_computed(rng):
     d_shoulder = fixed[("base_link_collision_0", "link_2_collision_0")][2]
     true = math.hypot(0.020, 0.1807 - 0.09 - 0.09)
     assert true - CERT_TOL <= d_shoulder <= true + 1e-9  # certified: never above the truth
-    ids = {frozenset((a, b)) for a, b, _ in fixed.values()}
+    ids = {frozenset((a, b)) for a, b, _ in [*fixed.values(), *bounded]}
     for _ in range(20):
         q = scene.cell.robot.q_home + rng.uniform(-2.0, 2.0, 6)
         qo, pairs = scene.distance_pairs(q, 0.05)
@@ -359,10 +366,12 @@ def test_fixed_pairs_are_reported_at_their_one_distance_and_not_computed(rng):
         reported = [frozenset((r.id_A, r.id_B)) for r in pairs if frozenset((r.id_A, r.id_B))
                     in ids]
         assert sorted(map(sorted, reported)) == sorted(
-            sorted((a, b)) for a, b, d in fixed.values() if d <= 0.05)
+            sorted((a, b)) for a, b, d in [*fixed.values(), *bounded] if d <= 0.05)
         for a, b, d in fixed.values():
             drake = qo.ComputeSignedDistancePairClosestPoints(a, b).distance
             assert d - 1e-6 <= drake <= d + 1e-4
+        for a, b, d in bounded:  # one joint moves them: reported at a lower bound
+            assert certify(qo, qo.ComputeSignedDistancePairClosestPoints(a, b)).distance >= d
     c = scene.clearance(scene.cell.robot.q_home, 0.05)
     assert (c.body_a, c.body_b, c.distance) == ("base_link", "link_2", d_shoulder)
     assert np.linalg.norm(c.p_WA - c.p_WB) == pytest.approx(d_shoulder, abs=1e-4)
