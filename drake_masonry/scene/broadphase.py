@@ -78,6 +78,32 @@ def _box_gaps2(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     return out
 
 
+class PartnerBoxes:
+    """The partners of the robot's geometry in box bounds: called with the free bricks
+    present, the axis-aligned boxes in W ``(m, 2, 3)`` [m] of the static geometry ``static``
+    (GeometryIds of ``scene``) at the scene's track position, then of those bricks
+    (:func:`~drake_masonry.scene.recheck.brick_aabbs`); both kept until the track position or
+    the bricks change."""
+
+    def __init__(self, scene, static: list):
+        self.scene, self.static = scene, static
+        self._static_boxes = (None, None)  # (track position [m], boxes (m, 2, 3))
+        self._partners = (None, None, None)  # (present bricks, static boxes, all boxes)
+
+    def __call__(self, bricks: frozenset) -> np.ndarray:
+        s = self.scene.s_track
+        if self._static_boxes[0] != s:
+            qo = self.scene.query_object()
+            insp = qo.inspector()
+            boxes = [shape_aabb(insp.GetShape(g), qo.GetPoseInWorld(g), insp.GetName(g))
+                     for g in self.static]
+            self._static_boxes = (s, np.array(boxes).reshape(-1, 2, 3))
+        if self._partners[0] is not bricks or self._partners[1] is not self._static_boxes[1]:
+            self._partners = (bricks, self._static_boxes[1],
+                              np.concatenate([self._static_boxes[1], brick_aabbs(bricks)]))
+        return self._partners[2]
+
+
 class GapBound:
     """The level bounds ``L_k`` (module docstring) of the robot geometry of a
     :class:`~drake_masonry.scene.bound.SweepBound` ``sweep`` in its scene (vectorised over
@@ -113,23 +139,8 @@ class GapBound:
         self.row_keys = [("robot",)] + [("group", j) for j in range(len(self.GROUPS))]
         self.row_joints = np.array([np.arange(6) >= 1] + [np.arange(6) < max(g)
                                                           for g in self.GROUPS], float)
-        self._static_boxes = (None, None)  # (track position [m], boxes (m, 2, 3))
-        self._partners = (None, None, None)  # (present bricks, static boxes, all boxes)
+        self._partner_boxes = PartnerBoxes(scene, self.static)
         self._masks: dict = {}  # slots present (bytes) -> (mask, level starts, levels)
-
-    def _partner_boxes(self, bricks: frozenset) -> np.ndarray:
-        """The static boxes at the scene's track position, then the boxes of ``bricks``."""
-        s = self.scene.s_track
-        if self._static_boxes[0] != s:
-            qo = self.scene.query_object()
-            insp = qo.inspector()
-            boxes = [shape_aabb(insp.GetShape(g), qo.GetPoseInWorld(g), insp.GetName(g))
-                     for g in self.static]
-            self._static_boxes = (s, np.array(boxes).reshape(-1, 2, 3))
-        if self._partners[0] is not bricks or self._partners[1] is not self._static_boxes[1]:
-            self._partners = (bricks, self._static_boxes[1],
-                              np.concatenate([self._static_boxes[1], brick_aabbs(bricks)]))
-        return self._partners[2]
 
     def _mask(self, slots: np.ndarray, n_bricks: int) -> tuple:
         """``(mask (g, m), (starts, columns) by level, (starts, columns) by group)``: 0 for

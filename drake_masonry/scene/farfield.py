@@ -38,9 +38,8 @@ from __future__ import annotations
 import numpy as np
 from pydrake.geometry import Box, Capsule, Cylinder, Sphere
 
-from drake_masonry.scene.bound import SweepBound, shape_aabb
-from drake_masonry.scene.broadphase import box_gaps
-from drake_masonry.scene.recheck import brick_aabbs
+from drake_masonry.scene.bound import SweepBound
+from drake_masonry.scene.broadphase import PartnerBoxes, box_gaps
 
 TOL = 1e-5  # [m] margin above the query range (SceneGraph's distances err at most this short)
 
@@ -159,8 +158,7 @@ class FarField:
                 ctx, chain.carriers[k].body_frame(), body.body_frame()))
         self._geometry = (None, None, None)  # (holding, track position, (X_CG, terms))
         self._contexts: dict = {}  # id of a query context -> its pairs (_pairs_of)
-        self._partners = (None, None, None)  # (bricks, static boxes, all partner boxes)
-        self._static_boxes = (None, None)  # (track position, boxes (m, 2, 3))
+        self._boxes = PartnerBoxes(scene, self.static)
 
     def _geometry_now(self) -> tuple:
         """``(X_CG (g, 3, 4), terms (g, 6), ball radii (g,), core vectors (g, 3))`` of the
@@ -203,17 +201,7 @@ class FarField:
     def _partner_boxes(self, bricks: frozenset) -> tuple[np.ndarray, int]:
         """``(boxes (m, 2, 3), number of static boxes)``: the static geometry at the scene's
         track position, then the free bricks ``bricks``."""
-        s = self.scene.s_track
-        if self._static_boxes[0] != s:
-            qo = self.scene.query_object()
-            insp = qo.inspector()
-            boxes = [shape_aabb(insp.GetShape(g), qo.GetPoseInWorld(g), insp.GetName(g))
-                     for g in self.static]
-            self._static_boxes = (s, np.array(boxes).reshape(-1, 2, 3))
-        if self._partners[0] is not bricks or self._partners[1] is not self._static_boxes[1]:
-            self._partners = (bricks, self._static_boxes[1],
-                              np.concatenate([self._static_boxes[1], brick_aabbs(bricks)]))
-        return self._partners[2], len(self.static)
+        return self._boxes(bricks), len(self.static)
 
     def poses(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(R (n, g, 3, 3), c (n, g, 3), X_WC (n, 7, 3, 4))``: every robot geometry in W at

@@ -119,6 +119,18 @@ def _bench_broad_phase():
           f"bricks in {t_load:.2f} s, then {t_add * 1e3:.2f} ms per brick placed")
 
 
+def _cycle_scene(n: int):
+    """``(configurations (n, 6) [rad] along brick 15's cycle of nonstandard_28, its scene with
+    the 14 bricks before it placed and it held)``."""
+    wall, cell = load_inputs(PLANNING_DIR / "walls" / "nonstandard_28.yaml")
+    brick = wall.in_build_order()[14]
+    qs = _along_a_cycle(cell, wall, n, brick.id)
+    scene = Scene(cell, wall)
+    scene.set_as_built(AsBuiltWall.from_design(wall, before_order=brick.order))
+    scene.set_holding(brick.size)
+    return qs, scene
+
+
 def _bench_gap_bound(n: int = 20000, chunk: int = 1000, required: float = 0.005):
     """The box-gap broad phase of the collision check (drake_masonry.scene.broadphase),
     batched over ``n`` configurations along a planned cycle of nonstandard_28 on the UR10e
@@ -129,12 +141,7 @@ def _bench_gap_bound(n: int = 20000, chunk: int = 1000, required: float = 0.005)
     from drake_masonry.scene.bound import SweepBound
     from drake_masonry.scene.broadphase import GapBound
 
-    wall, cell = load_inputs(PLANNING_DIR / "walls" / "nonstandard_28.yaml")
-    brick = wall.in_build_order()[14]
-    qs = _along_a_cycle(cell, wall, n, brick.id)
-    scene = Scene(cell, wall)
-    scene.set_as_built(AsBuiltWall.from_design(wall, before_order=brick.order))
-    scene.set_holding(brick.size)
+    qs, scene = _cycle_scene(n)
     sweep = SweepBound(scene)
     gap, bricks = GapBound(sweep), scene.present_bricks()
     t0 = time.process_time()
@@ -171,12 +178,7 @@ def _bench_far_field(n: int = 200000, required: float = 0.005):
     from drake_masonry.scene.bound import SweepBound
     from drake_masonry.scene.farfield import FarField
 
-    wall, cell = load_inputs(PLANNING_DIR / "walls" / "nonstandard_28.yaml")
-    brick = wall.in_build_order()[14]
-    qs = _along_a_cycle(cell, wall, n, brick.id)
-    scene = Scene(cell, wall)
-    scene.set_as_built(AsBuiltWall.from_design(wall, before_order=brick.order))
-    scene.set_holding(brick.size)
+    qs, scene = _cycle_scene(n)
     field, bricks = FarField(SweepBound(scene)), scene.present_bricks()
     t0 = time.process_time()
     field.certified_free(qs, bricks, required)  # compiles (or loads the cache)

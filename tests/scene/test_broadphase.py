@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import CELLS, shipped
-from test_sweep import _home_and_grasp, checker, random_q
+from test_sweep import _home_and_grasp, checker, planned_cycle, random_q
 
 from drake_masonry.scene.exact import CERT_TOL
 from drake_masonry.scene.broadphase import GapBound, box_gaps
@@ -88,17 +88,10 @@ def test_level_bounds_never_exceed_drake_distance(cell, holding, rng):
 def test_level_bounds_below_drake_distance_along_a_planned_cycle(cell):
     """The same on the samples of a planned brick cycle of the shipped wall (the transit
     above the wall, the descent next to the placed bricks)."""
-    from drake_masonry.planner.planner import Planner
-
-    wall, c = shipped("nonstandard_28", cell)
-    brick = wall.in_build_order()[14]
-    as_built = AsBuiltWall.from_design(wall, before_order=brick.order)
-    task = Planner(wall, c).plan_brick(brick, as_built, c.robot.q_home,
-                                       c.pickup_pose(brick.size[2]), brick.X_WOdesign)
-    assert task.ok
+    brick, as_built, task = planned_cycle(cell)
     path = np.vstack([m.path_q for m in task.motions()])
     chk = checker(cell)
-    chk.scene.set_as_built(as_built, _pickup(wall, c))
+    chk.scene.set_as_built(as_built, _pickup(*shipped("nonstandard_28", cell)))
     slack = _slack(chk, path[:: max(1, len(path) // 80)])
     finite = np.isfinite(slack)
     assert slack[finite].min() >= -CERT_TOL - 1e-9, slack[finite].min()  # certified distances

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import CELLS, shipped
-from test_sweep import _home_and_grasp, checker, random_q
+from test_sweep import _home_and_grasp, checker, planned_cycle, random_q
 
 from drake_masonry.scene.chain import ArmChain
 from drake_masonry.scene.exact import CERT_TOL
@@ -63,14 +63,7 @@ def test_bound_never_exceeds_drake_distance(cell, holding, rng):
 def test_bound_below_drake_distance_along_a_planned_cycle(cell):
     """The same on the samples of a planned brick cycle of the shipped wall (transit above
     the wall, the descent next to the placed bricks, the scan passes)."""
-    from drake_masonry.planner.planner import Planner
-
-    wall, c = shipped("nonstandard_28", cell)
-    brick = wall.in_build_order()[14]
-    as_built = AsBuiltWall.from_design(wall, before_order=brick.order)
-    task = Planner(wall, c).plan_brick(brick, as_built, c.robot.q_home,
-                                       c.pickup_pose(brick.size[2]), brick.X_WOdesign)
-    assert task.ok
+    brick, as_built, task = planned_cycle(cell)
     chk = checker(cell)
     chk.scene.set_as_built(as_built)
     chk.scene.set_holding(brick.size)

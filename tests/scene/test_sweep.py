@@ -17,6 +17,7 @@ from drake_masonry.scene.bound import sweep_displacement
 from drake_masonry.scene.diagram import Scene
 from drake_masonry.scene.exact import CERT_TOL, certify
 from drake_masonry.scene.sweep import PathChecker
+from drake_masonry.state import AsBuiltWall
 
 
 def checker(cell: str) -> PathChecker:
@@ -71,6 +72,20 @@ def random_q(chk, rng):
     lo = np.maximum(arm.lower, -math.pi)
     hi = np.minimum(arm.upper, math.pi)
     return rng.uniform(lo, hi)
+
+
+def planned_cycle(cell: str):
+    """``(brick, as-built wall before it, its planned BrickTask)``: brick 14 of nonstandard_28
+    on ``cell`` (a transit above the wall, a descent beside placed bricks, scan passes)."""
+    from drake_masonry.planner.planner import Planner
+
+    wall, c = shipped("nonstandard_28", cell)
+    brick = wall.in_build_order()[14]
+    as_built = AsBuiltWall.from_design(wall, before_order=brick.order)
+    task = Planner(wall, c).plan_brick(brick, as_built, c.robot.q_home,
+                                       c.pickup_pose(brick.size[2]), brick.X_WOdesign)
+    assert task.ok
+    return brick, as_built, task
 
 
 @pytest.mark.parametrize("cell", CELLS)
