@@ -175,7 +175,6 @@ class PathChecker:
         self._static: dict = {}  # held size (None: empty) -> static radii
         # results reused while the bricks changed since stay out of range (scene.recheck)
         self.recheck = RecheckCache(self.far) if self.tight else None
-        self._active = (self.scene, self.sweep)  # the scene and bound a check queries
         self._gaps: dict = {}  # id of a SweepBound -> its GapBound
         self._fields: dict = {}  # id of a SweepBound -> its FarField
         self._far_wait, self._far_fails = 0, 0  # far-field attempts to skip; failures in a row
@@ -240,7 +239,7 @@ class PathChecker:
                 displacement: float | None = None) -> CheckResult:
         """The :class:`CheckResult` of ``n`` samples whose closest pair was ``r`` at the
         distance ``d`` [m] (None and inf: none within range), named in the active scene."""
-        name = self._active[0].geometry_name
+        name = self.scene.geometry_name
         pair = ("", "") if r is None else (name(r.id_A), name(r.id_B))
         return CheckResult(
             min_clearance=float(d), pair=pair, n_samples=n,
@@ -252,7 +251,7 @@ class PathChecker:
         ``far`` (its distance ``d`` — inf if none — and ``SignedDistancePair`` ``r``, the
         pair :meth:`Scene.clearance` reports; of equally close pairs the first by names), the
         QueryObject, ``combos`` (:meth:`_closest`) and the number ``n`` of pairs reported."""
-        qo, pairs = self._active[0].distance_pairs(q, self.far, ignore)
+        qo, pairs = self.scene.distance_pairs(q, self.far, ignore)
         return (*self._closest(pairs, qo), len(pairs))
 
     def _closest(self, pairs: list, qo) -> tuple:
@@ -261,7 +260,7 @@ class PathChecker:
         levels (:attr:`SweepBound.level`) are ``lo < hi``, ``slot`` being the distal (level
         ``hi``) geometry's row in :meth:`SweepBound.radii_by_geometry` (empty without
         ``tight``)."""
-        scene, sweep = self._active
+        scene, sweep = self.scene, self.sweep
         best_r, best_d, combos = None, np.inf, {}
         keys = None if sweep is None else sweep.pair_keys
         name = scene.geometry_name
@@ -282,7 +281,7 @@ class PathChecker:
     def _query(self, q, ignore) -> tuple[Clearance, dict]:
         """``(closest Clearance, combos)`` at ``q`` (see :meth:`_query_raw`)."""
         d, r, qo, combos, _ = self._query_raw(q, ignore)
-        return self._active[0].clearance_of(qo, r), combos
+        return self.scene.clearance_of(qo, r), combos
 
     def check_polyline(self, path_q: np.ndarray, required: float, ignore=frozenset(),
                        stop_at_violation: bool = True) -> CheckResult:
@@ -322,7 +321,7 @@ class PathChecker:
         """The conservative advancement of :meth:`check_polyline` on ``line``; with
         ``far_field``, the samples ahead of a query that found only the fixed pairs are
         certified in batches where they can be (:meth:`_far_ahead`)."""
-        scene, sweep = self._active
+        scene, sweep = self.scene, self.sweep
         gap = None if sweep is None or not self.gap_bound else (self._gap_bound(sweep),
                                                                 self.scene.present_bricks())
         tight = None if sweep is None else TightAdvance(
@@ -393,7 +392,7 @@ class PathChecker:
                 nxt = None
                 if not line.at_end(pos):
                     if tight.refresh_due:  # the radii are read at the sample's configuration
-                        self._active[0].set_q(line.at(pos))
+                        self.scene.set_q(line.at(pos))
                     t_next = line.walk(pos, budget, line.inc_static)
                     nxt = line.normalised(tight.advance(pos, t_next, {}, required))
                 ahead.append((pos, nxt, tight.state()))
