@@ -89,6 +89,7 @@ class SweepBound:
                                     X_CB @ inspector.GetPoseInFrame(gid), inspector.GetName(gid))
             self._base_parts.append((np.full(len(p_C), k), p_C, rad, np.full(len(p_C), slot)))
         self._sets = {}  # holding -> (signature of the held shapes, point set)
+        self._columns = {}  # layout of a point set -> slot -> its columns (covering_points)
         self._last: tuple = (None, None)  # (held size, its point set) of the last call
         self._fixed_aabbs = np.array([[(p - r[:, None]).min(axis=0), (p + r[:, None]).max(axis=0)]
                                       for p, r in fixed]).reshape(-1, 2, 3)
@@ -197,10 +198,27 @@ class SweepBound:
         """``(boxes (n, g, 2, 3) [m], slots (g,))``: the boxes of :meth:`geometry_aabbs` of
         the moving geometries present now at the carrier poses ``X_WC`` (n, 6, 3, 4), and
         each box's row :attr:`slot`."""
-        carrier, H, rad, mask, groups, flat, starts, slots = self._point_set()
+        P, rad, _ = self.covering_points(X_WC)
+        _, _, _, _, _, _, starts, slots = self._point_set()
+        return _boxes(P, rad, starts), slots
+
+    def covering_points(self, X_WC: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict]:
+        """``(P (n, 3, m) [m], radii (m,) [m], slot → slice)``: the centres in W of the
+        covering balls of every moving geometry present now (the held brick's while the
+        gripper holds one) at the carrier poses ``X_WC`` (n, 6, 3, 4), their radii, and the
+        columns of each geometry's balls by its row :attr:`slot`. A geometry lies in the
+        convex hull of its balls (a box: its corners, radius 0, exactly its hull)."""
+        point_set = self._point_set()
+        _, H, rad, _, _, flat, starts, slots = point_set
         n = len(X_WC)
         P = (X_WC.reshape(n, 18, 4) @ H).reshape(n, -1)[:, flat]  # (n, 3, m) points in W
-        return _boxes(P, rad, starts), slots
+        key = (starts.tobytes(), slots.tobytes(), len(rad))
+        cols = self._columns.get(key)
+        if cols is None:
+            ends = [*starts[1:].tolist(), len(rad)]
+            cols = self._columns[key] = {
+                int(s): slice(int(a), int(b)) for s, a, b in zip(slots, starts, ends, strict=True)}
+        return P, rad, cols
 
     def radii_by_carrier(self) -> tuple[np.ndarray, np.ndarray]:
         """``(R (6,), Rc (6, 6))`` [m]: ``R_i`` over every moving geometry and ``Rc[k, i]``

@@ -29,6 +29,9 @@ class Polyline:
     inc_static: list = field(init=False)  # Σ |Δq_i| r_i per segment [m]
     inc_sig: list = field(init=False)  # σ = Σ_{i≤5} |Δq_i| per segment [rad]
     inc_all: list = field(init=False)  # Σ_i |Δq_i| per segment [rad]
+    #: bound on any robot point's distance from the chord of its path per segment [m]:
+    #: ``3/8 Σ_i |Δq_i| · Σ_i |Δq_i| r_i`` (:mod:`drake_masonry.scene.slab`)
+    inc_dev: np.ndarray = field(init=False)
 
     def __post_init__(self):
         path = np.asarray(self.path_q, float)
@@ -37,7 +40,9 @@ class Polyline:
         self.absseg = np.abs(self.seg)
         self.inc_static = (self.absseg @ self.r_static).tolist()
         self.inc_sig = self.absseg[:, :5].sum(axis=1).tolist()
-        self.inc_all = self.absseg.sum(axis=1).tolist()
+        all_ = self.absseg.sum(axis=1)
+        self.inc_all = all_.tolist()
+        self.inc_dev = 0.375 * all_ * (self.absseg @ self.r_static)
 
     @property
     def end(self) -> tuple[int, float]:
@@ -108,6 +113,10 @@ class TightAdvance:
         levels ``key = (lo, hi, slot)`` (the rows of the unreported pairs are computed with
         the radii, :meth:`_refresh`)."""
         if key not in self.cache:
+            if key == ("robot",):  # pairs of two moving geometries: joints 2..6
+                a = self.line.absseg[:, 1:]
+                self.cache[key] = ((a @ self.R[1:]).tolist(), a.sum(axis=1).tolist())
+                return self.cache[key]
             lo, hi, s = key
             a = self.line.absseg[:, lo:hi]
             self.cache[key] = ((a @ self.Rg[s, lo:hi]).tolist(), a.sum(axis=1).tolist())
@@ -158,13 +167,16 @@ class TightAdvance:
         """Back to a :meth:`state` (the advancement continues from there)."""
         self.cache, self.R, self.Rg, self.L, self.inflate = state
 
-    def advance(self, t, t_static, combos: dict, d_required: float, X_WC=None
-                ) -> tuple[int, float]:
+    def advance(self, t, t_static, combos: dict, d_required: float, X_WC=None,
+                slabs: tuple | None = None) -> tuple[int, float]:
         """The next sample from ``t``: the farther of the static advancement ``t_static`` and
         the nearest position where a per-pair budget (``combos``: pair key → distance [m];
         ``d_required``: the required clearance [m]) or a budget of the unreported pairs would
         be exceeded. ``X_WC``: the carrier poses (6, 3, 4) at ``t`` if known (else read from
-        the scene)."""
+        the scene). ``slabs``: ``(SlabAdvance, pair key → reported pairs with a fixed
+        geometry, QueryObject)``: a row of such pairs that would limit the advance goes as far
+        as their separating slabs allow if that is farther
+        (:mod:`drake_masonry.scene.slab`)."""
         line = self.line
         if self.refresh_due:
             self._refresh(X_WC)
@@ -175,11 +187,28 @@ class TightAdvance:
         for key, budget in rows:
             incR, incS = self._increments(key)
             # Σ_S V_i (R_i + inflation) ≤ budget (1 − σ)
-            t_tight = min(t_tight, line.walk(t, budget, incR, incS, self.inflate, budget,
-                                             stop=t_tight))
+            t_key = line.walk(t, budget, incR, incS, self.inflate, budget, stop=t_tight)
+            if slabs is not None and t_key < t_tight:
+                if key in slabs[1]:
+                    t_key = max(t_key, slabs[0].advance(t, slabs[1][key], slabs[2],
+                                                        d_required))
+                elif key is None:  # the unreported pairs, split by kind
+                    t_key = max(t_key, self._far_split(t, budget, slabs[0], t_tight))
+            t_tight = min(t_tight, t_key)
         t_new = max(t_static, t_tight)
         self.inflate += self._travel_bound(t, t_new)
         return t_new
+
+    def _far_split(self, t, budget: float, slab, stop) -> tuple[int, float]:
+        """How far from ``t`` the pairs not reported at the sample (distance > ``far``) keep
+        ``budget`` [m] (``far − required``) with their two kinds bounded apart: pairs of two
+        moving geometries by the radii of joints 2..6 (joint 1 turns both bodies alike),
+        pairs with a fixed geometry by the chord travel of the moving one
+        (:meth:`SlabAdvance.far_advance <drake_masonry.scene.slab.SlabAdvance.far_advance>`).
+        ``stop``: the position beyond which the caller takes nothing."""
+        incR, incS = self._increments(("robot",))
+        t_robot = self.line.walk(t, budget, incR, incS, self.inflate, budget, stop=stop)
+        return min(t_robot, slab.far_advance(t, budget))
 
     def _travel_bound(self, t0, t1) -> float:
         """Bound [m] on the travel of any robot point from ``t0`` to ``t1`` (the smaller of

@@ -113,6 +113,17 @@ certifies no sample: a brick or the cell is always within range); on the UR10e t
 the upper-arm tube and ``link_3`` and ``link_5``. Reported clearances of such a pair are lower bounds, up to 0.35 mm below the
 sampled value. Where attempts keep failing (``FAR_FAILS`` in a row) the far field backs off
 exponentially: the samples are the same, only fewer batches are bounded in vain.
+
+**Separating slabs** (:mod:`drake_masonry.scene.slab`, ``slab``, on by default, for polylines of
+more than one segment). A row of reported pairs of one moving geometry and fixed geometry
+that would limit the advance may instead go as far as each pair's separating plane, carried
+along the line's own kinematics with a bound on the chord deviation between vertices, keeps
+``min(d − step, required)``; the pairs beyond ``far`` are split into those with a fixed
+geometry (bounded by the summed chord travel of the moving points) and those of two robot
+geometries (the radii of joints 2..6, joint 1 turning both alike). Each pair keeps
+``required`` or loses at most ``step`` between samples: the guarantee above is unchanged
+(``nonstandard_28`` on the UR10e cell: 4 519 → 1 599 queries, the same verdicts, clearances
+and durations of the shipped walls).
 """
 
 from __future__ import annotations
@@ -132,6 +143,7 @@ from drake_masonry.scene.farfield import FarField
 from drake_masonry.scene.polyline import Polyline, TightAdvance
 from drake_masonry.scene.queries import Clearance
 from drake_masonry.scene.recheck import RecheckCache
+from drake_masonry.scene.slab import SlabAdvance
 from drake_masonry.scene.tool import tool_radius
 
 
@@ -163,6 +175,7 @@ class PathChecker:
     tight: bool = True
     gap_bound: bool = False  # measured: fewer queries, but no less CPU (see the docstring)
     far_field: bool = True  # certify samples far from everything without a query (farfield)
+    slab: bool = True  # lines: pairs with a fixed geometry advance by their slabs (slab)
     radii: Callable[[tuple | None], np.ndarray] | None = None
     REFRESH = 0.1  # [m] re-evaluate the radii once the accumulated inflation exceeds this
     FAR_BATCH = 16  # samples ahead certified at once in the far field
@@ -228,7 +241,7 @@ class PathChecker:
         hit, bricks = self._reused(key)
         if hit is not None:
             return hit
-        d, r, _, _, _ = self._query_raw(q, ignore)
+        d, r, _, _, _, _ = self._query_raw(q, ignore)
         res = self._result(d, r, 1, required, (d if np.isfinite(d) else self.far) >= required,
                            ignore, 0.0)
         self.n_queries += 1
@@ -247,21 +260,24 @@ class PathChecker:
             required=required, ok=ok, allowed_contacts=tuple(tuple(sorted(p)) for p in ignore))
 
     def _query_raw(self, q, ignore):
-        """``(d, r, qo, combos, n)`` at ``q``: the closest unfiltered, not ignored pair within
-        ``far`` (its distance ``d`` — inf if none — and ``SignedDistancePair`` ``r``, the
-        pair :meth:`Scene.clearance` reports; of equally close pairs the first by names), the
-        QueryObject, ``combos`` (:meth:`_closest`) and the number ``n`` of pairs reported."""
+        """``(d, r, qo, combos, planes, n)`` at ``q``: the closest unfiltered, not ignored pair
+        within ``far`` (its distance ``d`` — inf if none — and ``SignedDistancePair`` ``r``,
+        the pair :meth:`Scene.clearance` reports; of equally close pairs the first by names),
+        the QueryObject, ``combos`` and ``planes`` (:meth:`_closest`) and the number ``n`` of
+        pairs reported."""
         qo, pairs = self.scene.distance_pairs(q, self.far, ignore)
         return (*self._closest(pairs, qo), len(pairs))
 
     def _closest(self, pairs: list, qo) -> tuple:
-        """``(d, r, qo, combos)`` of the pairs ``pairs`` of a query (:meth:`_query_raw`):
-        ``combos`` is ``(lo, hi, slot) -> smallest distance`` over the pairs whose geometry
-        levels (:attr:`SweepBound.level`) are ``lo < hi``, ``slot`` being the distal (level
-        ``hi``) geometry's row in :meth:`SweepBound.radii_by_geometry` (empty without
-        ``tight``)."""
+        """``(d, r, qo, combos, planes)`` of the pairs ``pairs`` of a query
+        (:meth:`_query_raw`): ``combos`` is ``(lo, hi, slot) -> smallest distance`` over the
+        pairs whose geometry levels (:attr:`SweepBound.level`) are ``lo < hi``, ``slot`` being
+        the distal (level ``hi``) geometry's row in :meth:`SweepBound.radii_by_geometry`, and
+        ``planes`` the same keys with ``lo = 0`` (the proximal geometry fixed) → their pairs,
+        for the separating slabs (:mod:`~drake_masonry.scene.slab`); both empty without
+        ``tight``."""
         scene, sweep = self.scene, self.sweep
-        best_r, best_d, combos = None, np.inf, {}
+        best_r, best_d, combos, planes = None, np.inf, {}, {}
         keys = None if sweep is None else sweep.pair_keys
         name = scene.geometry_name
         for r in pairs:
@@ -274,13 +290,17 @@ class PathChecker:
                 key = keys.get((r.id_A, r.id_B), False)
                 if key is False:
                     key = sweep.pair_key(r.id_A, r.id_B)
-                if key is not None and d < combos.get(key, np.inf):
+                if key is None:
+                    continue
+                if d < combos.get(key, np.inf):
                     combos[key] = d
-        return best_d, best_r, qo, combos
+                if key[0] == 0:  # moved from joint 1 on: the other geometry is fixed
+                    planes.setdefault(key, []).append(r)
+        return best_d, best_r, qo, combos, planes
 
     def _query(self, q, ignore) -> tuple[Clearance, dict]:
         """``(closest Clearance, combos)`` at ``q`` (see :meth:`_query_raw`)."""
-        d, r, qo, combos, _ = self._query_raw(q, ignore)
+        d, r, qo, combos, _, _ = self._query_raw(q, ignore)
         return self.scene.clearance_of(qo, r), combos
 
     def check_polyline(self, path_q: np.ndarray, required: float, ignore=frozenset(),
@@ -326,6 +346,9 @@ class PathChecker:
                                                                 self.scene.present_bricks())
         tight = None if sweep is None else TightAdvance(
             sweep, line, self.step, self.REFRESH, self.far, gap)
+        # the slabs follow dense lines (a joint move, one long segment, deviates too far)
+        slab = (None if tight is None or not self.slab or len(line.seg) < 2
+                else SlabAdvance(sweep, line, self.step))
         fixed = scene.fixed_within(self.far, ignore)  # a query's answer in the far field
         d_fixed = self._closest(fixed, None)[0]
         far = (None if tight is None or not self.far_field or d_fixed < required
@@ -335,7 +358,7 @@ class PathChecker:
         while True:
             q = line.at(t)
             samples.append(q)
-            d, r, _, combos, n_pairs = self._query_raw(q, ignore)
+            d, r, qo, combos, planes, n_pairs = self._query_raw(q, ignore)
             self.n_queries += 1
             if d < best_d:
                 best_d, best_r = d, r
@@ -349,12 +372,13 @@ class PathChecker:
                 break
             t_next = line.walk(t, max(self.step, d - required), line.inc_static)
             if tight is not None:
-                t_next = tight.advance(t, t_next, combos, required)
+                t_next = tight.advance(t, t_next, combos, required,
+                                       slabs=None if slab is None else (slab, planes, qo))
             t = line.normalised(t_next)
             if far is not None and n_pairs == len(fixed) and self._far_wait:
                 self._far_wait -= 1
             elif far is not None and n_pairs == len(fixed):  # SceneGraph found no pair here
-                t, skipped = self._far_ahead(line, tight, t, d_fixed, required, far)
+                t, skipped = self._far_ahead(line, tight, t, d_fixed, required, far, slab)
                 # where the bound keeps certifying nothing (a cell whose robot is always
                 # near something) the attempts back off exponentially after FAR_FAILS in a
                 # row; the samples are the same either way, only the queries differ
@@ -371,7 +395,7 @@ class PathChecker:
         return replace(res)
 
     def _far_ahead(self, line: Polyline, tight: TightAdvance, t, d_fixed: float,
-                   required: float, far: tuple) -> tuple[tuple | None, list]:
+                   required: float, far: tuple, slab=None) -> tuple[tuple | None, list]:
         """``(next position, skipped samples)``: from the sample at position ``t`` on, the
         samples the advancement takes if every query there answers with the fixed pairs
         alone (distance ``d_fixed`` [m]) are certified in batches (``FAR_BATCH`` samples, twice
@@ -381,7 +405,9 @@ class PathChecker:
         with the answer its query would give (module docstring of
         :mod:`drake_masonry.scene.farfield`) — and the advancement continues after it (next
         position None: the run reached the end of the line).
-        ``far``: ``(FarField, present bricks)``."""
+        ``far``: ``(FarField, present bricks)``; ``slab``: the check's
+        :class:`~drake_masonry.scene.slab.SlabAdvance` (or None), for the same advancement as
+        the queried samples'."""
         field, present = far
         budget = max(self.step, (d_fixed if np.isfinite(d_fixed) else self.far) - required)
         skipped, size = [], self.FAR_BATCH
@@ -394,7 +420,9 @@ class PathChecker:
                     if tight.refresh_due:  # the radii are read at the sample's configuration
                         self.scene.set_q(line.at(pos))
                     t_next = line.walk(pos, budget, line.inc_static)
-                    nxt = line.normalised(tight.advance(pos, t_next, {}, required))
+                    nxt = line.normalised(tight.advance(
+                        pos, t_next, {}, required,
+                        slabs=None if slab is None else (slab, {}, None)))
                 ahead.append((pos, nxt, tight.state()))
                 pos = nxt
             Q = np.array([line.at(p) for p, _, _ in ahead])
