@@ -184,31 +184,43 @@ class TightAdvance:
         rows = [(key, max(self.step, d - d_required)) for key, d in combos.items()]
         rows += self._far_rows(d_required)
         t_tight = line.end
+        pending = []  # rows that slabs may take farther than their budget
         for key, budget in rows:
             incR, incS = self._increments(key)
             # Σ_S V_i (R_i + inflation) ≤ budget (1 − σ)
             t_key = line.walk(t, budget, incR, incS, self.inflate, budget, stop=t_tight)
-            if slabs is not None and t_key < t_tight:
-                if key in slabs[1]:
-                    t_key = max(t_key, slabs[0].advance(t, slabs[1][key], slabs[2],
-                                                        d_required))
-                elif key is None:  # the unreported pairs, split by kind
-                    t_key = max(t_key, self._far_split(t, budget, slabs[0], t_tight))
+            if slabs is not None and t_key < t_tight and (key is None or key in slabs[1]):
+                pending.append((t_key, budget, key))
+                continue
+            t_tight = min(t_tight, t_key)
+        # the slabs where they can matter: a row below the other rows' limit and the static
+        # advancement, the lowest first (a row left out cannot lower the result)
+        for t_key, budget, key in sorted(pending, key=lambda row: row[0]):
+            if t_key >= t_tight or t_tight <= t_static:
+                break
+            if key is None:  # the unreported pairs, split by kind
+                t_key = self._far_split(t, t_key, budget, slabs[0], t_tight)
+            else:
+                t_key = max(t_key, slabs[0].advance(t, slabs[1][key], slabs[2], d_required))
             t_tight = min(t_tight, t_key)
         t_new = max(t_static, t_tight)
         self.inflate += self._travel_bound(t, t_new)
         return t_new
 
-    def _far_split(self, t, budget: float, slab, stop) -> tuple[int, float]:
+    def _far_split(self, t, t_far, budget: float, slab, stop) -> tuple[int, float]:
         """How far from ``t`` the pairs not reported at the sample (distance > ``far``) keep
-        ``budget`` [m] (``far − required``) with their two kinds bounded apart: pairs of two
-        moving geometries by the radii of joints 2..6 (joint 1 turns both bodies alike),
+        ``budget`` [m] (``far − required``): the farther of ``t_far`` (their budget under the
+        radii of the whole robot) and the nearer of their two kinds bounded apart — pairs of
+        two moving geometries by the radii of joints 2..6 (joint 1 turns both bodies alike),
         pairs with a fixed geometry by the chord travel of the moving one
-        (:meth:`SlabAdvance.far_advance <drake_masonry.scene.slab.SlabAdvance.far_advance>`).
-        ``stop``: the position beyond which the caller takes nothing."""
+        (:meth:`SlabAdvance.far_advance <drake_masonry.scene.slab.SlabAdvance.far_advance>`;
+        not computed when the first kind allows no more than ``t_far``). ``stop``: the
+        position beyond which the caller takes nothing."""
         incR, incS = self._increments(("robot",))
         t_robot = self.line.walk(t, budget, incR, incS, self.inflate, budget, stop=stop)
-        return min(t_robot, slab.far_advance(t, budget))
+        if t_robot <= t_far:
+            return t_far
+        return max(t_far, min(t_robot, slab.far_advance(t, budget)))
 
     def _travel_bound(self, t0, t1) -> float:
         """Bound [m] on the travel of any robot point from ``t0`` to ``t1`` (the smaller of

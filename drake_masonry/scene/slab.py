@@ -71,10 +71,13 @@ class SlabAdvance:
     The bounds are evaluated at the vertices of the polyline with every segment cut into
     ``m`` equal parts (the same joint-linear path; a part's chord deviation is ``dev / m²``),
     ``m`` the smallest that brings every part's deviation to :attr:`DEV` (at most
-    :attr:`MAX_PARTS`); a slab is followed over at most :attr:`WINDOW` parts at a time."""
+    :attr:`MAX_PARTS`); the kinematics at the part vertices are computed :attr:`CHUNK` at a
+    time, as far along the line as an advance looks, and a slab is followed over at most
+    :attr:`WINDOW` parts at a time."""
 
-    DEV = 1e-5  # [m] deviation from the chords aimed at by the subdivision
-    MAX_PARTS = 32  # parts per segment at most
+    DEV = 2e-5  # [m] deviation from the chords aimed at by the subdivision
+    MAX_PARTS = 16  # parts per segment at most
+    CHUNK = 64  # part vertices whose kinematics are computed at once
     WINDOW = 128  # parts looked ahead by one slab advance at most
 
     def __init__(self, sweep, line: Polyline, step: float):
@@ -83,37 +86,45 @@ class SlabAdvance:
         self.m = min(self.MAX_PARTS, max(1, int(np.ceil(np.sqrt(worst / self.DEV)))))
         #: deviation bound [m] of each part (part ``u`` from vertex ``u`` to ``u + 1``)
         self.dev = np.repeat(line.inc_dev / self.m ** 2, self.m)
-        self._vertices = None  # (U, 3, m) [m] covering-ball centres at every part's vertex
+        #: Σ_i |Δq_i| [rad] of each part: bounds the turn of every carrier over it
+        self.turn = np.repeat(np.asarray(line.inc_all) / self.m, self.m)
+        self._chunks: dict = {}  # chunk -> (centres (n + 1, 3, m) [m], part travel (n,) [m])
         self._rad, self._cols = None, None  # radii (m,) [m]; slot -> columns
-        self._travel = None  # (U,) [m] cumulative travel bound at every part vertex
-        self._fixed: dict = {}  # GeometryId -> (R_WF, p_WF, half sizes) of a box, or None
+        self._fixed: dict = {}  # GeometryId -> (shape, X_WF, box terms or None)
 
-    def _vertex_centres(self) -> np.ndarray:
-        """``(U, 3, m)`` [m]: the covering-ball centres at the vertices of every part, in
-        order along the line (computed once)."""
-        if self._vertices is None:
-            line, m = self.line, self.m
-            f = np.arange(m) / m
-            Q = (line.path_q[:-1, None, :] + f[None, :, None] * line.seg[:, None, :]
-                 ).reshape(-1, 6)
-            Q = np.vstack([Q, line.path_q[-1:]])
-            self._vertices, self._rad, self._cols = self.sweep.covering_points(
+    def _chunk(self, c: int) -> tuple[np.ndarray, np.ndarray]:
+        """``(centres (n + 1, 3, m) [m], travel (n,) [m])`` of the parts ``c·CHUNK`` to
+        ``c·CHUNK + n − 1``: the covering-ball centres at their vertices (the closed-form
+        kinematics of every vertex at once) and a bound on any moving point's travel over
+        each part — the largest over the covering balls of the centre's chord plus the radius
+        times the part's turn, plus the part's ``dev`` (a ball's points move with its
+        carrier; a geometry's points are convex combinations of its balls' points)."""
+        if c not in self._chunks:
+            line, m, parts = self.line, self.m, len(self.dev)
+            lo = c * self.CHUNK
+            u = np.arange(lo, min(lo + self.CHUNK, parts) + 1)
+            k = np.minimum(u // m, len(line.seg) - 1)
+            Q = line.path_q[k] + ((u - k * m) / m)[:, None] * line.seg[k]
+            P, self._rad, self._cols = self.sweep.covering_points(
                 self.sweep.carrier_poses_at(Q))
-        return self._vertices
+            chord = np.sqrt((np.diff(P, axis=0) ** 2).sum(axis=1))  # (n, balls)
+            n = len(u) - 1
+            travel = ((chord + self._rad[None, :] * self.turn[lo:lo + n, None]).max(axis=1)
+                      + self.dev[lo:lo + n])
+            self._chunks[c] = (P, travel)
+        return self._chunks[c]
 
-    def _cumulative_travel(self) -> np.ndarray:
-        """``(U,)`` [m]: at each part vertex, the sum over the parts before it of a bound on
-        any moving point's travel over that part: the largest over the covering balls of
-        the chord of the centre plus the radius times the part's turn, plus the part's
-        ``dev`` (a ball's points move with its carrier; a geometry's points are convex
-        combinations of its balls' points)."""
-        if self._travel is None:
-            PV = self._vertex_centres()
-            turn = np.repeat(np.asarray(self.line.inc_all) / self.m, self.m)  # [rad] per part
-            chord = np.sqrt((np.diff(PV, axis=0) ** 2).sum(axis=1))  # (parts, balls)
-            part = (chord + self._rad[None, :] * turn[:, None]).max(axis=1) + self.dev
-            self._travel = np.concatenate([[0.0], np.cumsum(part)])
-        return self._travel
+    def _centres(self, u_lo: int, u_hi: int) -> np.ndarray:
+        """``(u_hi − u_lo + 1, 3, m)`` [m]: the covering-ball centres at part vertices
+        ``u_lo`` to ``u_hi``."""
+        pieces, u = [], u_lo
+        while u <= u_hi:
+            c = u // self.CHUNK
+            lo, P = c * self.CHUNK, self._chunk(c)[0]
+            end = u_hi if u_hi <= lo + len(P) - 1 else lo + self.CHUNK - 1
+            pieces.append(P[u - lo:end - lo + 1])
+            u = end + 1
+        return pieces[0] if len(pieces) == 1 else np.concatenate(pieces)
 
     def _position(self, u: int) -> tuple[int, float]:
         """The position of part vertex ``u`` (the end of segment ``k`` as ``(k, 1.0)``)."""
@@ -126,15 +137,22 @@ class SlabAdvance:
 
     def far_advance(self, t: tuple[int, float], budget: float) -> tuple[int, float]:
         """The farthest part vertex from ``t`` up to which no point of a moving geometry
-        travels more than ``budget`` [m] from where it is at ``t`` (the travel summed over
-        the parts from the one holding ``t``, :meth:`_cumulative_travel`): the bound on every
-        pair of a moving geometry and a fixed one not reported at the sample (distance >
-        ``far``; ``budget = far − required``). ``t`` itself if not past the next part
-        vertex."""
+        travels more than ``budget`` [m] from where it is at ``t`` (the travel bounds summed
+        over the parts from the one holding ``t``, :meth:`_chunk`): the bound on every pair of
+        a moving geometry and a fixed one not reported at the sample (distance > ``far``;
+        ``budget = far − required``). ``t`` itself if not past the next part vertex."""
         u0 = self._part(t)
-        C = self._cumulative_travel()
-        v = int(np.searchsorted(C, C[u0] + budget, side="right")) - 1
-        return t if v <= u0 else self._position(v)
+        parts, u, spent = len(self.dev), u0, 0.0
+        while u < parts:
+            c = u // self.CHUNK
+            travel = self._chunk(c)[1][u - c * self.CHUNK:]
+            total = spent + np.cumsum(travel)
+            fit = int(np.searchsorted(total, budget, side="right"))
+            if fit < len(travel):
+                u += fit
+                break
+            spent, u = float(total[-1]), u + len(travel)
+        return t if u <= u0 else self._position(u)
 
     def _support(self, query_object, id_F, n_FM: np.ndarray) -> np.ndarray:
         """``h_F(n)`` [m] of the fixed geometry ``id_F`` for the unit rows ``n_FM`` (k, 3)."""
@@ -164,7 +182,7 @@ class SlabAdvance:
         # the sample's own part already costs more than the tightest pair's budget
         if dev[0] >= max(step, float(d.min()) - required):
             return t
-        PV = self._vertex_centres()[u0:u0 + len(dev) + 1]
+        PV = self._centres(u0, u0 + len(dev))
         moving = self.sweep.slot
         a_fixed = [r.id_A not in moving for r in pairs]
         N = np.array([r.nhat_BA_W for r in pairs], float)  # from B towards A
