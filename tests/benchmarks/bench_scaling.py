@@ -55,23 +55,31 @@ def _wall(n_courses: int, per_course: int, cell):
     return wall
 
 
+ROUNDS = 2  # each wall planned this many times, alternated; the smallest figure is kept
+
+
 @pytest.mark.benchmark
 def test_bench_per_brick_scaling():
     cell = _cell()
     print(f"\n[bench_scaling] {time.strftime('%Y-%m-%d')} 2-core machine, IRB 4600 cell "
-          "(platform 3.6 m), running bond, CPU s per buildable brick (plan_brick)")
-    series = {}
-    for n_courses, per_course in SHAPES:
-        wall = _wall(n_courses, per_course, cell)
-        planner = _TimedPlanner(wall, cell)
-        t0 = time.process_time()
-        planner.plan()
-        total = time.process_time() - t0
-        ok = [(t, q) for good, t, q in planner.per_brick if good]
-        per = sum(t for t, _ in ok) / len(ok)
-        series[len(wall.bricks)] = per
-        print(f"  {len(wall.bricks):4d} bricks: {per * 1e3:6.1f} ms per buildable brick "
-              f"({len(ok)} buildable, {len(wall.bricks) - len(ok)} out of reach), "
-              f"{sum(q for _, q in ok) / len(ok):5.0f} queries per buildable brick, "
-              f"whole plan {total:6.1f} CPU s")
-    print(f"  ratio 300/28: {series[300] / series[28]:.2f} (target <= 1.2)")
+          "(platform 3.6 m), running bond, CPU s per buildable brick (plan_brick), "
+          f"best of {ROUNDS} rounds alternated over the walls (a shared machine's load "
+          "comes in bursts)")
+    walls = [_wall(n_courses, per_course, cell) for n_courses, per_course in SHAPES]
+    best: dict[int, tuple] = {}
+    for _ in range(ROUNDS):
+        for wall in walls:
+            planner = _TimedPlanner(wall, cell)
+            t0 = time.process_time()
+            planner.plan()
+            total = time.process_time() - t0
+            ok = [(t, q) for good, t, q in planner.per_brick if good]
+            per = sum(t for t, _ in ok) / len(ok)
+            n = len(wall.bricks)
+            if n not in best or per < best[n][0]:
+                best[n] = (per, len(ok), sum(q for _, q in ok) / len(ok), total)
+    for n, (per, n_ok, queries, total) in best.items():
+        print(f"  {n:4d} bricks: {per * 1e3:6.1f} ms per buildable brick "
+              f"({n_ok} buildable, {n - n_ok} out of reach), "
+              f"{queries:5.0f} queries per buildable brick, whole plan {total:6.1f} CPU s")
+    print(f"  ratio 300/28: {best[300][0] / best[28][0]:.2f} (target <= 1.2)")

@@ -18,7 +18,7 @@ from drake_masonry.planner.planner import Planner
 def test_bench_validate_nonstandard_28():
     wall, cell = load_inputs(PLANNING_DIR / "walls" / "nonstandard_28.yaml")
     cpus, walls, phases = [], [], []
-    for _ in range(3):
+    for _ in range(5):
         c0, t0 = time.process_time(), time.perf_counter()
         planner = Planner(wall, cell)
         plan = planner.plan()
@@ -30,7 +30,8 @@ def test_bench_validate_nonstandard_28():
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # Linux: KiB -> MiB
     print(f"\n[bench_validate] {time.strftime('%Y-%m-%d')} 2-core machine, nonstandard_28 on "
           f"ur10e_cell, {len(cpus)} runs, single process, Planner(...).plan() in-process")
-    print(f"  CPU: median {med:.2f} s (runs: {', '.join(f'{c:.2f}' for c in cpus)}); "
+    print(f"  CPU: median {med:.2f} s, best {min(cpus):.2f} s "
+          f"(runs: {', '.join(f'{c:.2f}' for c in cpus)}); "
           f"wall-clock median {statistics.median(walls):.2f} s")
     wall_med = statistics.median(walls)
     for k in ("ik", "collision", "timing"):
