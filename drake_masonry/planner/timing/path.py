@@ -99,6 +99,8 @@ class SplinePath:
     deviation_tcp: float  # [m] max TCP distance from the chord between adjacent samples
     cubic: CubicSegments  # q_of_s by segment coefficients (fast vectorised evaluation)
     tcp_gain: float  # [m] max ‖dp_WT/ds‖ over the arc samples (finite differences)
+    d1_max: np.ndarray  # (6,) [rad] max |q'(s)| over the arc samples and the breaks
+    d2_max: np.ndarray  # (6,) [rad] max |q''(s)| over the arc samples and the breaks
 
 
 ARC_SAMPLES_PER_SEGMENT = 16  # uniform samples of s per spline segment (the arc samples)
@@ -111,17 +113,22 @@ def arc_samples(breaks: np.ndarray) -> np.ndarray:
     return np.linspace(breaks[0], breaks[-1], max(n, 16) + 1)
 
 
-def spline_path(path_q: np.ndarray, tcp: TcpModel) -> SplinePath:
+def spline_path(path_q: np.ndarray, tcp: TcpModel, chord: np.ndarray | None = None
+                ) -> SplinePath:
     """C2 cubic spline (not-a-knot ends; a straight segment for 2 samples) through the samples
     ``path_q`` ``(k, 6)`` [rad] (distinct consecutive samples) over ``s ∈ [0, 1]``
     proportional to the cumulative joint-space chord length, with its deviation from the
-    sample polyline (:func:`path_deviation`, 4 points per segment) and its TCP gain
-    ``max ‖dp_WT/ds‖`` at the arc samples (:func:`arc_samples`).
+    sample polyline (:func:`path_deviation`, 4 points per segment), its TCP gain
+    ``max ‖dp_WT/ds‖`` at the arc samples (:func:`arc_samples`) and the bounds of ``|q'|``
+    and ``|q''|`` at the arc samples and the breaks (where ``|q''|`` of a cubic, piecewise
+    linear, has its maxima). ``chord``: the ``(k − 1,)`` chord lengths [rad] if the caller
+    has them.
 
     Drake builds the spline; its slopes at the samples give the segment coefficients that
     the timing evaluates (:class:`CubicSegments`, equal to Drake's ``vector_values`` to
     rounding, without a per-sample call)."""
-    chord = np.linalg.norm(np.diff(path_q, axis=0), axis=1)
+    if chord is None:
+        chord = np.linalg.norm(np.diff(path_q, axis=0), axis=1)
     s = np.concatenate(([0.0], np.cumsum(chord))) / chord.sum()
     if len(path_q) == 2:
         q_of_s = PiecewisePolynomial.FirstOrderHold(s, path_q.T)
@@ -129,15 +136,19 @@ def spline_path(path_q: np.ndarray, tcp: TcpModel) -> SplinePath:
     else:
         q_of_s = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(s, path_q.T, False)
         cubic = CubicSegments.hermite(s, path_q, q_of_s.MakeDerivative(1).vector_values(s).T)
-    # One FK call: the samples, the deviation's interior points, the arc samples.
+    # One evaluation (the deviation's interior points, the arc samples, the breaks) and one
+    # FK call (the samples, the interior points, the arc samples).
     s_dev, seg, u = _interior_points(s, 4)
     s_arc = arc_samples(s)
-    q_dev = cubic.positions(s_dev)
-    p = tcp.p_WT(np.vstack([path_q, q_dev, cubic.positions(s_arc)]))
-    k, m = len(path_q), len(s_dev)
+    m, n_arc = len(s_dev), len(s_arc)
+    q, d1, d2 = cubic.derivatives_by_row(np.concatenate((s_dev, s_arc, s)))  # (6, ·) each
+    q_dev = q[:, :m].T
+    p = tcp.p_WT(np.vstack([path_q, q_dev, q[:, m:m + n_arc].T]))
+    k = len(path_q)
     dev_q, dev_tcp = _deviations(path_q, q_dev, p[:k], p[k:k + m], seg, u)
     gain = np.linalg.norm(np.diff(p[k + m:], axis=0), axis=1).max() / (s_arc[1] - s_arc[0])
-    return SplinePath(q_of_s, path_q, s, dev_q, dev_tcp, cubic, float(gain))
+    d1_max, d2_max = (np.abs(d[:, m:]).max(axis=1) for d in (d1, d2))
+    return SplinePath(q_of_s, path_q, s, dev_q, dev_tcp, cubic, float(gain), d1_max, d2_max)
 
 
 def path_deviation(cubic: CubicSegments, path_q: np.ndarray, tcp: TcpModel,

@@ -41,7 +41,7 @@ from drake_masonry.planner.timing.limits import (
     check_q,
 )
 from drake_masonry.planner.timing.options import TimingOptions
-from drake_masonry.planner.timing.path import SplinePath, arc_samples, spline_path
+from drake_masonry.planner.timing.path import SplinePath, spline_path
 from drake_masonry.planner.timing.trajectories import (
     PathTrajectory,
     PolynomialTrajectory,
@@ -77,12 +77,12 @@ def time_path(path_q: np.ndarray, limits: JointLimits, tcp,
     leaves the joint position limits).
     """
     options = options or TimingOptions()
-    path_q = _distinct_samples(_checked_path(path_q, limits))
+    path_q, chord = _distinct_samples(_checked_path(path_q, limits))
     tcp = as_tcp_model(tcp)
     use_toppra = _use_toppra(tcp, options)
     if len(path_q) < 2:
         return static_timing(path_q[0], 0.0, options)
-    path = spline_path(path_q, tcp)
+    path = spline_path(path_q, tcp, chord)
     traj = _toppra_timing(path, limits, tcp, options) if use_toppra else None
     if traj is None and options.line_method == "toppra":
         raise PlanningError("time_path: TOPP-RA found no feasible parameterisation")
@@ -107,10 +107,14 @@ def _checked_path(path_q, limits: JointLimits) -> np.ndarray:
     return path_q
 
 
-def _distinct_samples(path_q: np.ndarray) -> np.ndarray:
-    """``path_q`` without repeated samples (zero chord): the spline needs increasing breaks."""
-    keep = np.concatenate(([True], np.linalg.norm(np.diff(path_q, axis=0), axis=1) > 1e-12))
-    return path_q[keep]
+def _distinct_samples(path_q: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    """``path_q`` without repeated samples (zero chord; the spline needs increasing breaks)
+    and its chord lengths ``(k − 1,)`` [rad] (``None`` if samples were dropped)."""
+    chord = np.linalg.norm(np.diff(path_q, axis=0), axis=1)
+    keep = chord > 1e-12
+    if keep.all():
+        return path_q.copy(), chord  # (a copy, as the filtered array: not the caller's)
+    return path_q[np.concatenate(([True], keep))], None
 
 
 def _use_toppra(tcp: TcpModel, options: TimingOptions) -> bool:
@@ -168,12 +172,7 @@ def ruckig_path_timing(path: SplinePath, limits: JointLimits,
     its TCP gain ``path.tcp_gain`` and the TCP target ``v_tcp_target`` [m/s]
     (conservative; :func:`time_path` then time-scales on the verified ratios)."""
     breaks = path.breaks
-    # The arc samples (uniform in s) plus every break, where |q''| of the cubic (piecewise
-    # linear q'') has its maxima.
-    _, d1, d2 = path.cubic.derivatives(arc_samples(breaks))
-    _, d1b, d2b = path.cubic.derivatives(breaks)
-    d1 = np.maximum(np.abs(d1).max(axis=0), np.abs(d1b).max(axis=0))  # (6,) max |q'(s)|
-    d2 = np.maximum(np.abs(d2).max(axis=0), np.abs(d2b).max(axis=0))  # (6,) max |q''(s)|
+    d1, d2 = path.d1_max, path.d2_max  # (6,) max |q'(s)|, |q''(s)|
     dp = path.tcp_gain  # max ‖dp/ds‖ [m]
     eps = 1e-12
     sd_max = float(np.min(limits.velocity / np.maximum(d1, eps)))

@@ -35,11 +35,14 @@ class JointTrajectory(abc.ABC):
     def evaluate(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(q, qd, qdd)`` at times ``t`` [s] in one pass (shapes as for :meth:`q`)."""
         ta = np.atleast_1d(np.asarray(t, dtype=float))
-        q, qd, qdd = self._eval(np.clip(ta, 0.0, self.duration))
-        # at rest outside [0, duration] (the verification's first and last sample)
-        outside = np.flatnonzero((ta < 0.0) | (ta > self.duration))
-        qd[outside] = 0.0
-        qdd[outside] = 0.0
+        if ta.min() >= 0.0 and ta.max() <= self.duration:  # (False with a NaN)
+            q, qd, qdd = self._eval(ta)
+        else:
+            q, qd, qdd = self._eval(np.clip(ta, 0.0, self.duration))
+            # at rest outside [0, duration]
+            outside = np.flatnonzero((ta < 0.0) | (ta > self.duration))
+            qd[outside] = 0.0
+            qdd[outside] = 0.0
         if np.ndim(t) == 0:
             return q[0], qd[0], qdd[0]
         return q, qd, qdd
@@ -154,7 +157,8 @@ def _eval_phases(ph: _Phases, t: np.ndarray, derivatives: bool = True) -> tuple:
 
 def _eval_phases_sorted(ph: _Phases, rows: slice, t: np.ndarray, out: tuple) -> None:
     """Writes DOFs ``rows`` (sharing the phase times) of ``out`` ``(m, n)`` at sorted ``t``:
-    the phase values repeated over each phase's run of samples, the cubic in place."""
+    the phase values repeated over each phase's run of samples, the cubic in place in
+    ``out`` (no temporaries beyond the repeated phase values)."""
     ts = ph.ts[rows][0]
     # phase k holds ts[k] ≤ t < ts[k+1] (k = 0..6; phase 0 also t < 0), then t ≥ ts[7]: the end
     bounds = np.searchsorted(t, ts[1:], side="left")  # (7,)
@@ -162,20 +166,25 @@ def _eval_phases_sorted(ph: _Phases, rows: slice, t: np.ndarray, out: tuple) -> 
     counts = bounds.copy()
     counts[1:] -= bounds[:-1]
     dt = t[:m] - np.repeat(ts[:7], counts)
-    jk, ak, vk, pk = (np.repeat(x[rows], counts, axis=1) for x in (ph.j, ph.a, ph.v, ph.p))
-    djk = np.multiply(dt, jk, out=jk)  # dt j
+
+    def per_sample(x):  # (rows, 7) phase values -> (rows, m)
+        return np.repeat(x[rows], counts, axis=1)
+
+    djk = per_sample(ph.j)
+    djk *= dt  # dt j
     # pos = p + dt (v + dt (a/2 + dt j/6)); vel = v + dt (a + dt j/2); acc = a + dt j
-    tmp = np.divide(djk, 6)
-    tmp += ak / 2
-    tmp *= dt
-    tmp += vk
-    tmp *= dt
-    np.add(pk, tmp, out=out[0][rows, :m])
+    pos = np.divide(djk, 6, out=out[0][rows, :m])
+    pos += per_sample(ph.a / 2)
+    pos *= dt
+    pos += per_sample(ph.v)
+    pos *= dt
+    pos += per_sample(ph.p)
     if len(out) == 3:
-        np.divide(djk, 2, out=tmp)
-        tmp += ak
-        tmp *= dt
-        np.add(vk, tmp, out=out[1][rows, :m])
+        ak = per_sample(ph.a)
+        vel = np.divide(djk, 2, out=out[1][rows, :m])
+        vel += ak
+        vel *= dt
+        vel += per_sample(ph.v)
         np.add(ak, djk, out=out[2][rows, :m])
     for x, e in zip(out, ph.end, strict=False):  # out: (pos,) or (pos, vel, acc)
         x[rows, m:] = e[rows, None]

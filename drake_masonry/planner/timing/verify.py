@@ -106,8 +106,9 @@ def sample_trajectory(traj: JointTrajectory, dt: float) -> Samples:
     :func:`verify_trajectory`."""
     t = sample_times(traj.duration, dt)
     h = t[1] - t[0] if len(t) > 1 else dt
-    # One sample beyond each end: the motion is at rest there (q constant).
-    q, qd, qdd = traj.evaluate(np.concatenate(([-h], t, [t[-1] + h])))
+    # One sample beyond each end: the motion is at rest there, so q there is q(0) and
+    # q(duration) (the rates beyond are not kept).
+    q, qd, qdd = traj.evaluate(np.concatenate((t[:1], t, t[-1:])))
     return Samples(t, float(h), q, qd[1:-1], qdd[1:-1])
 
 
@@ -134,16 +135,7 @@ def verify_trajectory(traj: JointTrajectory, limits: JointLimits, tcp: TcpModel,
         return VerifyReport(math.nan, math.nan, math.nan, False, False, n, v_tcp_max, math.nan)
     p = tcp.p_WT(q)
     finite = bool(np.isfinite(p).all())
-    v = (p[2:] - p[:-2]) / (2.0 * h)  # (n, 3) [m/s] central differences at t
-    # max ‖x‖ as the root of the largest squared norm summed by columns: the same float as
-    # the largest np.linalg.norm(x, axis=1), one root, no reduction over rows of 3
-    speed = float(np.sqrt((v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2]).max()))
-    if len(p) >= 4:
-        d3 = np.diff(p, n=3, axis=0)
-        jerk = float(np.sqrt((d3[:, 0] * d3[:, 0] + d3[:, 1] * d3[:, 1]
-                              + d3[:, 2] * d3[:, 2]).max())) / h ** 3  # [m/s³]
-    else:
-        jerk = 0.0
+    speed, jerk = _peak_speed_and_jerk(p, h)
     tol = 1e-9  # [rad] rounding slack on position limits
     within = bool((q_lo >= limits.lower - tol).all() and (q_hi <= limits.upper + tol).all())
     return VerifyReport(
@@ -152,6 +144,29 @@ def verify_trajectory(traj: JointTrajectory, limits: JointLimits, tcp: TcpModel,
         max_joint_accel_ratio=float((qdd_abs / limits.acceleration).max()),
         within_position_limits=within, finite=finite, n_samples=n, v_tcp_max=v_tcp_max,
         speed_error_bound=float(h ** 2 / 6.0 * jerk))
+
+
+def _peak_speed_and_jerk(p: np.ndarray, h: float) -> tuple[float, float]:
+    """``(max ‖v‖ [m/s], max ‖Δ³p‖ / h³ [m/s³])`` of TCP positions ``p`` ``(n + 2, 3)`` [m]
+    sampled every ``h`` [s]: the central differences at the ``n`` inner samples, the third
+    differences for the bound of their error.
+
+    Each max ‖x‖ is the root of the largest squared norm ``(x0² + x1²) + x2²``: the same
+    float as the largest ``np.linalg.norm(x, axis=1)``, one root."""
+    x = np.ascontiguousarray(p.T)  # (3, n + 2): one contiguous row per coordinate
+    v = x[:, 2:] - x[:, :-2]
+    v /= 2.0 * h  # (3, n) [m/s] central differences at t
+    v *= v
+    v[0] += v[1]
+    v[0] += v[2]
+    speed = float(np.sqrt(v[0].max()))
+    if x.shape[1] < 4:
+        return speed, 0.0
+    d = np.diff(x, n=3, axis=1)
+    d *= d
+    d[0] += d[1]
+    d[0] += d[2]
+    return speed, float(np.sqrt(d[0].max())) / h ** 3
 
 
 def verify(timing: Timing, limits: JointLimits, tcp, v_tcp_max: float = TCP_SPEED_CAP,
