@@ -19,12 +19,13 @@ class CubicSegments:
     """A piecewise cubic ``q(s)`` by its segment coefficients, evaluated vectorised (Horner):
     on segment ``i``, ``q(s) = Σ_j c_j (s − breaks[i])^j``.
 
-    ``table`` rows: ``c0, c1, c2, c3`` and the derivative coefficients ``2 c2, 3 c3, 6 c3``
-    (so ``q'`` and ``q''`` are two more Horner steps); one gather per evaluation.
+    ``table`` rows: ``c0, c1, c2, c3``; one gather per evaluation, then the derivative
+    coefficients ``2 c2, 3 c3, 6 c3`` per sample (so ``q'`` and ``q''`` are two more Horner
+    steps).
     """
 
     breaks: np.ndarray  # (k,) [-] increasing
-    table: np.ndarray  # (7, rows, k − 1) coefficients per segment [rad]
+    table: np.ndarray  # (4, rows, k − 1) coefficients per segment [rad]
 
     @classmethod
     def hermite(cls, breaks: np.ndarray, q: np.ndarray, dq: np.ndarray) -> CubicSegments:
@@ -38,7 +39,7 @@ class CubicSegments:
         c2 = (3.0 * delta - 2.0 * m0 - m1) / h
         c3 = (m0 + m1 - 2.0 * delta) / h ** 2
         return cls(np.asarray(breaks, float),
-                   np.stack([q[:, :-1], m0, c2, c3, 2.0 * c2, 3.0 * c3, 6.0 * c3]))
+                   np.stack([q[:, :-1], m0, c2, c3]))
 
     @classmethod
     def line(cls, breaks: np.ndarray, q: np.ndarray) -> CubicSegments:
@@ -46,7 +47,7 @@ class CubicSegments:
         slope = (q[1] - q[0]) / (breaks[1] - breaks[0])
         zero = np.zeros_like(slope)
         return cls(np.asarray(breaks, float),
-                   np.stack([q[0], slope] + [zero] * 5)[:, :, None])
+                   np.stack([q[0], slope, zero, zero])[:, :, None])
 
     def _segments(self, s: np.ndarray, rows: int) -> tuple[np.ndarray, np.ndarray]:
         """``(u, c)``: ``s`` ``(n,)`` local to its segment (segment i holds
@@ -57,11 +58,11 @@ class CubicSegments:
         if len(s) > 1 and (s[1:] >= s[:-1]).all():
             edges = np.empty(len(b), dtype=np.intp)
             edges[0], edges[-1] = 0, len(s)
-            edges[1:-1] = np.searchsorted(s, b[1:-1], side="left")
+            edges[1:-1] = s.searchsorted(b[1:-1])
             counts = edges[1:] - edges[:-1]
-            return s - np.repeat(b[:-1], counts), np.repeat(self.table[:rows], counts, axis=2)
-        i = np.clip(np.searchsorted(b, s, side="right") - 1, 0, len(b) - 2)
-        return s - b[i], np.take(self.table[:rows], i, axis=2)
+            return s - b[:-1].repeat(counts), self.table[:rows].repeat(counts, axis=2)
+        i = b[1:-1].searchsorted(s, side="right")  # = clip(searchsorted(b, s, "right") − 1)
+        return s - b[i], self.table[:rows].take(i, axis=2)
 
     def positions(self, s: np.ndarray) -> np.ndarray:
         """``q(s)`` ``(n, rows)`` at ``s`` ``(n,)`` (the end segments extended beyond)."""
@@ -72,15 +73,23 @@ class CubicSegments:
         """``(q, q', q'')`` ``(n, rows)`` at ``s`` ``(n,)`` (derivatives by ``s``)."""
         return tuple(x.T for x in self.derivatives_by_row(s))
 
-    def derivatives_by_row(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """As :meth:`derivatives`, each ``(rows, n)`` (one row per joint, contiguous)."""
-        u, (c0, c1, c2, c3, c2x2, c3x3, c3x6) = self._segments(s, 7)
-        return _horner(u, c3, c2, c1, c0), _horner(u, c3x3, c2x2, c1), _horner(u, c3x6, c2x2)
+    def derivatives_by_row(self, s: np.ndarray) -> np.ndarray:
+        """As :meth:`derivatives`, stacked ``(3, rows, n)`` (one row per joint, contiguous)."""
+        u, (c0, c1, c2, c3) = self._segments(s, 4)
+        out = np.empty((3,) + c0.shape)
+        _horner(u, c3, c2, c1, c0, out=out[0])
+        c2 *= 2.0  # 2 c2
+        c0 = np.multiply(c3, 3.0, out=c0)  # 3 c3 (c0 is used)
+        _horner(u, c0, c2, c1, out=out[1])
+        c3 *= 6.0  # 6 c3
+        _horner(u, c3, c2, out=out[2])
+        return out
 
 
-def _horner(u: np.ndarray, *c: np.ndarray) -> np.ndarray:
-    """``(…(c[0] u + c[1]) u + …) + c[-1]`` elementwise, in place in one new array."""
-    x = c[0] * u
+def _horner(u: np.ndarray, *c: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """``(…(c[0] u + c[1]) u + …) + c[-1]`` elementwise, in place in one new array (or
+    ``out``)."""
+    x = np.multiply(c[0], u, out=out)
     for ci in c[1:-1]:
         x += ci
         x *= u

@@ -47,6 +47,12 @@ class JointTrajectory(abc.ABC):
             return q[0], qd[0], qdd[0]
         return q, qd, qdd
 
+    def states(self, t: np.ndarray) -> np.ndarray:
+        """``(3, m, n)``: positions, velocities and accelerations, one row per DOF, at times
+        ``t`` ``(n,)`` [s] within ``[0, duration]`` (not clipped: the verification's grids),
+        in one array (types that evaluate into one override this)."""
+        return np.stack([x.T for x in self._eval(t)])
+
     def _eval_q(self, t: np.ndarray) -> np.ndarray:
         """Positions only at times ``t`` (n,) [s] within ``[0, duration]`` (types that
         can skip the derivatives override this)."""
@@ -107,14 +113,11 @@ class PolynomialTrajectory(JointTrajectory):
 class _Phases:
     """The seven phases of constant jerk of every DOF (Ruckig's representation of a
     rest-to-rest profile without brake pre-trajectory): phase k of DOF d starts at
-    ``ts[d, k]`` [s] in the state ``(p[d, k], v[d, k], a[d, k])`` with jerk ``j[d, k]``;
-    ``end[:, d]`` is the state ``(p, v, a)`` from ``ts[d, 7]`` on."""
+    ``ts[d, k]`` [s] in the state ``(p, v, a) = coef[(3, 2, 1), d, k]`` with jerk
+    ``coef[0, d, k]``; ``end[:, d]`` is the state ``(p, v, a)`` from ``ts[d, 7]`` on."""
 
     ts: np.ndarray  # (m, 8) [s]
-    j: np.ndarray  # (m, 7)
-    a: np.ndarray  # (m, 7)
-    v: np.ndarray  # (m, 7)
-    p: np.ndarray  # (m, 7)
+    coef: np.ndarray  # (4, m, 7) per phase: j, a, v, p
     end: np.ndarray  # (3, m) (p, v, a) at the end
     shared: bool  # every DOF has the same phase times (phase synchronisation): one lookup
 
@@ -130,61 +133,55 @@ def _phase_tables(traj: ruckig.Trajectory) -> _Phases | None:
     ts = np.zeros((len(rows), 8))
     np.cumsum(rows[:, :7], axis=1, out=ts[:, 1:])
     j, a, v, p = rows[:, 7:14], rows[:, 14:22], rows[:, 22:30], rows[:, 30:38]
-    return _Phases(ts, j, a[:, :7], v[:, :7], p[:, :7], np.stack((p[:, 7], v[:, 7], a[:, 7])),
-                   bool((ts == ts[0]).all()))
+    coef = np.stack((j, a[:, :7], v[:, :7], p[:, :7]))
+    return _Phases(ts, coef, np.stack((p[:, 7], v[:, 7], a[:, 7])), bool((ts == ts[0]).all()))
 
 
-def _eval_phases(ph: _Phases, t: np.ndarray, derivatives: bool = True) -> tuple:
-    """``(pos, vel, acc)`` ``(n, m)`` at times ``t`` ``(n,)`` [s] in any order (``(pos,)``
-    only if not ``derivatives``). Out-of-order samples are sorted first (the verification
-    grids already are), so each phase is a contiguous run of samples; DOFs that share the
-    phase times are evaluated together, one row per DOF."""
+def _eval_phases(ph: _Phases, t: np.ndarray, derivatives: bool = True) -> np.ndarray:
+    """``(pos, vel, acc)`` stacked ``(3, m, n)`` at times ``t`` ``(n,)`` [s] in any order
+    (``(1, m, n)`` positions only if not ``derivatives``). Out-of-order samples are sorted
+    first (the verification grids already are), so each phase is a contiguous run of
+    samples; DOFs that share the phase times are evaluated together, one row per DOF."""
     order = None
     if len(t) > 1 and not (t[1:] >= t[:-1]).all():
         order = np.argsort(t, kind="stable")
         t = t[order]
     m = len(ph.ts)
-    out = tuple(np.empty((m, len(t))) for _ in range(3 if derivatives else 1))
+    out = np.empty((3 if derivatives else 1, m, len(t)))
     for rows in [slice(None)] if ph.shared else [slice(d, d + 1) for d in range(m)]:
         _eval_phases_sorted(ph, rows, t, out)
     if order is not None:
-        unsorted = tuple(np.empty_like(x) for x in out)
-        for x, y in zip(unsorted, out, strict=True):
-            x[:, order] = y
+        unsorted = np.empty_like(out)
+        unsorted[:, :, order] = out
         out = unsorted
-    return tuple(x.T for x in out)
+    return out
 
 
-def _eval_phases_sorted(ph: _Phases, rows: slice, t: np.ndarray, out: tuple) -> None:
-    """Writes DOFs ``rows`` (sharing the phase times) of ``out`` ``(m, n)`` at sorted ``t``:
-    the phase values repeated over each phase's run of samples, the cubic in place in
-    ``out`` (no temporaries beyond the repeated phase values)."""
+def _eval_phases_sorted(ph: _Phases, rows: slice, t: np.ndarray, out: np.ndarray) -> None:
+    """Writes DOFs ``rows`` (sharing the phase times) of ``out`` ``(k, m, n)`` at sorted ``t``:
+    the phase values repeated over each phase's run of samples (one repeat), the cubic in
+    place in ``out``."""
     ts = ph.ts[rows][0]
     # phase k holds ts[k] ≤ t < ts[k+1] (k = 0..6; phase 0 also t < 0), then t ≥ ts[7]: the end
-    bounds = np.searchsorted(t, ts[1:], side="left")  # (7,)
+    bounds = t.searchsorted(ts[1:])  # (7,)
     m = int(bounds[-1])  # samples before the end time
     counts = bounds.copy()
     counts[1:] -= bounds[:-1]
-    dt = t[:m] - np.repeat(ts[:7], counts)
-
-    def per_sample(x):  # (rows, 7) phase values -> (rows, m)
-        return np.repeat(x[rows], counts, axis=1)
-
-    djk = per_sample(ph.j)
+    dt = t[:m] - ts[:7].repeat(counts)
+    djk, ak, vk, pk = ph.coef[:, rows].repeat(counts, axis=2)  # each sample's phase values
     djk *= dt  # dt j
     # pos = p + dt (v + dt (a/2 + dt j/6)); vel = v + dt (a + dt j/2); acc = a + dt j
     pos = np.divide(djk, 6, out=out[0][rows, :m])
-    pos += per_sample(ph.a / 2)
+    pos += ak / 2
     pos *= dt
-    pos += per_sample(ph.v)
+    pos += vk
     pos *= dt
-    pos += per_sample(ph.p)
+    pos += pk
     if len(out) == 3:
-        ak = per_sample(ph.a)
         vel = np.divide(djk, 2, out=out[1][rows, :m])
         vel += ak
         vel *= dt
-        vel += per_sample(ph.v)
+        vel += vk
         np.add(ak, djk, out=out[2][rows, :m])
     for x, e in zip(out, ph.end, strict=False):  # out: (pos,) or (pos, vel, acc)
         x[rows, m:] = e[rows, None]
@@ -209,9 +206,14 @@ class RuckigTrajectory(JointTrajectory):
         self.duration = float(traj.duration)
         self._phases = _phase_tables(traj)
 
-    def _eval(self, t):
+    def states(self, t):
         if self._phases is not None:
             return _eval_phases(self._phases, t)
+        return super().states(t)
+
+    def _eval(self, t):
+        if self._phases is not None:
+            return tuple(x.T for x in _eval_phases(self._phases, t))
         n = self.traj.degrees_of_freedom
         out = tuple(np.empty((len(t), n)) for _ in range(3))
         at = self.traj.at_time
@@ -221,7 +223,7 @@ class RuckigTrajectory(JointTrajectory):
 
     def _eval_q(self, t):
         if self._phases is not None:
-            return _eval_phases(self._phases, t, derivatives=False)[0]
+            return _eval_phases(self._phases, t, derivatives=False)[0].T
         return self._eval(t)[0]
 
 
@@ -278,25 +280,35 @@ class PathTrajectory(JointTrajectory):
     def _s(self, t: np.ndarray, derivatives: bool = True) -> tuple:
         """``s(k t)`` clipped to the path (and ``ṡ``, ``s̈`` of ``s_of_t``) at ``t`` (n,)."""
         k = self.time_scale
-        tb = t if k == 1.0 else np.clip(t * k, 0.0, self.s_of_t.duration)
+        tb = t if k == 1.0 else _clip(t * k, 0.0, self.s_of_t.duration)
         if derivatives:
-            s, sd, sdd = (a[:, 0] for a in self.s_of_t._eval(tb))
-            return np.clip(s, *self._s_range), sd, sdd
-        return (np.clip(self.s_of_t._eval_q(tb)[:, 0], *self._s_range),)
+            s, sd, sdd = self.s_of_t.states(tb)[:, 0]
+            return _clip(s, *self._s_range), sd, sdd
+        return (_clip(self.s_of_t._eval_q(tb)[:, 0], *self._s_range),)
 
-    def _eval(self, t):
+    def states(self, t):
         s, sd, sdd = self._s(t)
-        q, dq, ddq = self.path.cubic.derivatives_by_row(s)  # (6, n) each
+        x = self.path.cubic.derivatives_by_row(s)  # (3, 6, n): q, q', q''
         k = self.time_scale
         if k != 1.0:
             sd, sdd = sd * k, sdd * k ** 2
-        qdd = ddq * sd ** 2
-        qdd += dq * sdd
-        dq *= sd
-        return q.T, dq.T, qdd.T
+        x[2] *= sd ** 2  # q'' ṡ² + q' s̈
+        x[2] += x[1] * sdd
+        x[1] *= sd
+        return x
+
+    def _eval(self, t):
+        return tuple(x.T for x in self.states(t))
 
     def _eval_q(self, t):
         return self.path.cubic.positions(self._s(t, derivatives=False)[0])
+
+
+def _clip(x: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """``np.clip(x, lo, hi)`` (``lo ≤ hi``; NaN stays NaN) in place in a new array, without
+    numpy's Python layers around the clip."""
+    x = np.maximum(x, lo)
+    return np.minimum(x, hi, out=x)
 
 
 def ruckig_1dof(distance: float, v: float, a: float, j: float) -> ruckig.Trajectory:

@@ -92,13 +92,21 @@ def stored_trajectory(timing: Timing) -> JointTrajectory:
 @dataclass(frozen=True)
 class Samples:
     """A trajectory sampled for verification (:func:`sample_trajectory`): uniform times ``t``
-    with step ``h`` and the motion at rest one step beyond each end."""
+    with step ``h`` and the motion at rest one step beyond each end.
+
+    ``x`` holds the states at ``t`` and one column more at each end, evaluated at ``t[0]``
+    and ``t[-1]``: the positions there are those at rest beyond the ends (for the central
+    differences); the rates there repeat those of the end samples, so they change no
+    extreme of the rates at ``t``."""
 
     t: np.ndarray  # (n,) [s] 0 … duration
     h: float  # [s] the step
-    q: np.ndarray  # (n + 2, 6) [rad] at −h, t, t[-1] + h
-    qd: np.ndarray  # (n, 6) [rad/s] at t
-    qdd: np.ndarray  # (n, 6) [rad/s²] at t
+    x: np.ndarray  # (3, 6, n + 2) q [rad], qd [rad/s], qdd [rad/s²] at t[0], t, t[-1]
+
+    @property
+    def q(self) -> np.ndarray:
+        """``(n + 2, 6)`` [rad] at −h, t, t[-1] + h."""
+        return self.x[0].T
 
 
 def sample_trajectory(traj: JointTrajectory, dt: float) -> Samples:
@@ -106,10 +114,7 @@ def sample_trajectory(traj: JointTrajectory, dt: float) -> Samples:
     :func:`verify_trajectory`."""
     t = sample_times(traj.duration, dt)
     h = t[1] - t[0] if len(t) > 1 else dt
-    # One sample beyond each end: the motion is at rest there, so q there is q(0) and
-    # q(duration) (the rates beyond are not kept).
-    q, qd, qdd = traj.evaluate(np.concatenate((t[:1], t, t[-1:])))
-    return Samples(t, float(h), q, qd[1:-1], qdd[1:-1])
+    return Samples(t, float(h), traj.states(np.concatenate((t[:1], t, t[-1:]))))
 
 
 def verify_trajectory(traj: JointTrajectory, limits: JointLimits, tcp: TcpModel,
@@ -125,25 +130,31 @@ def verify_trajectory(traj: JointTrajectory, limits: JointLimits, tcp: TcpModel,
     if samples is None or not (len(samples.t) == _intervals(traj.duration, dt) + 1
                                and samples.t[-1] == traj.duration):
         samples = sample_trajectory(traj, dt)
-    q, h, n = samples.q, samples.h, len(samples.t)
-    # Per-joint extremes (a NaN or inf anywhere shows in them): finiteness, position limits
-    # and the peak rates from 6 values each instead of every sample.
-    q_lo, q_hi = q.min(axis=0), q.max(axis=0)
-    qd_abs = np.maximum(samples.qd.max(axis=0), -samples.qd.min(axis=0))
-    qdd_abs = np.maximum(samples.qdd.max(axis=0), -samples.qdd.min(axis=0))
-    if not np.isfinite(np.concatenate((q_lo, q_hi, qd_abs, qdd_abs))).all():
+    h, n = samples.h, len(samples.t)
+    # Per-joint extremes of q, qd, qdd (a NaN or inf anywhere shows in them): finiteness,
+    # position limits and the peak rates from 6 values each instead of every sample.
+    lo, hi = samples.x.min(axis=2), samples.x.max(axis=2)  # (3, 6) each
+    if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
         return VerifyReport(math.nan, math.nan, math.nan, False, False, n, v_tcp_max, math.nan)
-    p = tcp.p_WT(q)
+    qd_abs, qdd_abs = np.maximum(hi[1:], -lo[1:])  # (6,) max |qd|, max |qdd|
+    p = tcp.p_WT(samples.q)
     finite = bool(np.isfinite(p).all())
     speed, jerk = _peak_speed_and_jerk(p, h)
-    tol = 1e-9  # [rad] rounding slack on position limits
-    within = bool((q_lo >= limits.lower - tol).all() and (q_hi <= limits.upper + tol).all())
     return VerifyReport(
         max_tcp_speed=speed,
         max_joint_speed_ratio=float((qd_abs / limits.velocity).max()),
         max_joint_accel_ratio=float((qdd_abs / limits.acceleration).max()),
-        within_position_limits=within, finite=finite, n_samples=n, v_tcp_max=v_tcp_max,
+        within_position_limits=_within(lo[0], hi[0], limits), finite=finite, n_samples=n, v_tcp_max=v_tcp_max,
         speed_error_bound=float(h ** 2 / 6.0 * jerk))
+
+
+def _within(q_lo: np.ndarray, q_hi: np.ndarray, limits: JointLimits) -> bool:
+    """Whether the per-joint extremes ``q_lo``, ``q_hi`` ``(6,)`` [rad] lie within the
+    position limits (1e-9 rad rounding slack)."""
+    tol = 1e-9  # [rad]
+    return (all(q >= b - tol for q, b in zip(q_lo.tolist(), limits.lower.tolist(), strict=True))
+            and all(q <= b + tol for q, b in zip(q_hi.tolist(), limits.upper.tolist(),
+                                                 strict=True)))
 
 
 def _peak_speed_and_jerk(p: np.ndarray, h: float) -> tuple[float, float]:
