@@ -49,10 +49,10 @@ class CubicSegments:
         return cls(np.asarray(breaks, float),
                    np.stack([q[0], slope, zero, zero])[:, :, None])
 
-    def _segments(self, s: np.ndarray, rows: int) -> tuple[np.ndarray, np.ndarray]:
+    def _segments(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(u, c)``: ``s`` ``(n,)`` local to its segment (segment i holds
-        ``breaks[i] ≤ s < breaks[i+1]``, the end segments beyond) and the first ``rows`` rows
-        of each sample's segment coefficients ``(rows, ·, n)``. Sorted ``s`` (the samples of
+        ``breaks[i] ≤ s < breaks[i+1]``, the end segments beyond) and each sample's segment
+        coefficients ``(4, rows, n)``. Sorted ``s`` (the samples of
         a timed path) are runs per segment: the coefficients are repeated, not gathered."""
         b = self.breaks
         if len(s) > 1 and (s[1:] >= s[:-1]).all():
@@ -60,13 +60,13 @@ class CubicSegments:
             edges[0], edges[-1] = 0, len(s)
             edges[1:-1] = s.searchsorted(b[1:-1])
             counts = edges[1:] - edges[:-1]
-            return s - b[:-1].repeat(counts), self.table[:rows].repeat(counts, axis=2)
+            return s - b[:-1].repeat(counts), self.table.repeat(counts, axis=2)
         i = b[1:-1].searchsorted(s, side="right")  # = clip(searchsorted(b, s, "right") − 1)
-        return s - b[i], self.table[:rows].take(i, axis=2)
+        return s - b[i], self.table.take(i, axis=2)
 
     def positions(self, s: np.ndarray) -> np.ndarray:
         """``q(s)`` ``(n, rows)`` at ``s`` ``(n,)`` (the end segments extended beyond)."""
-        u, c = self._segments(s, 4)
+        u, c = self._segments(s)
         return _horner(u, c[3], c[2], c[1], c[0]).T
 
     def derivatives(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -75,11 +75,11 @@ class CubicSegments:
 
     def derivatives_by_row(self, s: np.ndarray) -> np.ndarray:
         """As :meth:`derivatives`, stacked ``(3, rows, n)`` (one row per joint, contiguous)."""
-        u, (c0, c1, c2, c3) = self._segments(s, 4)
+        u, (c0, c1, c2, c3) = self._segments(s)
         out = np.empty((3,) + c0.shape)
         _horner(u, c3, c2, c1, c0, out=out[0])
         c2 *= 2.0  # 2 c2
-        c0 = np.multiply(c3, 3.0, out=c0)  # 3 c3 (c0 is used)
+        c0 = np.multiply(c3, 3.0, out=c0)  # 3 c3 (into c0, no longer needed)
         _horner(u, c0, c2, c1, out=out[1])
         c3 *= 6.0  # 6 c3
         _horner(u, c3, c2, out=out[2])

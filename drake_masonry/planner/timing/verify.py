@@ -144,7 +144,8 @@ def verify_trajectory(traj: JointTrajectory, limits: JointLimits, tcp: TcpModel,
         max_tcp_speed=speed,
         max_joint_speed_ratio=float((qd_abs / limits.velocity).max()),
         max_joint_accel_ratio=float((qdd_abs / limits.acceleration).max()),
-        within_position_limits=_within(lo[0], hi[0], limits), finite=finite, n_samples=n, v_tcp_max=v_tcp_max,
+        within_position_limits=_within(lo[0], hi[0], limits), finite=finite, n_samples=n,
+        v_tcp_max=v_tcp_max,
         speed_error_bound=float(h ** 2 / 6.0 * jerk))
 
 
