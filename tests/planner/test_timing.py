@@ -576,3 +576,28 @@ def test_verification_uses_given_samples_only_on_its_own_grid(arm):
     own = verify_trajectory(traj, limits, tcp, TCP_SPEED_CAP, 1e-3,
                             sample_trajectory(traj, 1e-3))
     assert own == verify_trajectory(traj, limits, tcp, TCP_SPEED_CAP, 1e-3)
+
+
+def test_verification_figures_equal_a_per_sample_reference(arm, line):
+    """The verified figures are, to the bit, those of the plain per-sample computation: the
+    trajectory evaluated at ``[-h, t, t[-1] + h]`` (at rest beyond the ends), the TCP speed
+    the largest ``np.linalg.norm`` of the central differences, the joint ratios the largest
+    ``|qd| / velocity`` and ``|qdd| / acceleration`` over the samples at ``t``; and
+    ``states`` stacks what ``evaluate`` returns."""
+    _, _, tcp = arm
+    limits = ur10e_limits()
+    path_q, _ = line
+    for traj in (time_joint_move(Q_A, Q_B, limits, tcp).trajectory,
+                 time_path(path_q, limits, tcp, TimingOptions(line_method="ruckig")).trajectory,
+                 time_path(path_q, limits, tcp, TimingOptions(line_method="toppra")).trajectory):
+        t = sample_times(traj.duration, 1e-3)
+        h = t[1] - t[0]
+        q, qd, qdd = traj.evaluate(np.concatenate(([-h], t, [t[-1] + h])))
+        np.testing.assert_array_equal(traj.states(t), np.stack([x.T for x in traj.evaluate(t)]))
+        p = tcp.p_WT(q)
+        speed = np.linalg.norm((p[2:] - p[:-2]) / (2.0 * h), axis=1).max()
+        dut = verify_trajectory(traj, limits, tcp, TCP_SPEED_CAP, 1e-3)
+        assert dut.n_samples == len(t) and dut.ok
+        assert dut.max_tcp_speed == speed
+        assert dut.max_joint_speed_ratio == (np.abs(qd[1:-1]) / limits.velocity).max()
+        assert dut.max_joint_accel_ratio == (np.abs(qdd[1:-1]) / limits.acceleration).max()
