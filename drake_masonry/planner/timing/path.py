@@ -19,12 +19,13 @@ class CubicSegments:
     """A piecewise cubic ``q(s)`` by its segment coefficients, evaluated vectorised (Horner):
     on segment ``i``, ``q(s) = Σ_j c_j (s − breaks[i])^j``.
 
-    ``table`` rows: ``c0, c1, c2, c3`` and the derivative coefficients ``2 c2, 3 c3, 6 c3``
-    (so ``q'`` and ``q''`` are two more Horner steps); one gather per evaluation.
+    ``table`` rows: ``c0, c1, c2, c3``; one gather per evaluation, then the derivative
+    coefficients ``2 c2, 3 c3, 6 c3`` per sample (so ``q'`` and ``q''`` are two more Horner
+    steps).
     """
 
     breaks: np.ndarray  # (k,) [-] increasing
-    table: np.ndarray  # (7, rows, k − 1) coefficients per segment [rad]
+    table: np.ndarray  # (4, rows, k − 1) coefficients per segment [rad]
 
     @classmethod
     def hermite(cls, breaks: np.ndarray, q: np.ndarray, dq: np.ndarray) -> CubicSegments:
@@ -38,7 +39,7 @@ class CubicSegments:
         c2 = (3.0 * delta - 2.0 * m0 - m1) / h
         c3 = (m0 + m1 - 2.0 * delta) / h ** 2
         return cls(np.asarray(breaks, float),
-                   np.stack([q[:, :-1], m0, c2, c3, 2.0 * c2, 3.0 * c3, 6.0 * c3]))
+                   np.stack([q[:, :-1], m0, c2, c3]))
 
     @classmethod
     def line(cls, breaks: np.ndarray, q: np.ndarray) -> CubicSegments:
@@ -46,41 +47,49 @@ class CubicSegments:
         slope = (q[1] - q[0]) / (breaks[1] - breaks[0])
         zero = np.zeros_like(slope)
         return cls(np.asarray(breaks, float),
-                   np.stack([q[0], slope] + [zero] * 5)[:, :, None])
+                   np.stack([q[0], slope, zero, zero])[:, :, None])
 
-    def _segments(self, s: np.ndarray, rows: int) -> tuple[np.ndarray, np.ndarray]:
+    def _segments(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(u, c)``: ``s`` ``(n,)`` local to its segment (segment i holds
-        ``breaks[i] ≤ s < breaks[i+1]``, the end segments beyond) and the first ``rows`` rows
-        of each sample's segment coefficients ``(rows, ·, n)``. Sorted ``s`` (the samples of
+        ``breaks[i] ≤ s < breaks[i+1]``, the end segments beyond) and each sample's segment
+        coefficients ``(4, rows, n)``. Sorted ``s`` (the samples of
         a timed path) are runs per segment: the coefficients are repeated, not gathered."""
         b = self.breaks
         if len(s) > 1 and (s[1:] >= s[:-1]).all():
             edges = np.empty(len(b), dtype=np.intp)
             edges[0], edges[-1] = 0, len(s)
-            edges[1:-1] = np.searchsorted(s, b[1:-1], side="left")
+            edges[1:-1] = s.searchsorted(b[1:-1])
             counts = edges[1:] - edges[:-1]
-            return s - np.repeat(b[:-1], counts), np.repeat(self.table[:rows], counts, axis=2)
-        i = np.clip(np.searchsorted(b, s, side="right") - 1, 0, len(b) - 2)
-        return s - b[i], np.take(self.table[:rows], i, axis=2)
+            return s - b[:-1].repeat(counts), self.table.repeat(counts, axis=2)
+        i = b[1:-1].searchsorted(s, side="right")  # = clip(searchsorted(b, s, "right") − 1)
+        return s - b[i], self.table.take(i, axis=2)
 
     def positions(self, s: np.ndarray) -> np.ndarray:
         """``q(s)`` ``(n, rows)`` at ``s`` ``(n,)`` (the end segments extended beyond)."""
-        u, c = self._segments(s, 4)
+        u, c = self._segments(s)
         return _horner(u, c[3], c[2], c[1], c[0]).T
 
     def derivatives(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(q, q', q'')`` ``(n, rows)`` at ``s`` ``(n,)`` (derivatives by ``s``)."""
         return tuple(x.T for x in self.derivatives_by_row(s))
 
-    def derivatives_by_row(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """As :meth:`derivatives`, each ``(rows, n)`` (one row per joint, contiguous)."""
-        u, (c0, c1, c2, c3, c2x2, c3x3, c3x6) = self._segments(s, 7)
-        return _horner(u, c3, c2, c1, c0), _horner(u, c3x3, c2x2, c1), _horner(u, c3x6, c2x2)
+    def derivatives_by_row(self, s: np.ndarray) -> np.ndarray:
+        """As :meth:`derivatives`, stacked ``(3, rows, n)`` (one row per joint, contiguous)."""
+        u, (c0, c1, c2, c3) = self._segments(s)
+        out = np.empty((3,) + c0.shape)
+        _horner(u, c3, c2, c1, c0, out=out[0])
+        c2 *= 2.0  # 2 c2
+        c0 = np.multiply(c3, 3.0, out=c0)  # 3 c3 (into c0, no longer needed)
+        _horner(u, c0, c2, c1, out=out[1])
+        c3 *= 6.0  # 6 c3
+        _horner(u, c3, c2, out=out[2])
+        return out
 
 
-def _horner(u: np.ndarray, *c: np.ndarray) -> np.ndarray:
-    """``(…(c[0] u + c[1]) u + …) + c[-1]`` elementwise, in place in one new array."""
-    x = c[0] * u
+def _horner(u: np.ndarray, *c: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """``(…(c[0] u + c[1]) u + …) + c[-1]`` elementwise, in place in one new array (or
+    ``out``)."""
+    x = np.multiply(c[0], u, out=out)
     for ci in c[1:-1]:
         x += ci
         x *= u
@@ -99,6 +108,8 @@ class SplinePath:
     deviation_tcp: float  # [m] max TCP distance from the chord between adjacent samples
     cubic: CubicSegments  # q_of_s by segment coefficients (fast vectorised evaluation)
     tcp_gain: float  # [m] max ‖dp_WT/ds‖ over the arc samples (finite differences)
+    d1_max: np.ndarray  # (6,) [rad] max |q'(s)| over the arc samples and the breaks
+    d2_max: np.ndarray  # (6,) [rad] max |q''(s)| over the arc samples and the breaks
 
 
 ARC_SAMPLES_PER_SEGMENT = 16  # uniform samples of s per spline segment (the arc samples)
@@ -111,17 +122,22 @@ def arc_samples(breaks: np.ndarray) -> np.ndarray:
     return np.linspace(breaks[0], breaks[-1], max(n, 16) + 1)
 
 
-def spline_path(path_q: np.ndarray, tcp: TcpModel) -> SplinePath:
+def spline_path(path_q: np.ndarray, tcp: TcpModel, chord: np.ndarray | None = None
+                ) -> SplinePath:
     """C2 cubic spline (not-a-knot ends; a straight segment for 2 samples) through the samples
     ``path_q`` ``(k, 6)`` [rad] (distinct consecutive samples) over ``s ∈ [0, 1]``
     proportional to the cumulative joint-space chord length, with its deviation from the
-    sample polyline (:func:`path_deviation`, 4 points per segment) and its TCP gain
-    ``max ‖dp_WT/ds‖`` at the arc samples (:func:`arc_samples`).
+    sample polyline (:func:`path_deviation`, 4 points per segment), its TCP gain
+    ``max ‖dp_WT/ds‖`` at the arc samples (:func:`arc_samples`) and the bounds of ``|q'|``
+    and ``|q''|`` at the arc samples and the breaks (where ``|q''|`` of a cubic, piecewise
+    linear, has its maxima). ``chord``: the ``(k − 1,)`` chord lengths [rad] if the caller
+    has them.
 
     Drake builds the spline; its slopes at the samples give the segment coefficients that
     the timing evaluates (:class:`CubicSegments`, equal to Drake's ``vector_values`` to
     rounding, without a per-sample call)."""
-    chord = np.linalg.norm(np.diff(path_q, axis=0), axis=1)
+    if chord is None:
+        chord = np.linalg.norm(np.diff(path_q, axis=0), axis=1)
     s = np.concatenate(([0.0], np.cumsum(chord))) / chord.sum()
     if len(path_q) == 2:
         q_of_s = PiecewisePolynomial.FirstOrderHold(s, path_q.T)
@@ -129,15 +145,19 @@ def spline_path(path_q: np.ndarray, tcp: TcpModel) -> SplinePath:
     else:
         q_of_s = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(s, path_q.T, False)
         cubic = CubicSegments.hermite(s, path_q, q_of_s.MakeDerivative(1).vector_values(s).T)
-    # One FK call: the samples, the deviation's interior points, the arc samples.
+    # One evaluation (the deviation's interior points, the arc samples, the breaks) and one
+    # FK call (the samples, the interior points, the arc samples).
     s_dev, seg, u = _interior_points(s, 4)
     s_arc = arc_samples(s)
-    q_dev = cubic.positions(s_dev)
-    p = tcp.p_WT(np.vstack([path_q, q_dev, cubic.positions(s_arc)]))
-    k, m = len(path_q), len(s_dev)
+    m, n_arc = len(s_dev), len(s_arc)
+    q, d1, d2 = cubic.derivatives_by_row(np.concatenate((s_dev, s_arc, s)))  # (6, ·) each
+    q_dev = q[:, :m].T
+    p = tcp.p_WT(np.vstack([path_q, q_dev, q[:, m:m + n_arc].T]))
+    k = len(path_q)
     dev_q, dev_tcp = _deviations(path_q, q_dev, p[:k], p[k:k + m], seg, u)
     gain = np.linalg.norm(np.diff(p[k + m:], axis=0), axis=1).max() / (s_arc[1] - s_arc[0])
-    return SplinePath(q_of_s, path_q, s, dev_q, dev_tcp, cubic, float(gain))
+    d1_max, d2_max = (np.abs(d[:, m:]).max(axis=1) for d in (d1, d2))
+    return SplinePath(q_of_s, path_q, s, dev_q, dev_tcp, cubic, float(gain), d1_max, d2_max)
 
 
 def path_deviation(cubic: CubicSegments, path_q: np.ndarray, tcp: TcpModel,
