@@ -23,6 +23,7 @@ from __future__ import annotations
 import hashlib
 import json
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -277,8 +278,10 @@ class BuildPlan:
     def max_tcp_speed(self) -> float:
         return max((t.max_tcp_speed for t in self.tasks), default=0.0)
 
-    def to_json_dict(self, trajectories: bool = False) -> dict:
-        """The plan as plain data (``docs/plan_json.md``), ``digest`` last."""
+    def to_json_dict(self, trajectories: bool = False, bricks: str | None = None) -> dict:
+        """The plan as plain data (``docs/plan_json.md``), ``digest`` last; ``bricks``: a
+        marker string in place of the bricks' list (for :meth:`_to_json_parallel`, which
+        computes the digest itself)."""
         doc = {
             "schema": SCHEMA,
             "wall": self.wall, "cell": self.cell, "robot": self.robot,
@@ -291,15 +294,44 @@ class BuildPlan:
             "total_time": self.total_time,
             "breakdown": self.breakdown(),
             "max_tcp_speed": self.max_tcp_speed,
-            "bricks": [t.to_json(trajectories) for t in self.tasks],
+            "bricks": bricks if bricks is not None else [t.to_json(trajectories)
+                                                          for t in self.tasks],
         }
         doc["digest"] = canonical_sha256(doc)
         return doc
 
-    def to_json(self, trajectories: bool = False) -> str:
+    def to_json(self, trajectories: bool = False, jobs: int = 1) -> str:
         """The plan as JSON text; ``trajectories`` adds every motion's checked path
-        ``path_q`` and timed samples ``t, q, qd`` (what ``export PLAN.json`` needs)."""
-        return dumps(self.to_json_dict(trajectories))
+        ``path_q`` and timed samples ``t, q, qd`` (what ``export PLAN.json`` needs). With
+        ``jobs`` > 1 (and forked processes on this platform) the bricks are written in that
+        many worker processes and joined into the same bytes (:meth:`_to_json_parallel`)."""
+        if jobs <= 1 or len(self.tasks) < 2 * jobs or "fork" not in _start_methods():
+            return dumps(self.to_json_dict(trajectories))
+        return self._to_json_parallel(trajectories, jobs)
+
+    def _to_json_parallel(self, trajectories: bool, jobs: int) -> str:
+        """:meth:`to_json` with every brick's text — indented as :func:`dumps` writes it in
+        the list, and canonical for the digest — made in ``jobs`` forked processes: JSON is
+        compositional (an array's text is its elements' texts joined), so the document is
+        the one of :meth:`to_json_dict` with the bricks' texts put in place of a marker
+        value, and the digest the SHA-256 of the canonical text joined the same way."""
+        from drake_masonry.parallel import pool_map
+
+        n = len(self.tasks)
+        bounds = np.linspace(0, n, 4 * jobs + 1).astype(int)
+        spans = [(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:], strict=True) if b > a]
+        pieces = list(pool_map(partial(_brick_texts, self, trajectories), spans,
+                               workers=jobs, chunksize=1))
+        pretty = [p for texts, _ in pieces for p in texts]
+        canon = [c for _, texts in pieces for c in texts]
+        marker = f"bricks-{hashlib.sha256(repr(spans).encode()).hexdigest()}"
+        doc = self.to_json_dict(trajectories, bricks=marker)
+        body = {k: v for k, v in doc.items() if k != "digest"}
+        text = canonical_json(body).replace(f'"bricks":"{marker}"',
+                                           '"bricks":[' + ",".join(canon) + "]", 1)
+        doc["digest"] = hashlib.sha256(text.encode()).hexdigest()
+        listed = "[\n" + ",\n".join("  " + p for p in pretty) + "\n ]"
+        return dumps(doc).replace(f'"bricks": "{marker}"', f'"bricks": {listed}', 1)
 
     @classmethod
     def from_json(cls, text: str, source: str = "plan") -> BuildPlan:
@@ -342,3 +374,18 @@ def load_plan(path: str | Path) -> BuildPlan:
     from drake_masonry.spec.io import read_text
 
     return BuildPlan.from_json(read_text(path), str(path))
+
+
+def _start_methods() -> list[str]:
+    """The process start methods of this platform."""
+    import multiprocessing
+
+    return multiprocessing.get_all_start_methods()
+
+
+def _brick_texts(plan: BuildPlan, trajectories: bool, span: tuple[int, int]
+                 ) -> tuple[list[str], list[str]]:
+    """``(indented texts, canonical texts)`` of the bricks ``span = (first, end)`` of
+    ``plan`` (:meth:`BuildPlan._to_json_parallel`; a worker process's part)."""
+    docs = [t.to_json(trajectories) for t in plan.tasks[span[0]:span[1]]]
+    return [dumps(d, 2) for d in docs], [canonical_json(d) for d in docs]

@@ -94,3 +94,27 @@ def test_shipped_plans_are_byte_identical_to_the_json_module(wall):
         body = {k: v for k, v in doc.items() if k != "digest"}
         assert canonical_json(body) == canonical_reference(body)
     assert text.count("e-") > 100  # tiny floats are in the file (rewritten by the writer)
+
+
+@pytest.mark.parametrize("trajectories", [False, True])
+def test_bricks_written_in_worker_processes_give_the_same_bytes(trajectories):
+    """``to_json(jobs=2)`` (the bricks' texts and canonical texts made in two forked
+    processes and joined) is the serial file byte for byte, digest included, and reads back;
+    a brick id with an escape (json's own writer for that brick) changes nothing."""
+    from drake_masonry.plan import BuildPlan
+
+    _, plan = shipped_plan("nonstandard_28", "ur10e_cell")
+    serial = plan.to_json(trajectories)
+    assert plan.to_json(trajectories, jobs=2) == serial
+    assert plan.to_json(trajectories, jobs=3) == serial
+    back = BuildPlan.from_json(serial)
+    assert [t.brick_id for t in back.tasks] == [t.brick_id for t in plan.tasks]
+    old = plan.tasks[5].brick_id
+    plan.tasks[5].brick_id = 'c1"é'
+    try:
+        serial = plan.to_json(trajectories)
+        assert '"c1\\"\\u00e9"' in serial
+        assert plan.to_json(trajectories, jobs=2) == serial
+        assert BuildPlan.from_json(plan.to_json(trajectories, jobs=2)).tasks[5].brick_id == 'c1"é'
+    finally:
+        plan.tasks[5].brick_id = old

@@ -43,8 +43,9 @@ def register(subparsers) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--jobs", type=number(1, 256, integer=True), default=None, metavar="N",
                    help="worker processes planning the stations of a track cell in parallel "
-                        "(1: one process; default: every core for a wall of 100 bricks or "
-                        "more); the plan is the same for any N")
+                        "and writing the --json file's bricks (1: one process; default: "
+                        "every core for a wall of 100 bricks or more); the plan and the file "
+                        "are the same for any N")
     from drake_masonry.cli.risk import add_risk_arguments
 
     add_risk_arguments(p)
@@ -104,7 +105,11 @@ def run(args) -> int:
             risk_document(risk, wall, cell, cfg, args.tolerance), str(args.risk_json)))
         print(f"wrote {args.risk_json}")
     if args.json:
-        atomic_write_text(args.json, plan.to_json(trajectories=args.trajectories) + "\n")
+        from drake_masonry.planner.build import default_jobs
+
+        jobs = args.jobs if args.jobs is not None else default_jobs(len(plan.tasks))
+        atomic_write_text(args.json, plan.to_json(trajectories=args.trajectories, jobs=jobs)
+                          + "\n")
         print(f"wrote {args.json}")
     if args.figure:
         plot_breakdown(plan, args.figure)
