@@ -148,10 +148,20 @@ class WristFold:
     at home, on a grid of bends ``STEP`` apart and turns ``TURN`` apart. :attr:`bend` [rad]:
     the bend up to which the tool clears at every turn, on both sides; beyond it a solution is
     clear when the grid is clear at its bend rounded away from 0 and at both neighbouring
-    turns, for its grasp or the symmetric grasp (``q6 + π``), which the planner also tries."""
+    turns, for its grasp or the symmetric grasp (``q6 + π``), which the planner also tries.
+
+    Along one turn the bends are walked outwards, and a query there also certifies the bends
+    after it: turning joint 5 moves no tool point farther from its axis, so the tool–link
+    distance changes by at most ``ρ₅`` (the tool's largest distance from that axis at this
+    turn) per radian of bend, and a bend within ``(d − required − MARGIN) / ρ₅`` of a query
+    that found the tool ``d`` from the links (up to ``RANGE``) is clear — a query there would
+    find it at least ``required`` away too (its certified distances are within ``CERT_TOL`` of
+    the true ones). The table is the one of a query at every grid point."""
 
     STEP = 0.01  # [rad]
     TURN = math.radians(5.0)  # [rad]
+    RANGE = 0.02  # [m] query range of the walk (the distance it learns)
+    MARGIN = 1e-4  # [m] kept above ``required`` by a bend certified without a query
 
     def __init__(self, cell: Workcell):
         from drake_masonry.scene.diagram import Scene
@@ -163,29 +173,77 @@ class WristFold:
                       } - self.tool - {"tool", "flange", "held_brick"}
         self.q_home = np.array(cell.robot.q_home, float)
         self.required = cell.motion.clearance_margin
+        self._tool_points = self._tool_cover()
         arm = robot_arm(cell.robot)
         bends = np.arange(0.0, max(-arm.lower[4], arm.upper[4]) + self.STEP, self.STEP)
         turns = np.arange(0.0, TWO_PI, self.TURN)
         #: clear[side, i, j]: clear at bend side · bends[i] (side 0: −, 1: +), turn turns[j]
         self.clear = np.zeros((2, len(bends), len(turns)), bool)
+        self.n_queries = 0
         for side, sign in enumerate((-1.0, 1.0)):
+            credit = np.zeros(len(turns), int)  # bends certified ahead on each turn
+            rho = [self._rho(q6) for q6 in turns]  # [m/rad]
             for i, q5 in enumerate(bends):
-                self.clear[side, i] = [self._clear(sign * q5, q6) for q6 in turns]
+                for j, q6 in enumerate(turns):
+                    if credit[j] > 0:
+                        self.clear[side, i, j], credit[j] = True, credit[j] - 1
+                        continue
+                    d = self._tool_to_links(sign * q5, q6)
+                    self.clear[side, i, j] = d >= self.required
+                    spare = d - self.required - self.MARGIN
+                    credit[j] = int(spare / (rho[j] * self.STEP)) if spare > 0 else 0
                 if not self.clear[side, i].any():
                     break  # farther bends fold the tool further
         whole = self.clear.all(axis=2).all(axis=0)  # clear at every turn, both sides
         first = int(np.argmin(whole)) if not whole.all() else len(bends)
         self.bend = float(bends[first - 1]) if first else -1.0  # [rad] (-1: not even at 0)
 
-    def _clear(self, q5: float, q6: float) -> bool:
+    def _tool_cover(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(p_C (m, 3) [m], radii (m,) [m])``: covering balls of the tool's geometry in the
+        frame of its carrier (the last link; :func:`~drake_masonry.scene.chain.cover_points`)."""
+        from drake_masonry.scene.chain import cover_points
+
+        chain, plant = self.scene.chain, self.scene.plant
+        points, radii = [], []
+        for gid, carrier in chain.carrier_body.items():
+            if self.scene.geometry_name(gid) not in self.tool:
+                continue
+            body = plant.GetBodyFromFrameId(chain.inspector.GetFrameId(gid))
+            X_CB = plant.CalcRelativeTransform(chain.ctx, carrier.body_frame(),
+                                               body.body_frame())
+            p, r = cover_points(chain.inspector.GetShape(gid),
+                                X_CB @ chain.inspector.GetPoseInFrame(gid), body.name())
+            points.append(p)
+            radii.append(r)
+        return np.vstack(points), np.concatenate(radii)
+
+    def _rho(self, q6: float) -> float:
+        """``ρ₅`` [m]: the largest distance of a tool point from the axis of joint 5 at the
+        turn ``q6`` (the same at every bend: turning about an axis keeps distances to it)."""
+        chain = self.scene.chain
+        q = self.q_home.copy()
+        q[5] = q6
+        self.scene.set_q(q)
+        X = chain.carrier_poses(q[None], chain.base_pose(self.scene.plant_context))[0]
+        p_C, rad = self._tool_points
+        p_W = p_C @ X[5][:, :3].T + X[5][:, 3]
+        o = X[4][:, :3] @ chain.p_CJ[4] + X[4][:, 3]
+        a = X[4][:, :3] @ chain.a_C[4]
+        return float(np.max(np.linalg.norm(np.cross(p_W - o, a), axis=1) + rad))
+
+    def _tool_to_links(self, q5: float, q6: float) -> float:
+        """The smallest distance [m] between a tool geometry and a link (``RANGE`` if none
+        is within it) at the bend ``q5`` and turn ``q6`` [rad]."""
         q = self.q_home.copy()
         q[4], q[5] = q5, q6
-        _, pairs = self.scene.distance_pairs(q, self.required)
+        _, pairs = self.scene.distance_pairs(q, self.RANGE)
+        self.n_queries += 1
+        d = self.RANGE
         for r in pairs:
             names = {self.scene.geometry_name(r.id_A), self.scene.geometry_name(r.id_B)}
-            if names & self.tool and names & self.links and r.distance < self.required:
-                return False
-        return True
+            if names & self.tool and names & self.links:
+                d = min(d, r.distance)
+        return d
 
     def unfolded(self, q: np.ndarray) -> np.ndarray:
         """Whether each solution ``q`` (..., 6) [rad] (NaN: none) keeps the tool clear."""

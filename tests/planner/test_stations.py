@@ -156,6 +156,33 @@ def test_wrist_fold_bend_is_where_the_gripper_first_comes_within_the_margin_of_t
         False, True]
 
 
+def test_wrist_fold_table_is_a_query_at_every_grid_point():
+    """The bends certified along a turn without a query (the tool's distance to the links
+    changes by at most its radius about joint 5 per radian of bend) are exactly the grid
+    points a query finds clear: 12 of the 72 turns, every bend the table holds, both sides;
+    the walk needs far fewer queries than the grid has points."""
+    cell = _track_cell()
+    fold = mut.WristFold(cell)
+    assert fold.n_queries < fold.clear.size / 2
+    scene = fold.scene
+    q = np.array(cell.robot.q_home, float)
+    rows = fold.clear.shape[1]
+    for side, sign in enumerate((-1.0, 1.0)):
+        for j in range(0, fold.clear.shape[2], 6):
+            q6 = j * fold.TURN
+            for i in range(rows):
+                q[4], q[5] = sign * i * fold.STEP, q6
+                _, pairs = scene.distance_pairs(q, fold.required)
+                clear = not any(
+                    {scene.geometry_name(r.id_A), scene.geometry_name(r.id_B)} & fold.tool
+                    and {scene.geometry_name(r.id_A), scene.geometry_name(r.id_B)} & fold.links
+                    and r.distance < fold.required for r in pairs)
+                last = not fold.clear[side, i].any() or i == rows - 1
+                assert fold.clear[side, i, j] == clear, (side, i, j)
+                if last:
+                    break
+
+
 def test_small_long_wall_needs_two_stations_and_no_one_station_reaches_it_all():
     cell = _track_cell()
     wall = _long_wall(1)
