@@ -291,3 +291,30 @@ def test_l_corner_validate_and_export_name_the_same_failed_bricks(tmp_path, monk
     assert "not buildable: c1b3, c3b3\n" in capsys.readouterr().err
     assert main(["export", path, "--format", "urscript", "-o", str(tmp_path / "o")]) == 1
     assert "not exported: c1b3, c3b3\n" in capsys.readouterr().err
+
+
+def test_export_gate_in_worker_processes_gives_the_serial_verdicts():
+    """``apply_export_gate(jobs=2)`` (the bricks judged in two forked processes, each from
+    where the brick before it ended) marks failed exactly the bricks, with exactly the
+    reasons, of the serial gate: here a brick that does not start where the one before it
+    ended and a brick whose motions do not join."""
+    import drake_masonry.cli.commands.validate as validate_cmd
+    from conftest import shipped, shipped_plan
+    from drake_masonry.plan import BuildPlan
+
+    _, planned = shipped_plan("nonstandard_28", "ur10e_cell")
+    _, cell = shipped("nonstandard_28", "ur10e_cell")
+    text = planned.to_json(trajectories=True)
+    plans = [BuildPlan.from_json(text) for _ in range(2)]
+    for plan in plans:
+        first = plan.tasks[3].motions()[0]
+        first.q_start = np.asarray(first.q_start, float) + 0.01
+        second = plan.tasks[17].motions()[1]
+        second.q_start = np.asarray(second.q_start, float) + 0.01
+    validate_cmd.apply_export_gate(plans[0], cell)
+    validate_cmd.apply_export_gate(plans[1], cell, jobs=2)
+    verdicts = [[(t.brick_id, t.failure.step, t.failure.reason) for t in p.failed()]
+                for p in plans]
+    assert verdicts[0] == verdicts[1]
+    assert [v[0] for v in verdicts[0]] == [planned.tasks[3].brick_id, planned.tasks[17].brick_id]
+    assert {v[1] for v in verdicts[0]} == {"export_check"}

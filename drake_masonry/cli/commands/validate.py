@@ -15,7 +15,9 @@ the probability of collision of its corrected cycle and its 5th-percentile desce
 from __future__ import annotations
 
 import gc
+import multiprocessing
 import sys
+from functools import partial
 from typing import TYPE_CHECKING
 
 from drake_masonry.cli.inputs import add_wall_cell_arguments, load_inputs, number
@@ -52,20 +54,40 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
-def apply_export_gate(plan: BuildPlan, cell) -> None:
+def apply_export_gate(plan: BuildPlan, cell, jobs: int = 1) -> None:
     """Mark failed every brick the export gate refuses although the planner built it, so
-    ``validate`` and ``export`` name the same bricks (the one verdict)."""
-    from drake_masonry.export.gate import task_problems
+    ``validate`` and ``export`` name the same bricks (the one verdict). Each brick is judged
+    from where the previous one's last motion ended, which the gate does not change; so with
+    ``jobs`` > 1 (forked processes on this platform) the bricks are judged in that many
+    worker processes, the verdicts the same."""
     from drake_masonry.plan import Failure
 
-    q_prev = None
+    q_prev, starts = None, []
     for task in plan.tasks:
-        if task.ok:
-            problems = task_problems(task, cell, q_prev)
-            if problems:
-                task.failure = Failure("export_check", "; ".join(problems))
+        starts.append(q_prev)
         motions = task.motions()
         q_prev = motions[-1].q_end if motions else q_prev
+    todo = [i for i, task in enumerate(plan.tasks) if task.ok]
+    judge = partial(_gate_problems, plan, cell, starts)
+    if jobs > 1 and len(todo) >= 2 * jobs and "fork" in multiprocessing.get_all_start_methods():
+        from drake_masonry.parallel import pool_map
+
+        spans = [todo[k::jobs * 4] for k in range(jobs * 4)]
+        found = dict(kv for part in pool_map(judge, spans, workers=jobs, chunksize=1)
+                     for kv in part)
+    else:
+        found = dict(judge(todo))
+    for i in todo:
+        if found[i]:
+            plan.tasks[i].failure = Failure("export_check", "; ".join(found[i]))
+
+
+def _gate_problems(plan: BuildPlan, cell, starts: list, indices: list[int]) -> list[tuple]:
+    """``(index, problems)`` of the export gate for the bricks ``indices`` of ``plan``, each
+    from its start ``starts[index]`` [rad] (:func:`apply_export_gate`)."""
+    from drake_masonry.export.gate import task_problems
+
+    return [(i, task_problems(plan.tasks[i], cell, starts[i])) for i in indices]
 
 
 def validated_plan(wall, cell, progress: bool = False, jobs: int | None = None,
@@ -73,12 +95,13 @@ def validated_plan(wall, cell, progress: bool = False, jobs: int | None = None,
     """The plan of ``wall`` in ``cell`` with its one verdict (planner + export gate);
     ``jobs`` worker processes, ``keep_samples`` each motion's timed samples
     (:func:`~drake_masonry.planner.build.build`)."""
+    from drake_masonry.planner.build import default_jobs
     from drake_masonry.planner.planner import plan_build
 
     gc.freeze()  # while planning, the collector's full passes skip what is alive now (modules)
     try:
         plan = plan_build(wall, cell, progress=progress, jobs=jobs, keep_samples=keep_samples)
-        apply_export_gate(plan, cell)
+        apply_export_gate(plan, cell, default_jobs(len(plan.tasks)) if jobs is None else jobs)
     finally:
         gc.unfreeze()  # collectable again: nothing is kept beyond the call
     return plan
