@@ -122,7 +122,7 @@ along the line's own kinematics with a bound on the chord deviation between vert
 geometry (bounded by the summed chord travel of the moving points) and those of two robot
 geometries (the radii of joints 2..6, joint 1 turning both alike). Each pair keeps
 ``required`` or loses at most ``step`` between samples: the guarantee above is unchanged
-(``nonstandard_28`` on the UR10e cell: 4 519 → 1 599 queries, the same verdicts, clearances
+(``nonstandard_28`` on the UR10e cell: 4 519 → 1 600 queries, the same verdicts, clearances
 and durations of the shipped walls).
 """
 
