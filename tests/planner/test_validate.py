@@ -285,7 +285,7 @@ def test_l_corner_validate_and_export_name_the_same_failed_bricks(tmp_path, monk
     assert np.allclose(ms[9][0].q_start, ms[7][-1].q_end)  # c1b4 starts where c1a2 ended
     verdict = BuildPlan.from_json(planned.to_json(trajectories=True))
     validate_cmd.apply_export_gate(verdict, cell)
-    monkeypatch.setattr(validate_cmd, "validated_plan", lambda w, c, progress=False: verdict)
+    monkeypatch.setattr(validate_cmd, "validated_plan", lambda w, c, **kw: verdict)
     monkeypatch.setattr(export_cmd, "make_plan", lambda w, c: verdict)
     assert main(["validate", path, "--quiet"]) == 1
     assert "not buildable: c1b3, c3b3\n" in capsys.readouterr().err
