@@ -180,6 +180,7 @@ class PathChecker:
     REFRESH = 0.1  # [m] re-evaluate the radii once the accumulated inflation exceeds this
     FAR_BATCH = 16  # samples ahead certified at once in the far field
     FAR_FAILS = 4  # far-field attempts that certify nothing, in a row, before backing off
+    FAR_CAP = 10  # the back-off waits at most 2 ** FAR_CAP queries between attempts
 
     def __post_init__(self):
         self.n_queries = 0
@@ -384,7 +385,7 @@ class PathChecker:
                 # row; the samples are the same either way, only the queries differ
                 self._far_fails = 0 if skipped else self._far_fails + 1
                 over = self._far_fails - self.FAR_FAILS
-                self._far_wait = 0 if over < 0 else 2 ** min(over, 6)
+                self._far_wait = 0 if over < 0 else 2 ** min(over, self.FAR_CAP)
                 samples += skipped
                 n += len(skipped)
                 self.n_far += len(skipped)
