@@ -19,11 +19,17 @@ def default_workers() -> int:
     return os.cpu_count() or 1
 
 
+def can_fork() -> bool:
+    """Whether worker processes can be forked here (they then inherit the caller's state,
+    which need not be picklable: a Drake planner, a plan's trajectory objects)."""
+    return "fork" in multiprocessing.get_all_start_methods()
+
+
 def pool_map(fn: Callable, *iterables, workers: int, chunksize: int) -> Iterator:
     """``fn`` over ``zip(*iterables)`` in ``workers`` processes (forked where the platform
     allows, so ``fn`` and the state it holds are inherited, not pickled); results in order."""
     ctx = multiprocessing.get_context(
-        "fork" if "fork" in multiprocessing.get_all_start_methods() else None)
+        "fork" if can_fork() else None)
     with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
                              initargs=(fn,)) as pool:
         yield from pool.map(_worker_call, *iterables, chunksize=chunksize)

@@ -305,7 +305,9 @@ class BuildPlan:
         ``path_q`` and timed samples ``t, q, qd`` (what ``export PLAN.json`` needs). With
         ``jobs`` > 1 (and forked processes on this platform) the bricks are written in that
         many worker processes and joined into the same bytes (:meth:`_to_json_parallel`)."""
-        if jobs <= 1 or len(self.tasks) < 2 * jobs or "fork" not in _start_methods():
+        from drake_masonry.parallel import can_fork
+
+        if jobs <= 1 or len(self.tasks) < 2 * jobs or not can_fork():
             return dumps(self.to_json_dict(trajectories))
         return self._to_json_parallel(trajectories, jobs)
 
@@ -374,13 +376,6 @@ def load_plan(path: str | Path) -> BuildPlan:
     from drake_masonry.spec.io import read_text
 
     return BuildPlan.from_json(read_text(path), str(path))
-
-
-def _start_methods() -> list[str]:
-    """The process start methods of this platform."""
-    import multiprocessing
-
-    return multiprocessing.get_all_start_methods()
 
 
 def _brick_texts(plan: BuildPlan, trajectories: bool, span: tuple[int, int]

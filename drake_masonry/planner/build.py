@@ -27,13 +27,12 @@ a station planned by a worker carry no trajectory object, their samples stand in
 
 from __future__ import annotations
 
-import multiprocessing
 from dataclasses import dataclass
 from functools import partial
 
 import numpy as np
 
-from drake_masonry.parallel import default_workers, pool_map
+from drake_masonry.parallel import can_fork, default_workers, pool_map
 from drake_masonry.plan import BrickTask, BuildPlan, Failure, Provenance, Relocate
 from drake_masonry.planner.relocation import relocate_step
 from drake_masonry.planner.stations import Station, plan_stations
@@ -165,7 +164,7 @@ def build(planner, progress: bool = False, jobs: int | None = None,
 
         bar = tqdm(total=len(wall.bricks), desc=f"validate {wall.name}", unit="brick",
                    leave=False)
-    if jobs > 1 and len(stations) > 1 and "fork" in multiprocessing.get_all_start_methods():
+    if jobs > 1 and len(stations) > 1 and can_fork():
         runs = parallel_runs(planner, stations, min(jobs, len(stations)), keep_samples, bar)
     else:
         runs, q = [], cell.robot.q_home.copy()

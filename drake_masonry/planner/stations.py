@@ -223,7 +223,6 @@ class WristFold:
         chain = self.scene.chain
         q = self.q_home.copy()
         q[5] = q6
-        self.scene.set_q(q)
         X = chain.carrier_poses(q[None], chain.base_pose(self.scene.plant_context))[0]
         p_C, rad = self._tool_points
         p_W = p_C @ X[5][:, :3].T + X[5][:, 3]

@@ -55,7 +55,6 @@ keep their budgets.
 from __future__ import annotations
 
 import numpy as np
-
 from pydrake.geometry import Box
 
 from drake_masonry.scene.exact import support

@@ -15,7 +15,6 @@ the probability of collision of its corrected cycle and its 5th-percentile desce
 from __future__ import annotations
 
 import gc
-import multiprocessing
 import sys
 from functools import partial
 from typing import TYPE_CHECKING
@@ -60,6 +59,7 @@ def apply_export_gate(plan: BuildPlan, cell, jobs: int = 1) -> None:
     from where the previous one's last motion ended, which the gate does not change; so with
     ``jobs`` > 1 (forked processes on this platform) the bricks are judged in that many
     worker processes, the verdicts the same."""
+    from drake_masonry.parallel import can_fork, pool_map
     from drake_masonry.plan import Failure
 
     q_prev, starts = None, []
@@ -69,9 +69,7 @@ def apply_export_gate(plan: BuildPlan, cell, jobs: int = 1) -> None:
         q_prev = motions[-1].q_end if motions else q_prev
     todo = [i for i, task in enumerate(plan.tasks) if task.ok]
     judge = partial(_gate_problems, plan, cell, starts)
-    if jobs > 1 and len(todo) >= 2 * jobs and "fork" in multiprocessing.get_all_start_methods():
-        from drake_masonry.parallel import pool_map
-
+    if jobs > 1 and len(todo) >= 2 * jobs and can_fork():
         spans = [todo[k::jobs * 4] for k in range(jobs * 4)]
         found = dict(kv for part in pool_map(judge, spans, workers=jobs, chunksize=1)
                      for kv in part)
