@@ -213,38 +213,56 @@ class ArmChain:
         return float(np.max(arm + rad))
 
 
-def exclude_fixed_pairs(diagram, plant, scene_graph, arm, chain: ArmChain, floor: float,
+class PairProbe:
+    """The certified distance [m] of a pair of geometries at an arm configuration ``q`` (6,)
+    [rad] (:func:`~drake_masonry.scene.exact.certify`: never above the true one, within
+    ``CERT_TOL`` of it), in a context of its own of ``diagram`` (made on the first call: the
+    collision filters are the model's then)."""
+
+    def __init__(self, diagram, plant, scene_graph, arm):
+        self._parts = (diagram, plant, scene_graph, arm)
+        self._contexts = None
+
+    def __call__(self, q, a, b) -> float:
+        diagram, plant, scene_graph, arm = self._parts
+        if self._contexts is None:
+            ctx = diagram.CreateDefaultContext()
+            self._contexts = (ctx, plant.GetMyContextFromRoot(ctx),
+                              scene_graph.GetMyContextFromRoot(ctx))
+        _, plant_ctx, sg_ctx = self._contexts
+        plant.SetPositions(plant_ctx, arm, q)
+        qo = scene_graph.get_query_output_port().Eval(sg_ctx)
+        return certify(qo, qo.ComputeSignedDistancePairClosestPoints(a, b)).distance
+
+
+def exclude_fixed_pairs(probe: PairProbe, scene_graph, chain: ArmChain, floor: float,
                         within: float = 0.05, n: int = 16, model_key: str | None = None
-                        ) -> list[tuple]:
-    """``(id_A, id_B, distance [m], joint)`` of the robot pairs now excluded from SceneGraph's
-    queries (model filter: every context created afterwards), each reported at one distance:
+                        ) -> tuple[list[tuple], list[tuple]]:
+    """``(excluded, others)``: ``excluded`` the ``(id_A, id_B, distance [m], joint)`` of the
+    robot pairs now excluded from SceneGraph's queries (model filter: every context created
+    afterwards), each reported at one distance:
 
     * every pair of :meth:`ArmChain.fixed_pairs` that keeps apart (distance > 0), ``joint``
-      None: its smallest certified distance (:func:`~drake_masonry.scene.exact.certify`:
-      never above the true one, within ``CERT_TOL`` of it) at ``n`` configurations drawn
-      with a fixed seed (the true distance is the same at every configuration; SceneGraph's
-      own cylinder distances err long);
+      None: its smallest certified distance (``probe``, :class:`PairProbe`) at ``n``
+      configurations drawn with a fixed seed (the true distance is the same at every
+      configuration; SceneGraph's own cylinder distances err long);
     * every pair of :meth:`ArmChain.one_joint_pairs` whose distance stays at least ``floor``
       [m] at every angle of its joint and comes within ``within`` [m] (the query range; a
       pair farther at every angle is never computed anyway) (:func:`least_distance`): that
       lower bound, and the joint. Its true distance is never below the distance reported, and that is at least
       ``floor`` — the largest clearance any check of the cell requires — so it can fail no
-      check and needs no sampling budget (:mod:`drake_masonry.scene.sweep`). The bounds
-      depend on the arm and tool models alone: with ``model_key`` (a text naming both) they
-      are computed once per process."""
-    ctx = diagram.CreateDefaultContext()
-    plant_ctx, sg_ctx = plant.GetMyContextFromRoot(ctx), scene_graph.GetMyContextFromRoot(ctx)
+      check and needs no sampling budget (:mod:`drake_masonry.scene.sweep`).
 
-    def certified(q, a, b) -> float:
-        plant.SetPositions(plant_ctx, arm, q)
-        qo = scene_graph.get_query_output_port().Eval(sg_ctx)
-        return certify(qo, qo.ComputeSignedDistancePairClosestPoints(a, b)).distance
-
+    ``others``: ``(id_A, id_B, joint, least distance [m])`` of the other pairs of
+    :meth:`ArmChain.one_joint_pairs` (still queried; :class:`~drake_masonry.scene.angles.
+    AngleBounds`). The bounds depend on the arm and tool models alone: with ``model_key`` (a
+    text naming both) they are computed once per process."""
     pairs = chain.fixed_pairs()
     dist = np.full(len(pairs), np.inf)
     for q in np.random.default_rng(0).uniform(-np.pi, np.pi, (n, 6)):
-        dist = np.minimum(dist, [certified(q, a, b) for a, b in pairs])
+        dist = np.minimum(dist, [probe(q, a, b) for a, b in pairs])
     out = [(a, b, float(d), None) for (a, b), d in zip(pairs, dist, strict=True) if d > 0.0]
+    others = []
     name = chain.inspector.GetName
     known = _LEAST.setdefault(model_key, {}) if model_key is not None else {}
     for a, b, j in chain.one_joint_pairs():
@@ -253,18 +271,20 @@ def exclude_fixed_pairs(diagram, plant, scene_graph, arm, chain: ArmChain, floor
         def at(theta, a=a, b=b, j=j) -> float:  # the other joints do not change it
             q = np.zeros(6)
             q[j] = theta
-            return certified(q, a, b)
+            return probe(q, a, b)
 
         key = (name(a), name(b), j, within)
         if key not in known:
             known[key] = least_distance(at, chain.turn_radius(distal, j), beyond=within)
         if floor <= known[key] < within:
             out.append((a, b, known[key], j))
+        else:
+            others.append((a, b, j, known[key]))
     declaration = CollisionFilterDeclaration()
     for a, b, _, _ in out:
         declaration.ExcludeBetween(GeometrySet(a), GeometrySet(b))
     scene_graph.collision_filter_manager().Apply(declaration)
-    return out
+    return out, others
 
 
 def least_distance(distance_at, rate: float, n: int = 24, tol: float = 3e-4,

@@ -69,7 +69,8 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, CoulombFriction
 from pydrake.multibody.tree import FixedOffsetFrame, PrismaticJoint, SpatialInertia, UnitInertia
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_masonry.scene.chain import ArmChain, exclude_fixed_pairs
+from drake_masonry.scene.angles import AngleBounds
+from drake_masonry.scene.chain import ArmChain, PairProbe, exclude_fixed_pairs
 from drake_masonry.scene.filters import filter_collisions
 from drake_masonry.scene.models import add_package, robot_model_url
 from drake_masonry.scene.queries import FixedPair, SceneQueries
@@ -323,11 +324,13 @@ class Scene(SceneQueries):
         self.diagram = builder.Build()
         self._inspector = scene_graph.model_inspector()
         self.chain = ArmChain(plant, scene_graph, self.arm, self.held_body)
-        # robot pairs at one distance at every configuration: reported, never computed again
-        self.fixed_pairs = [FixedPair(*p) for p in exclude_fixed_pairs(
-            self.diagram, plant, scene_graph, self.arm, self.chain,
-            max(cell.motion.clearance_margin, cell.motion.place_clearance),
-            model_key=cell.robot.model_dump_json() + cell.tool.model_dump_json())]
+        # pairs at one distance reported, never computed; other one-joint pairs: angle_bounds
+        probe, key = (PairProbe(self.diagram, plant, scene_graph, self.arm),
+                      cell.robot.model_dump_json() + cell.tool.model_dump_json())
+        excluded, others = exclude_fixed_pairs(probe, scene_graph, self.chain, max(
+            cell.motion.clearance_margin, cell.motion.place_clearance), model_key=key)
+        self.fixed_pairs = [FixedPair(*p) for p in excluded]
+        self.angle_bounds = AngleBounds(others, self.chain, probe, key)
         self._contexts: dict[bool, object] = {}  # holding -> diagram context
         self._versions: dict[bool, int] = {}  # context key -> as-built version its bricks show
         self._posed: dict[bool, dict] = {}  # context key -> unparked id -> (X_WO, size)

@@ -29,7 +29,19 @@ running it: every sample keeps its place and every result its value.
   sphere) and, for the pairs whose balls come within range, the separating-slab bound
   ``−h_A(n) − h_B(−n)`` of :func:`~drake_masonry.scene.exact.lower_bound` (valid for every
   unit ``n``) for ``n`` from the closest points of the two geometries' core segments (a
-  cylinder's or capsule's axis, a box's longest axis, a sphere's centre).
+  cylinder's or capsule's axis, a box's longest axis, a sphere's centre);
+* a robot pair that one joint alone moves apart (:attr:`Scene.angle_bounds
+  <drake_masonry.scene.diagram.Scene.angle_bounds>`): also its least distance over every angle
+  of that joint and, where that is within range, the bound of its
+  :class:`~drake_masonry.scene.angles.AngleTable` at the joint's angle (certified distances at
+  a grid of angles less the joint's turn rate, :mod:`drake_masonry.scene.angles`). On the
+  IRB 4600 the upper arm beside the base cylinder has a ball and slab bound of −0.16 m where
+  it is 74 mm away, which kept the far field from certifying any sample in that cell.
+
+Each bound at or below the range ``far`` given to :meth:`FarField.lower_bounds` is the one
+above; a bound above it may be looser (each geometry's box over the whole batch against the
+static geometry and the bricks first, so that only the partners near it are tested per
+configuration), which certifies the same configurations.
 
 """
 
@@ -131,6 +143,7 @@ class FarField:
     configurations."""
 
     JIT_BATCH = 20000  # configurations from which certified_free runs compiled
+    TABLE_RANGE = 1.0  # [m] ranges up to which the pairs of one joint are bounded per angle
 
     def __init__(self, sweep: SweepBound):
         scene, chain = sweep.scene, sweep.scene.chain
@@ -182,10 +195,12 @@ class FarField:
         return self._geometry[2]
 
     def _pairs_of(self) -> tuple:
-        """``(env mask (gm, s) bool, robot pairs (A, B))``
+        """``(env mask (gm, s) bool, robot pairs (A, B), (least (p,) [m], joint (p,)))``
         of the unfiltered pairs in the scene's current query context (built once per
         context): the moving robot geometry against the static geometry, and every pair of
-        robot geometries with one of them moving."""
+        robot geometries with one of them moving; for each robot pair of one joint
+        (:attr:`Scene.angle_bounds <drake_masonry.scene.diagram.Scene.angle_bounds>`) its
+        least distance over every angle and its joint (−inf and −1 for the other pairs)."""
         key = id(self.scene.context)
         if key not in self._contexts:
             insp = self.scene.query_object().inspector()
@@ -195,8 +210,19 @@ class FarField:
             pairs = [(a, b) for a in range(self.n_moving) for b in range(a + 1, len(ids))
                      if not insp.CollisionFiltered(ids[a], ids[b])]
             A, B = np.array(pairs, int).reshape(-1, 2).T
-            self._contexts[key] = (env, (A, B))
+            angles = self.scene.angle_bounds
+            least = np.array([angles.least(ids[a], ids[b]) for a, b in pairs], float)
+            joint = np.array([angles.joint(ids[a], ids[b]) for a, b in pairs], float)
+            self._contexts[key] = (env, (A, B), (np.nan_to_num(least, nan=-np.inf),
+                                                 np.nan_to_num(joint, nan=-1).astype(int)))
         return self._contexts[key]
+
+    def _angle_tables(self, A, B, joint, beyond: float) -> list:
+        """``[(column, AngleTable)]`` of the robot pairs ``A``, ``B`` of one joint (``joint``
+        ≥ 0), refined towards ``beyond`` [m] (:mod:`drake_masonry.scene.angles`)."""
+        ids, angles = self.ids, self.scene.angle_bounds
+        return [(int(c), angles.table(ids[A[c]], ids[B[c]], beyond))
+                for c in np.flatnonzero(joint >= 0)]
 
     def _partner_boxes(self, bricks: frozenset) -> tuple[np.ndarray, int]:
         """``(boxes (m, 2, 3), number of static boxes)``: the static geometry at the scene's
@@ -216,33 +242,64 @@ class FarField:
         c = (Xc[..., :3] @ X_CG[:, :, 3:])[..., 0] + Xc[..., 3]
         return R, c, X_WC
 
+    def _environment_bounds(self, boxes: np.ndarray, bricks: frozenset, env: np.ndarray,
+                            present: np.ndarray, far: float) -> np.ndarray:
+        """``(n,)`` [m]: a lower bound on the distance of the moving robot geometry (its boxes
+        ``boxes`` (n, gm, 2, 3) at ``n`` configurations; ``present`` (gm,) those taking part)
+        to the static geometry (where ``env`` (gm, s) leaves the pair unfiltered) and the
+        free bricks ``bricks``. Each geometry's box over all ``n`` configurations is tested
+        first: a partner whose gap to it exceeds ``far`` [m] is farther than that at every
+        configuration and counts by that gap (so every bound above ``far`` stays above it and
+        every one at or below ``far`` is the exact box gap); only the other partners are
+        tested configuration by configuration."""
+        partners, n_static = self._partner_boxes(bricks)
+        mask = np.ones((boxes.shape[1], len(partners)), bool)
+        mask[:, :n_static] = env
+        mask[~present] = False
+        union = np.stack([boxes[:, :, 0].min(axis=0), boxes[:, :, 1].max(axis=0)], axis=1)
+        whole = np.where(mask, box_gaps(union, partners), np.inf)  # (gm, partners)
+        near = whole <= far
+        out = np.full(len(boxes), np.where(near, np.inf, whole).min(initial=np.inf))
+        g, p = np.nonzero(near)
+        if len(g):
+            A, B = boxes[:, g], partners[p]  # (n, k, 2, 3), (k, 2, 3): the near pairs
+            d = np.maximum(np.maximum(B[:, 0] - A[:, :, 1], A[:, :, 0] - B[:, 1]), 0.0)
+            out = np.minimum(out, np.sqrt((d * d).sum(axis=-1)).min(axis=1))
+        return out
+
     def lower_bounds(self, Q: np.ndarray, bricks: frozenset, far: float = 0.0) -> np.ndarray:
         """``(n,)`` [m]: a lower bound on the distance of every unfiltered pair but the fixed
         ones at each configuration of ``Q`` (n, 6) [rad] — the robot against the static
         geometry and the free bricks ``bricks``, and the robot's own pairs (module
-        docstring); the slab bounds are computed only for the robot pairs whose balls come
-        within ``far`` [m] (the others' ball distance is above it)."""
+        docstring). ``far`` [m] says where precision matters: a bound above it may be looser
+        than the module docstring's (the environment by each geometry's box over all of
+        ``Q``, :meth:`_environment_bounds`; the slab bounds computed only for the robot pairs
+        whose balls come within it; a pair of one joint bounded per angle only while it
+        does, for ``0 < far <`` :attr:`TABLE_RANGE`), one at or below it never is, so
+        ``lower_bounds(Q, bricks, far) > far`` decides as the module docstring's bounds
+        would."""
         R, c, _ = self.poses(Q)
         _, terms, radius, core = self._geometry_now()
-        env, (A, B) = self._pairs_of()
+        env, (A, B), angle = self._pairs_of()
         m = self.n_moving
         present = np.ones(len(self.ids), bool)
         if self.scene.holding is None:  # the held brick of an empty gripper takes no part
             present[self.held] = False
         ext = _extents(terms[:m], R[:, :m])
         boxes = np.stack([c[:, :m] - ext, c[:, :m] + ext], axis=2)  # (n, gm, 2, 3)
-        partners, n_static = self._partner_boxes(bricks)
-        gaps = box_gaps(boxes, partners)  # (n, gm, partners)
-        gaps[:, :, :n_static] = np.where(env, gaps[:, :, :n_static], np.inf)
-        gaps[:, ~present[:m]] = np.inf
-        out = gaps.min(axis=(1, 2), initial=np.inf)
+        out = self._environment_bounds(boxes, bricks, env, present[:m], far)
         keep = present[A] & present[B]
-        A, B = A[keep], B[keep]
+        A, B, least, joint = A[keep], B[keep], angle[0][keep], angle[1][keep]
         if len(A) == 0:
             return out
-        balls = (np.linalg.norm(c[:, A] - c[:, B], axis=-1)
-                 - radius[A] - radius[B])  # (n, p)
-        near = np.flatnonzero((balls <= far).any(axis=0))
+        balls = np.maximum(np.linalg.norm(c[:, A] - c[:, B], axis=-1)
+                           - radius[A] - radius[B], least)  # (n, p)
+        near = (balls <= far).any(axis=0)
+        if 0.0 < far < self.TABLE_RANGE and (near & (joint >= 0)).any():
+            for col, table in self._angle_tables(A, B, np.where(near, joint, -1), far + TOL):
+                balls[:, col] = np.maximum(balls[:, col], table.at(Q[:, table.joint]))
+            near = (balls <= far).any(axis=0)
+        near = np.flatnonzero(near)
         if len(near):
             A, B = A[near], B[near]
             tA, tB = terms[A], terms[B]
@@ -272,20 +329,40 @@ class FarField:
         )
 
         X_CG, terms, radius, core = self._geometry_now()
-        env, (A, B) = self._pairs_of()
+        env, (A, B), angle = self._pairs_of()
         partners, n_static = self._partner_boxes(bricks)
         present = np.ones(len(self.ids), bool)
         if self.scene.holding is None:
             present[self.held] = False
         keep = present[A] & present[B]
         A, B, chain = A[keep], B[keep], self.chain
+        least, joint = angle[0][keep], angle[1][keep]
         balls = carrier_balls(self.carrier, X_CG, radius, present)
         order, groups, group_reach2 = pair_groups(self.carrier, A, B, balls, clearance)
-        A, B = A[order], B[order]
+        A, B, least, joint = A[order], B[order], least[order], joint[order]
+        tables = self._table_arrays(A, B, np.where(least <= clearance, joint, -1), clearance)
         W0, D, points, Rp, ball_points = turned_chain(
             chain, chain.base_pose(self.scene.plant_context), self.carrier, X_CG, balls)
         return free_kernel(Q, W0, D, self.carrier, points, Rp, terms, radius, core,
                            self.n_moving, present, np.ascontiguousarray(env), partners,
                            n_static, A, B, pair_reach2(radius, A, B, clearance),
                            float(clearance), ball_points, balls[:, 3].copy(), groups,
-                           group_reach2)
+                           group_reach2, least, tables)
+
+    def _table_arrays(self, A, B, joint, clearance: float) -> tuple:
+        """The :class:`~drake_masonry.scene.angles.AngleTable` of each pair of ``A``, ``B``
+        with ``joint`` ≥ 0 (for ``0 < clearance <`` :attr:`TABLE_RANGE`) as flat arrays for
+        the compiled batch: ``(joint (p,) (−1: none), first edge (p,), first bound (p,),
+        cells (p,), edges, bounds)``."""
+        p = len(A)
+        tab = np.full((4, p), -1, np.int64)
+        tab[3] = 0
+        edges, lower = [np.zeros(0)], [np.zeros(0)]
+        if 0.0 < clearance < self.TABLE_RANGE:
+            n_e = n_l = 0
+            for col, table in self._angle_tables(A, B, joint, clearance + TOL):
+                tab[:, col] = table.joint, n_e, n_l, len(table.lower)
+                edges.append(table.edges)
+                lower.append(table.lower)
+                n_e, n_l = n_e + len(table.edges), n_l + len(table.lower)
+        return (*tab, np.concatenate(edges), np.concatenate(lower))

@@ -261,13 +261,29 @@ def pair_groups(carrier: np.ndarray, A: np.ndarray, B: np.ndarray, balls: np.nda
 
 
 @numba.njit(cache=True)
-def _pairs_free(Z, c, carrier, Rp, core, R, u, terms, A, B, reach2, clearance, groups,
-                group_reach2, ball_c) -> bool:
-    """Every robot pair ``A[p]``, ``B[p]`` keeps more than ``clearance`` [m]: the pairs of one
-    group (``groups`` (h, 4): first pair, end, the two carriers; pairs sorted by them) by their
-    carriers' bounding balls (centres ``ball_c`` farther apart than ``√group_reach2``), else
-    each by its bounding balls (farther than ``√reach2[p]``), else by the slab bound
-    (rotations computed then)."""
+def _angle_bound(q, p, tables) -> float:
+    """The bound [m] of the :class:`~drake_masonry.scene.angles.AngleTable` of pair ``p`` at
+    the configuration ``q`` (6,) [rad] (``tables``: :meth:`FarField._table_arrays
+    <drake_masonry.scene.farfield.FarField._table_arrays>`), −inf for a pair without one."""
+    joint, first_edge, first, cells, edges, lower = tables
+    j = joint[p]
+    if j < 0:
+        return -math.inf
+    theta = (q[j] + math.pi) % (2.0 * math.pi) - math.pi
+    e = edges[first_edge[p]:first_edge[p] + cells[p] + 1]
+    k = min(max(np.searchsorted(e, theta, side="right") - 1, 0), cells[p] - 1)
+    return lower[first[p] + k]
+
+
+@numba.njit(cache=True)
+def _pairs_free(q, Z, c, carrier, Rp, core, R, u, terms, A, B, reach2, clearance, groups,
+                group_reach2, ball_c, least, tables) -> bool:
+    """Every robot pair ``A[p]``, ``B[p]`` keeps more than ``clearance`` [m] at ``q``: the
+    pairs of one group (``groups`` (h, 4): first pair, end, the two carriers; pairs sorted by
+    them) by their carriers' bounding balls (centres ``ball_c`` farther apart than
+    ``√group_reach2``), else each by its bounding balls (farther than ``√reach2[p]``), its
+    least distance over the angles of its one joint (``least``), its bound per angle
+    (``tables``, :func:`_angle_bound`), else by the slab bound (rotations computed then)."""
     for h in range(len(groups)):
         ka, kb = groups[h, 2], groups[h, 3]
         d0 = ball_c[ka, 0] - ball_c[kb, 0]
@@ -278,7 +294,9 @@ def _pairs_free(Z, c, carrier, Rp, core, R, u, terms, A, B, reach2, clearance, g
         for p in range(groups[h, 0], groups[h, 1]):
             a, b = A[p], B[p]
             d0, d1, d2 = c[a, 0] - c[b, 0], c[a, 1] - c[b, 1], c[a, 2] - c[b, 2]
-            if d0 * d0 + d1 * d1 + d2 * d2 > reach2[p]:
+            if d0 * d0 + d1 * d1 + d2 * d2 > reach2[p] or least[p] > clearance:
+                continue
+            if _angle_bound(q, p, tables) > clearance:
                 continue
             _rotate(Z, carrier, Rp, core, a, R, u)
             _rotate(Z, carrier, Rp, core, b, R, u)
@@ -293,7 +311,7 @@ CHUNK = 4096  # configurations per task of the parallel loop
 @numba.njit(cache=True)
 def _chunk(Q, lo, hi, out, W0, D, carrier, points, Rp, terms, radius, core, m, present, env,
            boxes, n_static, A, B, reach2, clearance, ball_points, ball_r, groups,
-           group_reach2) -> None:
+           group_reach2, least, tables) -> None:
     """:func:`free_kernel` for the configurations ``lo ≤ i < hi`` (its own scratch)."""
     g = len(carrier)
     Z = np.zeros((8, 3, 4))
@@ -309,14 +327,14 @@ def _chunk(Q, lo, hi, out, W0, D, carrier, points, Rp, terms, radius, core, m, p
             _at(Z, k, ball_points[k], ball_c, k)
         out[i] = (_env_free(Z, c, carrier, Rp, core, R, u, terms, radius, m, present, env,
                             boxes, n_static, clearance, ball_c, ball_r, far, e)
-                  and _pairs_free(Z, c, carrier, Rp, core, R, u, terms, A, B, reach2,
-                                  clearance, groups, group_reach2, ball_c))
+                  and _pairs_free(Q[i], Z, c, carrier, Rp, core, R, u, terms, A, B, reach2,
+                                  clearance, groups, group_reach2, ball_c, least, tables))
 
 
 @numba.njit(cache=True, parallel=True)
 def free_kernel(Q, W0, D, carrier, points, Rp, terms, radius, core, m, present, env,
                 partners, n_static, A, B, reach2, clearance, ball_points, ball_r, groups,
-                group_reach2):
+                group_reach2, least, tables):
     """``(n,)`` bool: configurations of ``Q`` (n, 6) [rad] at which every bound of the module
     docstring exceeds ``clearance`` [m]. The chain ``W0``, ``D`` and the geometry's centres
     ``points`` (g, 3) and rotations ``Rp`` (g, 3, 3) in the turned frames of their carriers
@@ -326,7 +344,8 @@ def free_kernel(Q, W0, D, carrier, points, Rp, terms, radius, core, m, present, 
     boxes then the brick boxes; ``A``, ``B`` the robot pairs of present geometries sorted by
     carrier pair, ``reach2`` theirs (:func:`pair_reach2`); the carriers' balls (centres in
     the turned frames ``ball_points`` (7, 3), radii ``ball_r`` (7,)); ``groups``,
-    ``group_reach2`` the pairs by carrier pair (:func:`pair_groups`)."""
+    ``group_reach2`` the pairs by carrier pair (:func:`pair_groups`); ``least`` and
+    ``tables`` the bounds of the pairs of one joint (:func:`_pairs_free`)."""
     n = len(Q)
     out = np.zeros(n, np.bool_)
     boxes = np.empty((len(partners) + 1, 2, 3))
@@ -339,5 +358,5 @@ def free_kernel(Q, W0, D, carrier, points, Rp, terms, radius, core, m, present, 
     for t in numba.prange((n + CHUNK - 1) // CHUNK):
         _chunk(Q, t * CHUNK, min(n, (t + 1) * CHUNK), out, W0, D, carrier, points, Rp, terms,
                radius, core, m, present, env, boxes, n_static, A, B, reach2, clearance,
-               ball_points, ball_r, groups, group_reach2)
+               ball_points, ball_r, groups, group_reach2, least, tables)
     return out

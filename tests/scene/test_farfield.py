@@ -118,9 +118,8 @@ def _motions(cell):
 
 @pytest.mark.parametrize("cell", CELLS)
 def test_far_field_same_results_fewer_queries(cell):
-    """The same samples and results with and without the far field, with fewer queries on
-    the transit in the UR10e cell (the IRB 4600's link 5 and gripper housing, 20 mm apart,
-    are in every answer: no sample there is in the far field); a move through the platform
+    """The same samples and results with and without the far field, with fewer queries
+    (on the IRB 4600 most samples are certified: test_angles); a move through the platform
     is still rejected."""
     chk, motions = _motions(cell)
     plain, _ = _motions(cell)
@@ -135,8 +134,7 @@ def test_far_field_same_results_fewer_queries(cell):
         assert a == b
         assert chk.n_queries - n0 <= plain.n_queries - m0
     assert chk.n_queries + chk.n_far == plain.n_queries  # every sample: a query or certified
-    if cell == "ur10e_cell":
-        assert chk.n_queries < plain.n_queries - 10, (chk.n_queries, plain.n_queries)
+    assert chk.n_queries < plain.n_queries - 10, (chk.n_queries, plain.n_queries)
     _, arm, q_home, q_pre, X_BF = _home_and_grasp(cell)
     from pydrake.math import RigidTransform
 
@@ -198,6 +196,8 @@ def test_compiled_batch_certifies_only_free_configurations(cell, rng, monkeypatc
     assert 0 < free.sum() < len(Q), free.sum()
     assert (nearest[free] > clearance - CERT_TOL).all(), nearest[free].min()
     assert (free | ~(field.lower_bounds(Q, bricks, np.inf) > clearance)).all()
+    # and every one the bound with the per-angle tables of one-joint pairs does
+    assert (free | ~(field.lower_bounds(Q, bricks, clearance) > clearance)).all()
     loose = field.certified_free(Q, bricks, clearance - 0.01)
     assert (nearest[loose] <= clearance).any()
 
