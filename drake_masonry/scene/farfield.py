@@ -261,10 +261,9 @@ class FarField:
         near = whole <= far
         out = np.full(len(boxes), np.where(near, np.inf, whole).min(initial=np.inf))
         g, p = np.nonzero(near)
-        if len(g):
-            A, B = boxes[:, g], partners[p]  # (n, k, 2, 3), (k, 2, 3): the near pairs
-            d = np.maximum(np.maximum(B[:, 0] - A[:, :, 1], A[:, :, 0] - B[:, 1]), 0.0)
-            out = np.minimum(out, np.sqrt((d * d).sum(axis=-1)).min(axis=1))
+        if len(g):  # the near pairs, each box against its own partner: (n, k, 1, 1)
+            out = np.minimum(out, box_gaps(boxes[:, g, None], partners[p, None])[..., 0, 0]
+                             .min(axis=1))
         return out
 
     def lower_bounds(self, Q: np.ndarray, bricks: frozenset, far: float = 0.0) -> np.ndarray:
