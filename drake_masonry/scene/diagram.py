@@ -9,9 +9,9 @@ is a free body that is *parked* far below the floor until it is placed, so a new
 state only moves bodies (microseconds) instead of rebuilding the diagram (tens of
 milliseconds, see ``tests/benchmarks/bench_scene.py``); a wall of many bricks is better served
 by :class:`~drake_masonry.scene.local.AnchoredScene` (its bricks as anchored geometry: no free
-body to re-pose at every query). Besides the wall's bricks there is one
-*pickup brick* (the brick waiting on the pickup platform) and one *held brick* welded to the
-tool at ``X_TO = X_OT⁻¹``. Every brick's collision box is reshaped to the size of the brick it
+body to re-pose at every query). Besides the wall's bricks there is one *pickup brick* (the
+brick waiting on the pickup platform) and one *held brick* welded to the tool at ``X_TO =
+X_OT⁻¹``. Every brick's collision box is reshaped to the size of the brick it
 stands for (``SceneGraph.ChangeShape`` in the query context): the placed bricks, the pickup
 brick and the held brick each have their own size — nominal in validation, measured in an
 adaptive re-check — so walls of several brick sizes are checked with the right boxes.
@@ -26,11 +26,10 @@ Drake's collision filtering is set up once:
 * adjacent links and bodies welded together are filtered by Drake itself;
 * pairs of robot geometries whose distance is the same at every configuration (bodies of
   revolution about the joints between them, :mod:`drake_masonry.scene.chain`; on the UR arms,
-  among others,
-  ``base_link`` and ``link_2``, ``link_3`` and ``link_5``, ``link_4`` and
-  ``link_6``, ``link_5`` and the gripper housing) are
-  filtered too and reported at that distance by every query
-  (:attr:`Scene.fixed_pairs`, :meth:`~drake_masonry.scene.queries.SceneQueries.distance_pairs`).
+  among others, ``base_link`` and ``link_2``, ``link_3`` and ``link_5``, ``link_4`` and
+  ``link_6``, ``link_5`` and the gripper housing) are filtered too and reported at that
+  distance by every query (:attr:`Scene.fixed_pairs`,
+  :meth:`~drake_masonry.scene.queries.SceneQueries.distance_pairs`).
 
 A cell with a ``track:`` (:mod:`drake_masonry.spec.track`) gets a ``track`` model instance: a
 ``carriage`` body on a prismatic joint ``track`` (axis in W, position ``s`` [m]) to the world;
@@ -74,7 +73,7 @@ from drake_masonry.scene.chain import ArmChain, PairProbe, exclude_fixed_pairs
 from drake_masonry.scene.filters import filter_collisions
 from drake_masonry.scene.models import add_package, robot_model_url
 from drake_masonry.scene.queries import FixedPair, SceneQueries
-from drake_masonry.scene.recheck import brick_aabbs
+from drake_masonry.scene.recheck import brick_aabbs, grown_items
 from drake_masonry.scene.tool import tool_boxes
 from drake_masonry.spec.cell import Workcell
 from drake_masonry.spec.wall import US_MODULAR_BRICK, WallDesign
@@ -342,6 +341,7 @@ class Scene(SceneQueries):
         self._pickup: PlacedBrick | None = None
         self._held_size: tuple | None = None
         self._present: tuple = (None, frozenset())
+        self._placed_items: tuple = ([], frozenset())  # placed bricks, their items (same order)
         self._items: dict = {}  # brick id -> (X_WO, size, its present_bricks item)
         self._box_of: dict = {}  # brick id -> (X_WO, size, its box in W (2, 3) [m])
         self.q = cell.robot.q_home.copy()
@@ -466,8 +466,11 @@ class Scene(SceneQueries):
         brick that takes part in queries now (:meth:`shown_bricks`); the same object until the
         as-built state or the gripper changes."""
         key = (self._version, self._held_size is not None)
-        if self._present[0] != key:
-            self._present = (key, frozenset(self._present_item(b) for b in self.shown_bricks()))
+        if self._present[0] != key:  # the placed bricks' items: the last set's and the new
+            self._placed_items = grown_items(self._placed.bricks, self._placed_items,
+                                             self._present_item)
+            extra = self.shown_bricks()[len(self._placed.bricks):]  # the pickup brick
+            self._present = (key, self._placed_items[1].union(map(self._present_item, extra)))
         return self._present[1]
 
     def _present_item(self, b: PlacedBrick) -> tuple:
@@ -491,8 +494,7 @@ class Scene(SceneQueries):
         for gid in gids:
             self.scene_graph.ChangeShape(sg_ctx, self.plant.get_source_id(), gid, Box(*size),
                                          RigidTransform([0.0, 0.0, -size[2] / 2]))
-        # ChangeShape drops the changed geometry's collision filters in this context: declare
-        # them again (the same as at construction, see the module docstring).
+        # ChangeShape drops the geometry's filters in this context: declared again, as built
         decl = self._sets.after_reshape(GeometrySet(gids),
                                         body.index() == self.held_body.index(), holding)
         self.scene_graph.collision_filter_manager(sg_ctx).Apply(decl)
@@ -544,11 +546,10 @@ class Scene(SceneQueries):
         return qo.GetPoseInWorld(geometry_id).translation()[2] > PARK_Z / 2
 
     def present_ids(self, ids: list, region=None) -> list:
-        """The collision geometry ids of ``ids`` that take part in queries now
-        (:meth:`is_present` in the active context), in their order, without the free bricks
-        whose boxes keep more than 1 mm outside ``region`` (``(lo, hi)`` (3,) [m] corners of
-        an axis-aligned box in W; None: keep them all); read from the state the scene set, so
-        the cost does not grow with the parked bricks."""
+        """The collision geometry ids of ``ids`` that take part in queries now (:meth:`is_present`
+        in the active context), in their order, without the free bricks whose boxes keep more
+        than 1 mm outside ``region`` (``(lo, hi)`` (3,) [m] corners of an axis-aligned box in W;
+        None: keep them all); read from the scene's state (not growing with the parked bricks)."""
         owner, posed = self._owner, self._posed[self._ckey]
         holding = self._held_size is not None
         out = [gid for gid in ids if (o := owner.get(gid)) is None
@@ -563,8 +564,7 @@ class Scene(SceneQueries):
         return [gid for k, gid in enumerate(out) if k not in drop]
 
     def _brick_box(self, bid: str, posed: tuple) -> np.ndarray:
-        """``(2, 3)`` [m] axis-aligned box in W of free brick ``bid`` posed at ``posed`` =
-        ``(X_WO, size)``, made again only when either object changed."""
+        """``(2, 3)`` [m] box in W of free brick ``bid`` at ``posed = (X_WO, size)`` (cached)."""
         was = self._box_of.get(bid)
         if was is None or was[0] is not posed[0] or was[1] is not posed[1]:
             X_WO, size = posed

@@ -72,11 +72,11 @@ class AnchoredScene(Scene):
         there = self._anchored.setdefault(self._ckey, {})
         sg, ctx = self.scene_graph, self.scene_graph.GetMyMutableContextFromRoot(self.context)
         source = self.plant.get_source_id()
-        for item in [item for item in there if item not in shown]:
+        for item in there.keys() - shown:  # set operations: in C, not per brick in Python
             gid = there.pop(item)
             sg.RemoveGeometry(ctx, source, gid)
             del self._brick_name[gid]
-        new = [item for item in shown if item not in there]
+        new = sorted(shown - there.keys())  # in order: the same ids in every run
         if not new:
             return
         world = sg.model_inspector().world_frame_id()

@@ -25,6 +25,7 @@ them). Any overlap, or a key not seen before, means a full check.
 
 from __future__ import annotations
 
+import operator
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,14 +39,46 @@ _TOP_FACE_BOX = np.array([[sx, sy, sz] for sx in (-0.5, 0.5) for sy in (-0.5, 0.
 def brick_aabbs(bricks) -> np.ndarray:
     """``(m, 2, 3)`` [m] lower and upper corners in W of the boxes of ``bricks``, an iterable of
     ``(id, X_WO as the bytes of a (3, 4) float array, size (3,) [m])`` (O: the top-face
-    centre; :meth:`~drake_masonry.scene.diagram.Scene.present_bricks`)."""
+    centre; :meth:`~drake_masonry.scene.diagram.Scene.present_bricks`). Each item's box is
+    computed once and kept (:data:`_AABBS`): the queries of a build ask for the same bricks
+    again and again, a wall of a thousand bricks at every change of its as-built state."""
     bricks = list(bricks)
     if not bricks:
         return np.empty((0, 2, 3))
+    cache = _AABBS
+    try:
+        missing = [b for b in bricks if b not in cache]
+    except TypeError:  # an item holding an array (unhashable): computed, not kept
+        return _compute_aabbs(bricks)
+    if missing:
+        if len(cache) + len(missing) > _AABBS_MAX:
+            cache.clear()
+        cache.update(zip(missing, _compute_aabbs(missing), strict=True))
+    return np.array([cache[b] for b in bricks])
+
+
+#: item -> its box (2, 3) [m] (:func:`brick_aabbs`); cleared when it would exceed _AABBS_MAX
+_AABBS: dict = {}
+_AABBS_MAX = 200_000
+
+
+def _compute_aabbs(bricks: list) -> np.ndarray:
+    """The boxes of :func:`brick_aabbs`, computed."""
     X = np.frombuffer(b"".join(pose for _, pose, _ in bricks)).reshape(-1, 3, 4)
     local = _TOP_FACE_BOX[None] * np.array([size for _, _, size in bricks])[:, None, :]
     p_W = np.einsum("mij,mkj->mki", X[:, :, :3], local) + X[:, None, :, 3]  # (m, 8, 3)
     return np.stack([p_W.min(axis=1), p_W.max(axis=1)], axis=1)
+
+
+def grown_items(placed: list, last: tuple, item_of) -> tuple[list, frozenset]:
+    """``(placed, items)``: the items ``item_of(b)`` of the bricks ``placed`` as a frozenset,
+    built from ``last`` (the ``(placed, items)`` of an earlier call) when ``placed`` extends
+    that list with the same objects — a build only adds bricks, so each new as-built state
+    costs a set copy (C) and one item per new brick instead of one per brick."""
+    was, items = last
+    if len(was) > len(placed) or not all(map(operator.is_, was, placed)):
+        was, items = [], frozenset()
+    return list(placed), items.union(map(item_of, placed[len(was):]))
 
 
 def near_mask(boxes: np.ndarray, robot_boxes: np.ndarray, gap: float) -> np.ndarray:

@@ -182,6 +182,7 @@ class PathChecker:
     radii: Callable[[tuple | None], np.ndarray] | None = None
     REFRESH = 0.1  # [m] re-evaluate the radii once the accumulated inflation exceeds this
     FAR_BATCH = 16  # samples ahead certified at once in the far field
+    FAR_PROBE = 2  # the first batch after an attempt that certified nothing
     FAR_FAILS = 4  # far-field attempts that certify nothing, in a row, before backing off
     FAR_CAP = 10  # the back-off waits at most 2 ** FAR_CAP queries between attempts
 
@@ -414,7 +415,8 @@ class PathChecker:
         the queried samples'."""
         field, present = far
         budget = max(self.step, (d_fixed if np.isfinite(d_fixed) else self.far) - required)
-        skipped, size = [], self.FAR_BATCH
+        # after an attempt that certified nothing, a probe of FAR_PROBE samples first
+        skipped, size = [], self.FAR_PROBE if self._far_fails else self.FAR_BATCH
         while True:
             start, ahead = tight.state(), []  # (position, next position, state after it)
             pos = t
@@ -440,4 +442,4 @@ class PathChecker:
             tight.restore(state)
             if k < len(free) or t is None:
                 return t, skipped
-            size = min(2 * size, 8 * self.FAR_BATCH)
+            size = min(max(2 * size, self.FAR_BATCH), 8 * self.FAR_BATCH)

@@ -15,7 +15,8 @@ from drake_masonry.kinematics.arm import arm_kinematics
 from drake_masonry.kinematics.line_ik import line_ik
 from drake_masonry.scene.diagram import Scene
 from drake_masonry.scene.queries import ray_box_crossings, segment_axis_distances
-from drake_masonry.scene.recheck import any_near, brick_aabbs, near_mask
+from drake_masonry.scene import recheck
+from drake_masonry.scene.recheck import any_near, brick_aabbs, grown_items, near_mask
 from drake_masonry.scene.sweep import PathChecker
 from drake_masonry.state import AsBuiltWall, PlacedBrick
 
@@ -105,6 +106,39 @@ def test_brick_aabbs_and_gap():
     assert any_near(box, robot, 0.05)
     assert not any_near(box, robot + [0.0002, 0.0, 0.0], 0.05)  # 50.1 mm off
     assert not any_near(brick_aabbs([]), robot, 0.05)
+
+
+def test_brick_aabbs_kept_per_item_and_grown_items(rng):
+    """Each item's box is computed once and is the one of the whole batch, bit for bit; an
+    item with an array is computed and not kept; ``grown_items`` builds on the last set only
+    when the list extends it with the same objects."""
+    items = []
+    for k in range(40):
+        R = RotationMatrix.MakeZRotation(rng.uniform(-3, 3)) @ RotationMatrix.MakeXRotation(
+            rng.uniform(-0.2, 0.2))
+        X = RigidTransform(R, rng.uniform(-2, 2, 3)).GetAsMatrix34()
+        items.append((f"b{k}", X.tobytes(), tuple(rng.uniform(0.05, 0.3, 3).tolist())))
+    recheck._AABBS.clear()
+    whole = recheck._compute_aabbs(items)
+    assert np.array_equal(brick_aabbs(items[:7]), whole[:7])
+    assert len(recheck._AABBS) == 7
+    assert np.array_equal(brick_aabbs(items), whole)  # 7 kept, 33 computed
+    assert len(recheck._AABBS) == 40
+    unhashable = [(bid, pose, np.array(size)) for bid, pose, size in items[:3]]
+    assert np.array_equal(brick_aabbs(unhashable), whole[:3])
+    assert len(recheck._AABBS) == 40
+    made = []
+
+    def item_of(b):
+        made.append(b)
+        return (b.id,)
+
+    bricks = [PlacedBrick(f"p{k}", RigidTransform(), np.ones(3)) for k in range(5)]
+    state = grown_items(bricks[:3], ([], frozenset()), item_of)
+    state = grown_items(bricks, state, item_of)
+    assert state[1] == frozenset((f"p{k}",) for k in range(5)) and len(made) == 5
+    state = grown_items([bricks[0], bricks[2]], state, item_of)  # not an extension: rebuilt
+    assert state[1] == {("p0",), ("p2",)} and len(made) == 7
 
 
 def test_ray_box_crossings_numbers():
