@@ -249,9 +249,10 @@ def exclude_fixed_pairs(probe: PairProbe, scene_graph, chain: ArmChain, floor: f
     * every pair of :meth:`ArmChain.one_joint_pairs` whose distance stays at least ``floor``
       [m] at every angle of its joint and comes within ``within`` [m] (the query range; a
       pair farther at every angle is never computed anyway) (:func:`least_distance`): that
-      lower bound, and the joint. Its true distance is never below the distance reported, and that is at least
-      ``floor`` — the largest clearance any check of the cell requires — so it can fail no
-      check and needs no sampling budget (:mod:`drake_masonry.scene.sweep`).
+      lower bound, and the joint. Its true distance is never below the distance reported,
+      and that is at least ``floor`` — the largest clearance any check of the cell
+      requires — so it can fail no check and needs no sampling budget
+      (:mod:`drake_masonry.scene.sweep`).
 
     ``others``: ``(id_A, id_B, joint, least distance [m])`` of the other pairs of
     :meth:`ArmChain.one_joint_pairs` (still queried; :class:`~drake_masonry.scene.angles.

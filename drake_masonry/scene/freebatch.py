@@ -88,7 +88,8 @@ def _rotate(Z, carrier, Rp, core, g, R, u) -> None:
     k = carrier[g]
     for i in range(3):
         for j in range(3):
-            R[g, i, j] = Z[k, i, 0] * Rp[g, 0, j] + Z[k, i, 1] * Rp[g, 1, j] + Z[k, i, 2] * Rp[g, 2, j]
+            R[g, i, j] = (Z[k, i, 0] * Rp[g, 0, j] + Z[k, i, 1] * Rp[g, 1, j]
+                          + Z[k, i, 2] * Rp[g, 2, j])
         u[g, i] = R[g, i, 0] * core[g, 0] + R[g, i, 1] * core[g, 1] + R[g, i, 2] * core[g, 2]
 
 

@@ -108,10 +108,12 @@ out of SceneGraph's queries too and reports it at ``L`` with no budget: its true
 never falls below ``L``, which is at least the required clearance and at least the reported
 minimum, so the guarantee above holds for it without samples. On the IRB 4600 this is
 ``link_5`` and the gripper housing (≈ 20 mm, in every query otherwise, certified in each,
-and keeping the far field from ever applying); on the UR10e the base and
-the upper-arm tube and ``link_3`` and ``link_5``. Reported clearances of such a pair are lower bounds, up to 0.35 mm below the
-sampled value. Where attempts keep failing (``FAR_FAILS`` in a row) the far field backs off
-exponentially: the samples are the same, only fewer batches are bounded in vain. The other
+and keeping the far field from ever applying); on the UR10e the base and the upper-arm tube
+and ``link_3`` and ``link_5``. Reported clearances of such a pair are lower bounds, up to
+0.35 mm below the sampled value. Where attempts keep failing (``FAR_FAILS`` in a row) the far
+field backs off exponentially, and after an attempt that certified nothing the next one first
+bounds ``FAR_PROBE`` samples: the samples are the same, only fewer batches are bounded in
+vain. The other
 pairs of one joint are bounded per angle in the far field (:mod:`drake_masonry.scene.angles`;
 on the IRB 4600 the upper arm beside the base: the transit and descent of
 ``tests/scene/test_angles.py`` 125 → 8 queries, ``facade_1000`` −26 % queries, the same

@@ -13,9 +13,9 @@ from pydrake.math import RigidTransform, RotationMatrix
 
 from drake_masonry.kinematics.arm import arm_kinematics
 from drake_masonry.kinematics.line_ik import line_ik
+from drake_masonry.scene import recheck
 from drake_masonry.scene.diagram import Scene
 from drake_masonry.scene.queries import ray_box_crossings, segment_axis_distances
-from drake_masonry.scene import recheck
 from drake_masonry.scene.recheck import any_near, brick_aabbs, grown_items, near_mask
 from drake_masonry.scene.sweep import PathChecker
 from drake_masonry.state import AsBuiltWall, PlacedBrick
