@@ -21,6 +21,7 @@ from drake_masonry.kinematics.common import (
     as_poses,
     as_q,
     jacobian,
+    reference_angles,
     to_matrix4,
     wrap_to_limits,
     wrap_to_limits_batch,
@@ -67,14 +68,32 @@ class ArmKinematics(ABC):
         """``(X_BF as 4×4, axes, points)`` from one pass of the chain: per joint its unit axis
         (signed like q) and a point on it [m], six 3-tuples each, in B."""
 
-    @abstractmethod
+    #: poses solved at once by :meth:`ik_batch` (a larger batch is solved in parts of this
+    #: many: the same solutions, with temporaries that stay in the cache — 300,000 OPW poses
+    #: in one batch took 6.3 CPU s, in parts of 20,000 0.64 s)
+    IK_CHUNK = 16384
+
     def ik_batch(self, X_BF, q_ref=None) -> IKBatch:
         """Every analytic solution of each flange pose ``X_BF`` ((n, 4, 4), a RigidTransform
         or a list of them), joint limits ignored, in eight fixed branch slots.
 
         At the wrist singularity the free angle is taken from ``q_ref`` ((6,) or (n, 6) [rad];
         default 0). Branch codes come from the construction, not from an FK of each solution.
+        Solved in parts of :attr:`IK_CHUNK` poses (each pose's solutions are its own).
         """
+        T = as_poses(X_BF)
+        n, step = len(T), self.IK_CHUNK
+        if n <= step:
+            return self._ik_batch(T, q_ref)
+        ref = reference_angles(q_ref, n)
+        parts = [self._ik_batch(T[a:a + step], None if ref is None else ref[a:a + step])
+                 for a in range(0, n, step)]
+        return IKBatch(*(np.concatenate([getattr(p, f) for p in parts])
+                         for f in ("q", "valid", "branch")))
+
+    @abstractmethod
+    def _ik_batch(self, T: np.ndarray, q_ref=None) -> IKBatch:
+        """:meth:`ik_batch` of the poses ``T`` (n, 4, 4) in one batch."""
 
     @abstractmethod
     def branch_codes(self, Q) -> np.ndarray:

@@ -203,7 +203,7 @@ class OPWKinematics(ArmKinematics):
         return branch_code(~front, ~up, flip)
 
     # -- the inverse -------------------------------------------------------------------------
-    def ik_batch(self, X_BF, q_ref=None) -> IKBatch:
+    def _ik_batch(self, X_BF, q_ref=None) -> IKBatch:
         """Slots ``(shoulder front/back, elbow pair, sign of sin θ5)``, 2 × 2 × 2, in that order."""
         T = as_poses(X_BF)
         n = len(T)

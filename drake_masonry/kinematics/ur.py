@@ -188,7 +188,7 @@ class URKinematics(ArmKinematics):
         return branch_code(~front, ~up, flip)
 
     # -- the inverse -------------------------------------------------------------------------
-    def ik_batch(self, X_BF, q_ref=None) -> IKBatch:
+    def _ik_batch(self, X_BF, q_ref=None) -> IKBatch:
         """Slots ``(θ1 root, sign of sin θ5, sign of θ3)``, 2 × 2 × 2, in that order. At the
         wrist singularity θ6 is q_ref's in the sin θ5 ≥ 0 slots and q_ref's + π in the others."""
         T = as_poses(X_BF)

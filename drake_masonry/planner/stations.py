@@ -52,12 +52,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 from shapely import STRtree
 
 from drake_masonry.kinematics.arm import robot_arm
 from drake_masonry.kinematics.common import TWO_PI, wrap_pi
+from drake_masonry.parallel import can_fork, default_workers, pool_map
 from drake_masonry.planner.frames import grasp_target
 from drake_masonry.scene.tool import held_brick_box, tool_boxes
 from drake_masonry.spec.cell import Workcell
@@ -163,7 +165,7 @@ class WristFold:
     RANGE = 0.02  # [m] query range of the walk (the distance it learns)
     MARGIN = 1e-4  # [m] kept above ``required`` by a bend certified without a query
 
-    def __init__(self, cell: Workcell):
+    def __init__(self, cell: Workcell, jobs: int = 1):
         from drake_masonry.scene.diagram import Scene
 
         self.scene = Scene(cell, None)
@@ -173,30 +175,44 @@ class WristFold:
                       } - self.tool - {"tool", "flange", "held_brick"}
         self.q_home = np.array(cell.robot.q_home, float)
         self.required = cell.motion.clearance_margin
+        self.n_queries = 0
         self._tool_points = self._tool_cover()
         arm = robot_arm(cell.robot)
-        bends = np.arange(0.0, max(-arm.lower[4], arm.upper[4]) + self.STEP, self.STEP)
-        turns = np.arange(0.0, TWO_PI, self.TURN)
+        self._bends = np.arange(0.0, max(-arm.lower[4], arm.upper[4]) + self.STEP, self.STEP)
+        self._turns = np.arange(0.0, TWO_PI, self.TURN)
+        bends = self._bends
+        # the two sides on two cores (``jobs`` > 1 and forked workers): the same tables
+        if jobs > 1 and can_fork():
+            sides = list(pool_map(self._side, (-1.0, 1.0), workers=2, chunksize=1))
+        else:
+            sides = [self._side(-1.0), self._side(1.0)]
         #: clear[side, i, j]: clear at bend side · bends[i] (side 0: −, 1: +), turn turns[j]
-        self.clear = np.zeros((2, len(bends), len(turns)), bool)
-        self.n_queries = 0
-        for side, sign in enumerate((-1.0, 1.0)):
-            credit = np.zeros(len(turns), int)  # bends certified ahead on each turn
-            rho = [self._rho(q6) for q6 in turns]  # [m/rad]
-            for i, q5 in enumerate(bends):
-                for j, q6 in enumerate(turns):
-                    if credit[j] > 0:
-                        self.clear[side, i, j], credit[j] = True, credit[j] - 1
-                        continue
-                    d = self._tool_to_links(sign * q5, q6)
-                    self.clear[side, i, j] = d >= self.required
-                    spare = d - self.required - self.MARGIN
-                    credit[j] = int(spare / (rho[j] * self.STEP)) if spare > 0 else 0
-                if not self.clear[side, i].any():
-                    break  # farther bends fold the tool further
+        self.clear = np.stack([table for table, _ in sides])
+        self.n_queries = sum(n for _, n in sides)
         whole = self.clear.all(axis=2).all(axis=0)  # clear at every turn, both sides
         first = int(np.argmin(whole)) if not whole.all() else len(bends)
         self.bend = float(bends[first - 1]) if first else -1.0  # [rad] (-1: not even at 0)
+
+    def _side(self, sign: float) -> tuple[np.ndarray, int]:
+        """``(clear (bends, turns) bool, queries)``: the table of one side (``sign`` of the
+        bend), walked outwards turn by turn (class docstring)."""
+        bends, turns = self._bends, self._turns
+        clear = np.zeros((len(bends), len(turns)), bool)
+        n0 = self.n_queries
+        credit = np.zeros(len(turns), int)  # bends certified ahead on each turn
+        rho = [self._rho(q6) for q6 in turns]  # [m/rad]
+        for i, q5 in enumerate(bends):
+            for j, q6 in enumerate(turns):
+                if credit[j] > 0:
+                    clear[i, j], credit[j] = True, credit[j] - 1
+                    continue
+                d = self._tool_to_links(sign * q5, q6)
+                clear[i, j] = d >= self.required
+                spare = d - self.required - self.MARGIN
+                credit[j] = int(spare / (rho[j] * self.STEP)) if spare > 0 else 0
+            if not clear[i].any():
+                break  # farther bends fold the tool further
+        return clear, self.n_queries - n0
 
     def _tool_cover(self) -> tuple[np.ndarray, np.ndarray]:
         """``(p_C (m, 3) [m], radii (m,) [m])``: covering balls of the tool's geometry in the
@@ -261,9 +277,17 @@ class WristFold:
         return fine
 
 
-def reach_matrix(bricks: list[BrickSpec], cell: Workcell, stations: np.ndarray) -> np.ndarray:
+#: (brick, station) pairs from which :func:`reach_matrix` runs on every core by default
+PARALLEL_PAIRS = 20_000
+PART = 8192  # (brick, station) pairs solved at once by reach_matrix
+
+
+def reach_matrix(bricks: list[BrickSpec], cell: Workcell, stations: np.ndarray,
+                 jobs: int | None = None) -> np.ndarray:
     """``reach[i, k]``: brick ``i`` reachable from station ``stations[k]`` [m] (module
-    docstring), (N, S) bool."""
+    docstring), (N, S) bool; ``jobs`` worker processes (None: every core from
+    :data:`PARALLEL_PAIRS` pairs within reach on; the wrist table's two sides and the IK of
+    the pairs split between them, the same matrix)."""
     arm = robot_arm(cell.robot)
     X_OT = cell.tool.X_OT.to_rigid_transform()
     X_TF = cell.tool.X_FT.to_rigid_transform().inverse().GetAsMatrix4()
@@ -289,16 +313,31 @@ def reach_matrix(bricks: list[BrickSpec], cell: Workcell, stations: np.ndarray) 
         return reach
     X = X_WF[ii].copy()  # (m, 3, 4, 4): shift the targets by -s·axis, i.e. the base by +s·axis
     X[:, :, :3, 3] -= (stations[kk][:, None] * a[None])[:, None, :]
-    sol = arm.ik_batch((X_B0W @ X.reshape(-1, 4, 4)))
-    ok = sol.valid & _fits_limits(sol.q, arm.lower, arm.upper)
-    reach[ii, kk] = ok.any(axis=1).reshape(-1, 3).all(axis=1)
+    X_BF = X_B0W @ X.reshape(-1, 4, 4)
+    jobs = default_workers() if jobs is None else jobs
+    jobs = jobs if jobs > 1 and len(ii) >= PARALLEL_PAIRS and can_fork() else 1
+    judge = partial(_reach_pairs, arm, WristFold(cell, jobs), X_BF)
+    # parts of at most PART pairs (temporaries that stay in the cache), at least two per
+    # worker; forked workers inherit X_BF and the wrist table
+    cuts = np.linspace(0, len(ii), max(2 * jobs, -(-len(ii) // PART)) + 1).astype(int)
+    parts = (list(pool_map(judge, cuts[:-1], cuts[1:], workers=jobs, chunksize=1)) if jobs > 1
+             else [judge(a, b) for a, b in zip(cuts[:-1], cuts[1:], strict=True)])
+    reach[ii, kk] = np.concatenate([every for every, _ in parts])
     if cell.track is not None:
         reach = erode(reach, cell.track.reach_margin, cell.track.station_step)
-    fold = WristFold(cell)
     unfolded = np.zeros_like(reach)
-    depart = sol.q.reshape(len(ii), 3, -1, 6)[:, 2]
-    unfolded[ii, kk] = (ok.reshape(len(ii), 3, -1)[:, 2] & fold.unfolded(depart)).any(axis=1)
+    unfolded[ii, kk] = np.concatenate([depart for _, depart in parts])
     return reach & unfolded
+
+
+def _reach_pairs(arm, fold: WristFold, X_BF: np.ndarray, a: int, b: int) -> tuple:
+    """``(every pose reached (b − a,), the depart reached unfolded (b − a,))`` for the pairs
+    ``a:b`` of :func:`reach_matrix` (their release, pre-place and depart flange poses
+    ``X_BF[3a:3b]`` in the base at track position 0)."""
+    sol = arm.ik_batch(X_BF[3 * a:3 * b])
+    ok = (sol.valid & _fits_limits(sol.q, arm.lower, arm.upper)).reshape(b - a, 3, -1)
+    depart = sol.q.reshape(b - a, 3, -1, 6)[:, 2]
+    return ok.any(axis=2).all(axis=1), (ok[:, 2] & fold.unfolded(depart)).any(axis=1)
 
 
 def erode(reach: np.ndarray, margin: float, step: float) -> np.ndarray:
