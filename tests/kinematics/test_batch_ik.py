@@ -96,3 +96,18 @@ def test_batch_bad_input():
     with pytest.raises(InputError, match=r"q_ref must be \(6,\) or \(3, 6\)"):
         dut.ik_batch(np.tile(np.eye(4), (3, 1, 1)), q_ref=np.zeros((2, 6)))
     assert not dut.ik_batch(RigidTransform([5.0, 0.0, 0.0])).valid.any()
+
+
+@pytest.mark.parametrize("name", sorted(ARMS))
+def test_batch_in_parts_is_the_batch_at_once(name, monkeypatch):
+    """A batch larger than ``IK_CHUNK`` is solved in parts with the solutions, validity and
+    branch codes of one batch, bit for bit, with and without per-pose references."""
+    arm = arm_kinematics(name)
+    q, X = random_poses(arm, 50, 7)
+    monkeypatch.setattr(type(arm), "IK_CHUNK", 7)
+    for ref in (None, q):
+        parts, whole = arm.ik_batch(X, ref), arm._ik_batch(X, ref)
+        assert np.array_equal(parts.q, whole.q, equal_nan=True)
+        assert np.array_equal(parts.valid, whole.valid)
+        assert np.array_equal(parts.branch, whole.branch)
+        assert parts.valid.sum() >= 50

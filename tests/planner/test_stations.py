@@ -126,6 +126,20 @@ def test_reach_matrix_matches_ik_of_single_poses():
     assert reach[:, 1].all() and not reach[:, 4].any()  # near the robot / 9 m away
 
 
+def test_reach_matrix_in_parts_and_on_two_workers_is_the_same_matrix(monkeypatch):
+    """The pairs split into parts of 7 and judged in two forked workers (the wrist table's
+    sides too) give the matrix of one batch in this process."""
+    cell = _track_cell()
+    bricks = _long_wall(2).in_build_order()
+    stations = cell.track.candidates()
+    whole = mut.reach_matrix(bricks, cell, stations, jobs=1)
+    monkeypatch.setattr(mut, "PART", 7)
+    monkeypatch.setattr(mut, "PARALLEL_PAIRS", 0)
+    assert np.array_equal(mut.reach_matrix(bricks, cell, stations, jobs=1), whole)
+    assert np.array_equal(mut.reach_matrix(bricks, cell, stations, jobs=2), whole)
+    assert whole.any() and not whole.all()
+
+
 def test_wrist_fold_bend_is_where_the_gripper_first_comes_within_the_margin_of_the_arm():
     """The shipped track cell: the tool clears the arm's links by 5 mm at every flange turn
     up to the bend found (1.71 rad), not 0.01 rad further; the depart pose of facade brick
