@@ -113,11 +113,6 @@ class AngleBounds:
         key = (self._key, names, j, beyond)
         if key not in store:
             distal = b if chain.level[b] > chain.level[a] else a
-
-            def at(theta: float) -> float:  # the other joints do not change it
-                q = np.zeros(6)
-                q[j] = theta
-                return self._probe(q, a, b)
-
-            store[key] = angle_table(at, chain.turn_radius(distal, j), beyond, j)
+            store[key] = angle_table(self._probe.along(a, b, j), chain.turn_radius(distal, j),
+                                     beyond, j)
         return store[key]

@@ -234,6 +234,15 @@ class PairProbe:
         qo = scene_graph.get_query_output_port().Eval(sg_ctx)
         return certify(qo, qo.ComputeSignedDistancePairClosestPoints(a, b)).distance
 
+    def along(self, a, b, j: int):
+        """``f(θ)``: the certified distance [m] of the pair ``a``, ``b`` with joint ``j`` at
+        ``θ`` [rad] and the other joints at 0 (a pair of one joint: they do not change it)."""
+        def at(theta: float) -> float:
+            q = np.zeros(6)
+            q[j] = theta
+            return self(q, a, b)
+        return at
+
 
 def exclude_fixed_pairs(probe: PairProbe, scene_graph, chain: ArmChain, floor: float,
                         within: float = 0.05, n: int = 16, model_key: str | None = None
@@ -268,15 +277,10 @@ def exclude_fixed_pairs(probe: PairProbe, scene_graph, chain: ArmChain, floor: f
     known = _LEAST.setdefault(model_key, {}) if model_key is not None else {}
     for a, b, j in chain.one_joint_pairs():
         distal = b if chain.level[b] > chain.level[a] else a
-
-        def at(theta, a=a, b=b, j=j) -> float:  # the other joints do not change it
-            q = np.zeros(6)
-            q[j] = theta
-            return probe(q, a, b)
-
         key = (name(a), name(b), j, within)
         if key not in known:
-            known[key] = least_distance(at, chain.turn_radius(distal, j), beyond=within)
+            known[key] = least_distance(probe.along(a, b, j), chain.turn_radius(distal, j),
+                                        beyond=within)
         if floor <= known[key] < within:
             out.append((a, b, known[key], j))
         else:
