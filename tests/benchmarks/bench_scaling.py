@@ -6,7 +6,10 @@ course 17 up the 300-brick wall is beyond this robot (the first such brick fails
 bricks after it fail from where the robot stands); failed bricks still join the as-built wall
 (the planner assumes them laid by other means), so the scene grows with every brick. The
 figure is the CPU time of ``Planner.plan_brick`` per *buildable* brick (``time.process_time``),
-beside the signed-distance queries it ran.
+beside the signed-distance queries it ran, and the same figure for the bricks of courses 1-4
+alone (the 28-brick wall's height): the higher courses of the larger walls take the robot into
+longer motions (about 200 queries per brick from course 11 up against 45 below), which the
+whole-wall ratio mixes with the growth of the scene.
 
 Run: ``pytest tests/benchmarks/bench_scaling.py -m benchmark -s``
 """
@@ -24,17 +27,21 @@ SHAPES = ((4, 7), (15, 5), (15, 10), (30, 10))  # (courses, bricks per course): 
 
 
 class _TimedPlanner(Planner):
-    """A planner that records the CPU time [s] and queries of every brick it plans."""
+    """A planner that records the course, CPU time [s] and queries of every brick it plans."""
 
     def __init__(self, *args):
         super().__init__(*args)
-        self.per_brick: list[tuple[bool, float, int]] = []
+        self.per_brick: list[tuple[bool, float, int, int]] = []
 
-    def plan_brick(self, *args, **kwargs):
+    def plan_brick(self, brick, *args, **kwargs):
         n0, t0 = self.checker.n_queries, time.process_time()
-        task = super().plan_brick(*args, **kwargs)
-        self.per_brick.append((task.ok, time.process_time() - t0, self.checker.n_queries - n0))
+        task = super().plan_brick(brick, *args, **kwargs)
+        self.per_brick.append((task.ok, time.process_time() - t0, self.checker.n_queries - n0,
+                               brick.course))
         return task
+
+
+LOW = 4  # courses 0..3: the 28-brick wall's height, laid in every wall of the series
 
 
 def _cell():
@@ -73,13 +80,18 @@ def test_bench_per_brick_scaling():
             t0 = time.process_time()
             planner.plan()
             total = time.process_time() - t0
-            ok = [(t, q) for good, t, q in planner.per_brick if good]
-            per = sum(t for t, _ in ok) / len(ok)
+            ok = [(t, q, c) for good, t, q, c in planner.per_brick if good]
+            per = sum(t for t, _, _ in ok) / len(ok)
+            low = [t for t, _, c in ok if c < LOW]
             n = len(wall.bricks)
             if n not in best or per < best[n][0]:
-                best[n] = (per, len(ok), sum(q for _, q in ok) / len(ok), total)
-    for n, (per, n_ok, queries, total) in best.items():
+                best[n] = (per, len(ok), sum(q for _, q, _ in ok) / len(ok), total,
+                           sum(low) / len(low))
+    for n, (per, n_ok, queries, total, low) in best.items():
         print(f"  {n:4d} bricks: {per * 1e3:6.1f} ms per buildable brick "
               f"({n_ok} buildable, {n - n_ok} out of reach), "
-              f"{queries:5.0f} queries per buildable brick, whole plan {total:6.1f} CPU s")
-    print(f"  ratio 300/28: {best[300][0] / best[28][0]:.2f} (target <= 1.2)")
+              f"{queries:5.0f} queries per buildable brick, whole plan {total:6.1f} CPU s; "
+              f"courses 1-{LOW}: {low * 1e3:6.1f} ms per brick")
+    print(f"  ratio 300/28: {best[300][0] / best[28][0]:.2f} (target <= 1.2); the same "
+          f"courses 1-{LOW} in both walls: {best[300][4] / best[28][4]:.2f} (the higher "
+          "courses of the larger walls take longer motions, not a larger scene)")
