@@ -43,6 +43,7 @@ from pydrake.geometry import (
     GeometryInstance,
     GeometrySet,
     ProximityProperties,
+    Role,
 )
 from pydrake.math import RigidTransform, RotationMatrix
 
@@ -63,7 +64,16 @@ class AnchoredScene(Scene):
         self._anchored: dict = {}  # context key -> {present_bricks item: GeometryId}
         self._brick_name: dict = {}  # GeometryId of an anchored brick -> its name
         super().__init__(cell, wall, brick_bodies=False)
-        self._model_ids = frozenset(self.scene_graph.model_inspector().GetAllGeometryIds())
+        inspector = self.scene_graph.model_inspector()
+        self._model_ids = frozenset(inspector.GetAllGeometryIds())
+        # the model's geometry on the world and the carriage by id: a set of those frames
+        # would take in every anchored brick of a context, each Apply then costing more the
+        # more bricks are there (0.41 ms against 0.014 ms with 1,000); the pairs it leaves
+        # out are pairs of anchored geometry, which SceneGraph never tests
+        frames = [self.plant.GetBodyFrameIdIfExists(b.index()) for b in
+                  [self.plant.world_body()] + ([] if self.carriage is None else [self.carriage])]
+        self._world_ids = GeometrySet([gid for f in frames
+                                       for gid in inspector.GetGeometries(f, Role.kProximity)])
 
     def _show_bricks(self) -> None:
         """The present bricks in the active context: register those not there yet, remove
@@ -84,7 +94,7 @@ class AnchoredScene(Scene):
             there[item] = gid = sg.RegisterGeometry(ctx, source, world, _brick_box(item))
             self._brick_name[gid] = item[0] if item[0] == PICKUP_BRICK else f"brick_{item[0]}"
         mine = GeometrySet([there[item] for item in new])
-        decl = (CollisionFilterDeclaration().ExcludeBetween(mine, self._sets.world)
+        decl = (CollisionFilterDeclaration().ExcludeBetween(mine, self._world_ids)
                 .ExcludeBetween(mine, self._sets.bricks))
         if not self._ckey:  # the empty gripper's held brick collides with nothing
             decl.ExcludeBetween(mine, self._sets.held)
