@@ -63,7 +63,15 @@ class AnchoredScene(Scene):
     def __init__(self, cell: Workcell, wall: WallDesign | None = None):
         self._anchored: dict = {}  # context key -> {present_bricks item: GeometryId}
         self._brick_name: dict = {}  # GeometryId of an anchored brick -> its name
+        # the wall's bricks at their design poses and sizes (present_bricks items), registered
+        # in every context as it is made and filtered against everything until present there
+        self._design = [] if wall is None else [
+            (b.id, b.X_WOdesign.GetAsMatrix34().tobytes(), tuple(float(x) for x in b.size))
+            for b in wall.bricks]
+        self._hidden: dict = {}  # context key -> {design item: GeometryId, not present there}
+        self._n_other = 0  # bricks registered away from their design pose and size (names)
         super().__init__(cell, wall, brick_bodies=False)
+        self._context_for(True)  # both contexts made now: a forked worker inherits them
         inspector = self.scene_graph.model_inspector()
         self._model_ids = frozenset(inspector.GetAllGeometryIds())
         # the model's geometry on the world and the carriage by id: a set of those frames
@@ -75,30 +83,87 @@ class AnchoredScene(Scene):
         self._world_ids = GeometrySet([gid for f in frames
                                        for gid in inspector.GetGeometries(f, Role.kProximity)])
 
+    def _context_for(self, key: bool):
+        """:meth:`Scene._context_for`; a new context gets the wall's bricks at their design
+        poses, each filtered against every geometry of the model (not present yet).
+        Registering costs more the more geometry a context holds (0.25 ms with 250, 1.25 ms
+        with 1,000): registered once, a design brick is then shown and hidden by its filters
+        alone."""
+        if key in self._contexts:
+            return self._contexts[key]
+        ctx = super()._context_for(key)
+        if self._design:
+            sg = self.scene_graph
+            sg_ctx = sg.GetMyMutableContextFromRoot(ctx)
+            source, world = self.plant.get_source_id(), sg.model_inspector().world_frame_id()
+            hidden = self._hidden[key] = {item: sg.RegisterGeometry(sg_ctx, source, world,
+                                                                     _brick_box(item))
+                                          for item in self._design}
+            sg.collision_filter_manager(sg_ctx).Apply(CollisionFilterDeclaration()
+                                                      .ExcludeBetween(GeometrySet(list(
+                                                          hidden.values())), self._sets.all))
+        return ctx
+
     def _show_bricks(self) -> None:
-        """The present bricks in the active context: register those not there yet, remove
-        those no longer present (each with the filters of a brick, module docstring)."""
+        """The present bricks in the active context: show those not there yet (a design
+        brick by its filters, another registered), hide or remove those no longer present
+        (each shown with the filters of a brick, module docstring)."""
         shown = self.present_bricks()
         there = self._anchored.setdefault(self._ckey, {})
+        hidden = self._hidden.setdefault(self._ckey, {})
         sg, ctx = self.scene_graph, self.scene_graph.GetMyMutableContextFromRoot(self.context)
         source = self.plant.get_source_id()
+        decl, gone = CollisionFilterDeclaration(), []
         for item in there.keys() - shown:  # set operations: in C, not per brick in Python
             gid = there.pop(item)
-            sg.RemoveGeometry(ctx, source, gid)
             del self._brick_name[gid]
+            if item in self._design_items or item[0] == PICKUP_BRICK:  # back in the next cycle
+                hidden[item] = gid
+                gone.append(gid)
+            else:
+                sg.RemoveGeometry(ctx, source, gid)
+        if gone:
+            decl.ExcludeBetween(GeometrySet(gone), self._sets.all)
         new = sorted(shown - there.keys())  # in order: the same ids in every run
-        if not new:
-            return
-        world = sg.model_inspector().world_frame_id()
-        for item in new:
-            there[item] = gid = sg.RegisterGeometry(ctx, source, world, _brick_box(item))
-            self._brick_name[gid] = item[0] if item[0] == PICKUP_BRICK else f"brick_{item[0]}"
-        mine = GeometrySet([there[item] for item in new])
-        decl = (CollisionFilterDeclaration().ExcludeBetween(mine, self._world_ids)
-                .ExcludeBetween(mine, self._sets.bricks))
-        if not self._ckey:  # the empty gripper's held brick collides with nothing
-            decl.ExcludeBetween(mine, self._sets.held)
-        sg.collision_filter_manager(ctx).Apply(decl)
+        if new:
+            world = sg.model_inspector().world_frame_id()
+            for item in new:
+                gid = hidden.pop(item, None)
+                if gid is None:  # not at its design pose and size (or the pickup brick)
+                    self._n_other += 1
+                    gid = sg.RegisterGeometry(ctx, source, world,
+                                              _brick_box(item, f"_as_built{self._n_other}"))
+                there[item] = gid
+                self._brick_name[gid] = (item[0] if item[0] == PICKUP_BRICK
+                                         else f"brick_{item[0]}")
+            mine = GeometrySet([there[item] for item in new])
+            decl.AllowBetween(mine, self._sets.all).ExcludeBetween(mine, self._world_ids)
+            decl.ExcludeBetween(mine, self._sets.bricks)
+            if not self._ckey:  # the empty gripper's held brick collides with nothing
+                decl.ExcludeBetween(mine, self._sets.held)
+        if gone or new:
+            sg.collision_filter_manager(ctx).Apply(decl)
+
+    def _reshape(self, body, size: tuple) -> None:
+        """:meth:`Scene._reshape`; ChangeShape drops the reshaped geometry's filters against
+        the hidden design bricks of the context too: declared again."""
+        before = self._shapes.get((self._ckey, body.index()))
+        super()._reshape(body, size)
+        hidden = self._hidden.get(self._ckey)
+        if hidden and self._shapes.get((self._ckey, body.index())) != before:
+            gids = self.plant.GetCollisionGeometriesForBody(body)
+            sg_ctx = self.scene_graph.GetMyMutableContextFromRoot(self.context)
+            self.scene_graph.collision_filter_manager(sg_ctx).Apply(
+                CollisionFilterDeclaration().ExcludeBetween(GeometrySet(gids),
+                                                            GeometrySet(list(hidden.values()))))
+
+    @property
+    def _design_items(self) -> frozenset:
+        """The :attr:`_design` items as a set (made once)."""
+        got = self.__dict__.get("_design_set")
+        if got is None:
+            got = self.__dict__["_design_set"] = frozenset(self._design)
+        return got
 
     def geometry_name(self, geometry_id) -> str:
         """:meth:`Scene.geometry_name`; an anchored brick's is its body's in a
@@ -126,14 +191,15 @@ class AnchoredScene(Scene):
         return out + [there[items[k]] for k in np.flatnonzero(inside)]
 
 
-def _brick_box(item: tuple) -> GeometryInstance:
+def _brick_box(item: tuple, suffix: str = "") -> GeometryInstance:
     """The proximity box of a :meth:`Scene.present_bricks` item ``(id, X_WO bytes, size)``
-    at ``X_WG = X_WO · X_OG`` (its top face at O, as every brick body's box)."""
+    at ``X_WG = X_WO · X_OG`` (its top face at O, as every brick body's box), named
+    ``anchored_<id><suffix>`` (a design brick's twin elsewhere needs another name)."""
     bid, pose, size = item
     M = np.frombuffer(pose).reshape(3, 4)
     X_WO = RigidTransform(RotationMatrix(M[:, :3]), M[:, 3])
     box = GeometryInstance(X_WO @ RigidTransform([0.0, 0.0, -size[2] / 2]), Box(*size),
-                           f"anchored_{bid}")
+                           f"anchored_{bid}{suffix}")
     box.set_proximity_properties(ProximityProperties())
     return box
 

@@ -139,9 +139,21 @@ def test_bricks_placed_moved_and_removed_are_followed(both):
     assert not dut.in_collision(q) and not scene.in_collision(q)
     shown = {dut.geometry_name(g) for g in dut.present_ids([])}
     assert shown == {f"brick_{b.id}" for b in without.bricks} | {PICKUP_BRICK}
+    # every other anchored brick of the context is a design brick not placed, filtered
+    # against every geometry of the model (registered once, shown by its filters)
     insp = dut.query_object().inspector()
-    assert sum(insp.GetName(g).startswith("anchored_") for g in insp.GetAllGeometryIds()) == (
-        len(without.bricks) + 1)
+    present = set(dut.present_ids([]))
+    model_insp = dut.scene_graph.model_inspector()
+    model = [g for g in model_insp.GetAllGeometryIds()
+             if model_insp.GetProximityProperties(g) is not None]
+    anchored = [g for g in insp.GetAllGeometryIds() if insp.GetName(g).startswith("anchored_")]
+    assert len(present) == len(without.bricks) + 1
+    assert present <= set(anchored)
+    hidden = [g for g in anchored if g not in present]
+    assert len(hidden) == len(wall.bricks) - len(without.bricks)
+    assert all(insp.CollisionFiltered(g, m) for g in hidden for m in model)
+    assert not any(insp.GetName(g).startswith(f"anchored_{far.id}_as_built")
+                   for g in anchored)  # the moved brick removed
     with pytest.raises(ValueError, match="not part of this scene's wall"):
         dut.set_as_built(AsBuiltWall([PlacedBrick("nope", X_WT, np.asarray(far.size))]))
 
