@@ -11,14 +11,17 @@ its memory (260 MB for the 1,093 bricks of facade_1000). :class:`AnchoredScene` 
 the same cell and wall without a body per brick (its free bodies: the held brick, an always
 parked pickup-brick body and the display twins) that shows its *present bricks* (the placed
 bricks and the pickup brick, each at its own pose and size;
-:meth:`~drake_masonry.scene.diagram.Scene.present_bricks`) as geometry registered on the world
-frame in each of its contexts (``SceneGraph.RegisterGeometry`` / ``RemoveGeometry`` on the
-context): anchored geometry is never re-posed, and SceneGraph's broad phase leaves the far
-bricks out at the cost of a tree search. Only the bricks added or removed since a context was
-last used are registered or removed there; a registration costs more the more geometry is
-there (about 3 ms per new as-built state with one brick more, 280–300 bricks, in the same
-benchmark), and SceneGraph's collision filters keep an entry per pair of geometries (some
-75 MB per context with the 1,093 bricks of facade_1000).
+(:meth:`~drake_masonry.scene.diagram.Scene.present_bricks`) as geometry registered on the world
+frame in each of its contexts: anchored geometry is never re-posed, and SceneGraph's broad
+phase leaves the far bricks out at the cost of a tree search. A registration in a context
+costs more the more geometry is there (0.25 ms with 250, 1.25 ms with 1,000, a bare SceneGraph
+too), so each context gets every brick of the wall once, when it is made, at its design pose
+and size, filtered against every geometry of the model; a brick is then *shown* (its filters
+those of a present brick) and *hidden* (filtered against everything again) by collision
+filter declarations alone. The pickup brick is hidden between cycles too; a brick present away
+from its design pose or size (adaptive execution) is registered (``SceneGraph.RegisterGeometry``
+on the context) and removed when it is gone. SceneGraph's collision filters keep an entry per
+pair of geometries (some 75 MB per context with the 1,093 bricks of facade_1000).
 
 The robot, tool, held brick and static geometry are built by the same code as in
 :class:`~drake_masonry.scene.diagram.Scene`, and every brick keeps the collision filters it
