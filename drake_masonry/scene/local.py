@@ -11,7 +11,7 @@ its memory (260 MB for the 1,093 bricks of facade_1000). :class:`AnchoredScene` 
 the same cell and wall without a body per brick (its free bodies: the held brick, an always
 parked pickup-brick body and the display twins) that shows its *present bricks* (the placed
 bricks and the pickup brick, each at its own pose and size;
-(:meth:`~drake_masonry.scene.diagram.Scene.present_bricks`) as geometry registered on the world
+:meth:`~drake_masonry.scene.diagram.Scene.present_bricks`) as geometry registered on the world
 frame in each of its contexts: anchored geometry is never re-posed, and SceneGraph's broad
 phase leaves the far bricks out at the cost of a tree search. A registration in a context
 costs more the more geometry is there (0.25 ms with 250, 1.25 ms with 1,000, a bare SceneGraph
