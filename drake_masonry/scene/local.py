@@ -71,6 +71,7 @@ class AnchoredScene(Scene):
         self._design = [] if wall is None else [
             (b.id, b.X_WOdesign.GetAsMatrix34().tobytes(), tuple(float(x) for x in b.size))
             for b in wall.bricks]
+        self._design_items = frozenset(self._design)
         self._hidden: dict = {}  # context key -> {design item: GeometryId, not present there}
         self._n_other = 0  # bricks registered away from their design pose and size (names)
         super().__init__(cell, wall, brick_bodies=False)
@@ -159,14 +160,6 @@ class AnchoredScene(Scene):
             self.scene_graph.collision_filter_manager(sg_ctx).Apply(
                 CollisionFilterDeclaration().ExcludeBetween(GeometrySet(gids),
                                                             GeometrySet(list(hidden.values()))))
-
-    @property
-    def _design_items(self) -> frozenset:
-        """The :attr:`_design` items as a set (made once)."""
-        got = self.__dict__.get("_design_set")
-        if got is None:
-            got = self.__dict__["_design_set"] = frozenset(self._design)
-        return got
 
     def geometry_name(self, geometry_id) -> str:
         """:meth:`Scene.geometry_name`; an anchored brick's is its body's in a
