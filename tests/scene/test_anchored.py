@@ -226,3 +226,21 @@ def test_the_planner_of_a_large_wall_plans_in_an_anchored_scene(both):
     small = generate(WallSpec(name="short", courses=2, length=1.0))
     assert len(small.bricks) <= ANCHOR_ABOVE
     assert type(wall_scene(cell, small)) is Scene
+
+
+def test_bricks_not_placed_stay_filtered_after_the_held_brick_is_reshaped(both):
+    """Holding a brick of another size reshapes the held brick (ChangeShape drops its
+    filters): every brick not placed stays filtered against it, in both gripper states."""
+    cell, wall, scene, dut = both
+    half = AsBuiltWall.from_design(wall, wall.in_build_order()[len(wall.bricks) // 2].order)
+    held = dut.plant.GetCollisionGeometriesForBody(dut.held_body)
+    for size in ((0.30, 0.09, 0.06), tuple(wall.bricks[0].size), None):
+        _set((dut,), half, None if size else _pickup(cell, wall), size)
+        insp = dut.query_object().inspector()
+        present = set(dut.present_ids([]))
+        hidden = [g for g in insp.GetAllGeometryIds()
+                  if insp.GetName(g).startswith("anchored_") and g not in present]
+        assert len(hidden) == len(wall.bricks) - len(half.bricks)
+        assert all(insp.CollisionFiltered(g, h) for g in hidden for h in held)
+        if size is not None:  # the placed bricks do collide with the held brick
+            assert not any(insp.CollisionFiltered(g, h) for g in present for h in held)
