@@ -229,9 +229,18 @@ def test_the_planner_of_a_large_wall_plans_in_an_anchored_scene(both):
 
 
 def test_bricks_not_placed_stay_filtered_after_the_held_brick_is_reshaped(both):
-    """Holding a brick of another size reshapes the held brick (ChangeShape drops its
+    """A new anchored scene: every brick not placed yet is filtered against every geometry of
+    the model; holding a brick of another size reshapes the held brick (ChangeShape drops its
     filters): every brick not placed stays filtered against it, in both gripper states."""
-    cell, wall, scene, dut = both
+    cell, wall, _, _ = both
+    dut = AnchoredScene(cell, wall)  # not the module's: its bricks have all been placed
+    model_insp = dut.scene_graph.model_inspector()
+    model = [g for g in model_insp.GetAllGeometryIds()
+             if model_insp.GetProximityProperties(g) is not None]
+    insp = dut.query_object().inspector()
+    never = [g for g in insp.GetAllGeometryIds() if insp.GetName(g).startswith("anchored_")]
+    assert len(never) == len(wall.bricks)
+    assert all(insp.CollisionFiltered(g, m) for g in never for m in model)
     half = AsBuiltWall.from_design(wall, wall.in_build_order()[len(wall.bricks) // 2].order)
     held = dut.plant.GetCollisionGeometriesForBody(dut.held_body)
     for size in ((0.30, 0.09, 0.06), tuple(wall.bricks[0].size), None):
