@@ -113,11 +113,10 @@ and ``link_3`` and ``link_5``. Reported clearances of such a pair are lower boun
 0.35 mm below the sampled value. Where attempts keep failing (``FAR_FAILS`` in a row) the far
 field backs off exponentially, and after an attempt that certified nothing the next one first
 bounds ``FAR_PROBE`` samples: the samples are the same, only fewer batches are bounded in
-vain. The other
-pairs of one joint are bounded per angle in the far field (:mod:`drake_masonry.scene.angles`;
-on the IRB 4600 the upper arm beside the base: the transit and descent of
-``tests/scene/test_angles.py`` 125 → 8 queries, ``facade_1000`` −26 % queries, the same
-samples and results).
+vain. The other pairs of one joint are bounded per angle in the far field
+(:mod:`drake_masonry.scene.angles`; on the IRB 4600 the upper arm beside the base: the transit
+and descent of ``tests/scene/test_angles.py`` 125 → 8 queries, ``facade_1000`` −26 % queries,
+the same samples and results).
 
 **Separating slabs** (:mod:`drake_masonry.scene.slab`, ``slab``, on by default, for polylines of
 more than one segment). A row of reported pairs of one moving geometry and fixed geometry
