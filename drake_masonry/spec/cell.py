@@ -62,9 +62,15 @@ class BoxSpec(Schema):
         return float(self.X_WC.xyz[2] + 0.5 * self.size[2])
 
     def contains_xy(self, p_W: np.ndarray, margin: float = 0.0) -> bool:
+        """Whether the point ``p_W`` (3,) [m] lies over the box's top face (``margin`` [m]
+        inside its edges)."""
+        return bool(self.inside_xy(np.asarray(p_W, float)[None, :], margin)[0])
+
+    def inside_xy(self, P_W: np.ndarray, margin: float = 0.0) -> np.ndarray:
+        """:meth:`contains_xy` of each row of ``P_W`` (n, 3) [m] (a bool array (n,))."""
         X_CW = self.X_WC.to_rigid_transform().inverse()
-        p_C = X_CW @ np.asarray(p_W, float)
-        return bool(np.all(np.abs(p_C[:2]) <= np.asarray(self.size[:2]) / 2 - margin))
+        P_C = (X_CW @ np.asarray(P_W, float).T).T
+        return np.all(np.abs(P_C[:, :2]) <= np.asarray(self.size[:2]) / 2 - margin, axis=1)
 
 
 def _six_numbers(name: str, v, positive: bool = False) -> None:
@@ -441,15 +447,18 @@ class Workcell(Schema):
                 f"{source}: field 'platform_z' = {wall.platform_z} m does not match the cell's "
                 f"construction platform top {top} m")
         platform = self.construction_platform
-        for b in wall.bricks:
-            for p in b.footprint():
-                if not platform.contains_xy(p):
-                    c, sz = platform.X_WC.xyz, platform.size
-                    raise InputError(
-                        f"{source}: brick '{b.id}': its corner at ({p[0]:.4f}, {p[1]:.4f}) m is "
-                        f"off the cell's construction platform (centre ({c[0]:.4f}, "
-                        f"{c[1]:.4f}) m, size {sz[0]:.4f} x {sz[1]:.4f} m, yaw "
-                        f"{platform.X_WC.rpy_deg[2]:g} deg)")
+        if not wall.bricks:
+            return
+        P_W = np.vstack([b.footprint() for b in wall.bricks])  # 4 corners per brick
+        off = np.flatnonzero(~platform.inside_xy(P_W))
+        if len(off):  # the first corner off the platform, in the design's order
+            b, p = wall.bricks[int(off[0]) // 4], P_W[off[0]]
+            c, sz = platform.X_WC.xyz, platform.size
+            raise InputError(
+                f"{source}: brick '{b.id}': its corner at ({p[0]:.4f}, {p[1]:.4f}) m is "
+                f"off the cell's construction platform (centre ({c[0]:.4f}, "
+                f"{c[1]:.4f}) m, size {sz[0]:.4f} x {sz[1]:.4f} m, yaw "
+                f"{platform.X_WC.rpy_deg[2]:g} deg)")
 
 
 def _footprint(box: BoxSpec) -> Polygon:

@@ -22,6 +22,8 @@ from typing import Annotated
 import numpy as np
 from pydantic import AfterValidator, Field, model_validator
 from pydrake.math import RigidTransform
+import shapely
+from shapely import STRtree
 from shapely.geometry import Polygon
 
 from drake_masonry.spec.errors import InputError
@@ -231,26 +233,56 @@ def validate_wall(design: WallDesign, source: str = "wall") -> None:
         z_top = b.X_WO.xyz[2]
         placed.append(_Placed(b, footprint_polygon(b.X_WOdesign, b.size), z_top,
                               z_top - b.size[2]))
-    # Overlaps and gaps: pairs whose height ranges overlap must be >= gap apart in plan.
+    _check_gaps(placed, design.gap, source)
+    _check_support(placed, design, source)
+    _check_alignment(design, source)
+
+
+def _candidates(placed: list[_Placed], reach: float) -> tuple[STRtree, np.ndarray]:
+    """An STRtree of the footprints and their bounds ``(n, 4)`` grown by ``reach`` [m]: the
+    footprints that can come within ``reach`` of footprint ``i`` are among
+    ``tree.query(box(*grown[i]))`` (bounds farther apart than ``reach`` keep the polygons
+    farther apart too)."""
+    polys = [p.poly for p in placed]
+    grown = shapely.bounds(np.array(polys, dtype=object)) + np.array([-reach, -reach,
+                                                                          reach, reach])
+    return STRtree(polys), grown
+
+
+def _check_gaps(placed: list[_Placed], gap: float, source: str) -> None:
+    """Bricks whose height ranges overlap must be at least ``gap`` [m] apart in plan; the
+    first offending pair in design order (the one of a loop over every pair), found among
+    each brick's STRtree candidates: linear in the bricks for a wall's bounded neighbourhoods."""
+    tree, grown = _candidates(placed, gap)
     for i, a in enumerate(placed):
-        for c in placed[i + 1:]:
+        for j in np.sort(tree.query(shapely.box(*grown[i]))):
+            if j <= i:
+                continue
+            c = placed[j]
             z_overlap = min(a.z_top, c.z_top) - max(a.z_bottom, c.z_bottom)
             if z_overlap <= GEOMETRY_TOL:
                 continue
             d = a.poly.distance(c.poly)
-            if a.poly.intersection(c.poly).area > GEOMETRY_TOL**2 or d < design.gap - 1e-9:
+            if a.poly.intersection(c.poly).area > GEOMETRY_TOL**2 or d < gap - 1e-9:
                 what = "overlaps" if a.poly.intersects(c.poly) and d == 0 else (
                     f"is {d * 1e3:.3f} mm from")
                 raise InputError(
                     f"{source}: brick '{c.brick.id}' {what} brick '{a.brick.id}' "
-                    f"(minimum gap {design.gap * 1e3:.3f} mm)")
-    # Support: the bottom sits on the platform (+ adhesive) or on bricks below (+ adhesive).
+                    f"(minimum gap {gap * 1e3:.3f} mm)")
+
+
+def _check_support(placed: list[_Placed], design: WallDesign, source: str) -> None:
+    """The bottom of every brick sits on the platform (+ adhesive) or on bricks below
+    (+ adhesive) laid before it; the supports of a brick are found among its STRtree
+    candidates (a support's footprint overlaps its own)."""
     tol_z = 1e-6
-    for p in placed:
+    tree, grown = _candidates(placed, 0.0)
+    for i, p in enumerate(placed):
         bed = p.z_bottom - design.adhesive
         if abs(bed - design.platform_z) <= tol_z:
             continue
-        supports = [q for q in placed if q is not p and abs(q.z_top - bed) <= tol_z
+        near = [placed[j] for j in np.sort(tree.query(shapely.box(*grown[i]))) if j != i]
+        supports = [q for q in near if abs(q.z_top - bed) <= tol_z
                     and p.poly.intersection(q.poly).area > 1e-8]
         if not supports:
             raise InputError(
@@ -261,7 +293,6 @@ def validate_wall(design: WallDesign, source: str = "wall") -> None:
         if late:
             raise InputError(f"{source}: brick '{p.brick.id}' is built before brick "
                              f"'{late[0]}' that supports it (build order)")
-    _check_alignment(design, source)
 
 
 ALIGNMENT_TOL = 0.001  # [m] how close an alignment plane must come to the bricks

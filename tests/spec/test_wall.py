@@ -104,6 +104,31 @@ def test_too_small_gap_is_rejected(tmp_path):
         mut.WallDesign.load(_write(tmp_path, wall))
 
 
+
+def test_first_gap_fault_in_design_order_is_named_on_a_large_wall(tmp_path):
+    """Of two faults far apart, the one of the earlier brick pair in design order is named
+    (the neighbours come from a spatial index, the order from the design)."""
+    wall = mut.running_bond(10, 20)
+    late, early = wall.brick("c8b11"), wall.brick("c2b4")
+    x = wall.brick("c8b10").X_WO.xyz[0] + 0.194 + 0.002  # 2 mm gap < 3 mm
+    late.X_WO.xyz = [x, *late.X_WO.xyz[1:]]
+    early.X_WO.xyz = [wall.brick("c2b3").X_WO.xyz[0] + 0.1, *early.X_WO.xyz[1:]]
+    with pytest.raises(InputError, match=r"brick 'c2b4' overlaps brick 'c2b3'"):
+        mut.WallDesign.load(_write(tmp_path, wall))
+    early.X_WO.xyz = [wall.brick("c2b3").X_WO.xyz[0] + 0.197, *early.X_WO.xyz[1:]]
+    with pytest.raises(InputError, match=r"brick 'c8b11' is 2\.000 mm from brick 'c8b10'"):
+        mut.WallDesign.load(_write(tmp_path, wall))
+
+
+def test_support_laid_later_is_named_on_a_large_wall(tmp_path):
+    """A brick built before one of the bricks under it names that brick (its supports come
+    from the spatial index; the first in design order is named)."""
+    wall = mut.running_bond(6, 15)
+    above, below = wall.brick("c4b7"), wall.brick("c3b7")
+    above.order, below.order = below.order, above.order
+    with pytest.raises(InputError, match=r"brick 'c4b7' is built before brick 'c3b7'"):
+        mut.WallDesign.load(_write(tmp_path, wall))
+
 def test_floating_brick_is_rejected(tmp_path):
     wall = mut.running_bond(2, 2)
     b = wall.brick("c1b1")
