@@ -61,16 +61,12 @@ class BoxSpec(Schema):
         """Height of the top face [m] (boxes are expected axis-aligned in z)."""
         return float(self.X_WC.xyz[2] + 0.5 * self.size[2])
 
-    def contains_xy(self, p_W: np.ndarray, margin: float = 0.0) -> bool:
-        """Whether the point ``p_W`` (3,) [m] lies over the box's top face (``margin`` [m]
-        inside its edges)."""
-        return bool(self.inside_xy(np.asarray(p_W, float)[None, :], margin)[0])
-
-    def inside_xy(self, P_W: np.ndarray, margin: float = 0.0) -> np.ndarray:
-        """:meth:`contains_xy` of each row of ``P_W`` (n, 3) [m] (a bool array (n,))."""
-        X_CW = self.X_WC.to_rigid_transform().inverse()
-        P_C = (X_CW @ np.asarray(P_W, float).T).T
-        return np.all(np.abs(P_C[:, :2]) <= np.asarray(self.size[:2]) / 2 - margin, axis=1)
+    def contains_xy(self, p_W: np.ndarray, margin: float = 0.0):
+        """Whether ``p_W`` (3,) [m] is over the top face, ``margin`` inside its edges (a bool;
+        for points ``(n, 3)``, a bool array ``(n,)``)."""
+        P_C = self.X_WC.to_rigid_transform().inverse() @ np.atleast_2d(np.asarray(p_W, float)).T
+        inside = np.all(np.abs(P_C[:2].T) <= np.asarray(self.size[:2]) / 2 - margin, axis=1)
+        return bool(inside[0]) if np.ndim(p_W) == 1 else inside
 
 
 def _six_numbers(name: str, v, positive: bool = False) -> None:
@@ -441,16 +437,13 @@ class Workcell(Schema):
 
     def check_wall(self, wall, source: str = "wall") -> None:
         """The wall must stand on the construction platform (named error otherwise)."""
-        top = self.construction_platform.top_z
-        if abs(top - wall.platform_z) > 1e-6:
+        platform = self.construction_platform
+        if abs(platform.top_z - wall.platform_z) > 1e-6:
             raise InputError(
                 f"{source}: field 'platform_z' = {wall.platform_z} m does not match the cell's "
-                f"construction platform top {top} m")
-        platform = self.construction_platform
-        if not wall.bricks:
-            return
-        P_W = np.vstack([b.footprint() for b in wall.bricks])  # 4 corners per brick
-        off = np.flatnonzero(~platform.inside_xy(P_W))
+                f"construction platform top {platform.top_z} m")
+        P_W = np.vstack([b.footprint() for b in wall.bricks] or [np.zeros((0, 3))])
+        off = np.flatnonzero(~platform.contains_xy(P_W))  # 4 corners per brick
         if len(off):  # the first corner off the platform, in the design's order
             b, p = wall.bricks[int(off[0]) // 4], P_W[off[0]]
             c, sz = platform.X_WC.xyz, platform.size

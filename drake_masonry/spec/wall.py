@@ -20,9 +20,9 @@ from pathlib import Path
 from typing import Annotated
 
 import numpy as np
+import shapely
 from pydantic import AfterValidator, Field, model_validator
 from pydrake.math import RigidTransform
-import shapely
 from shapely import STRtree
 from shapely.geometry import Polygon
 

@@ -38,4 +38,4 @@ def test_check_wall_names_the_first_corner_off_the_platform():
     with pytest.raises(InputError, match=(
             rf"brick 'c2b2': its corner at \({corner[0]:.4f}, {corner[1]:.4f}\) m is off")):
         cell.check_wall(wall)
-    assert cell.construction_platform.inside_xy(wall.brick("c0b0").footprint()).all()
+    assert cell.construction_platform.contains_xy(wall.brick("c0b0").footprint()).all()
