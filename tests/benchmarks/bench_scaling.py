@@ -11,6 +11,11 @@ alone (the 28-brick wall's height): the higher courses of the larger walls take 
 longer motions (about 200 queries per brick from course 11 up against 45 below), which the
 whole-wall ratio mixes with the growth of the scene.
 
+A second series keeps the height and grows the length: 4 courses of 7, 19, 38 and 75 bricks
+(28 ... 300) from x = 0 on the IRB 4600 track cell with its construction platform and track
+lengthened to 16 m (the stations and relocations of the shipped track cell), planned in one
+process: the same motions brick for brick, so the figure is the cost of a larger scene alone.
+
 Run: ``pytest tests/benchmarks/bench_scaling.py -m benchmark -s``
 """
 
@@ -18,8 +23,9 @@ import time
 
 import pytest
 
+from drake_masonry import PLANNING_DIR
 from drake_masonry.planner.planner import Planner
-from drake_masonry.spec.cell import BoxSpec, shipped_irb4600_cell
+from drake_masonry.spec.cell import BoxSpec, Workcell, shipped_irb4600_cell
 from drake_masonry.spec.poses import PoseSpec
 from drake_masonry.spec.wall import DEFAULT_GAP, US_MODULAR_BRICK, running_bond
 
@@ -95,3 +101,43 @@ def test_bench_per_brick_scaling():
     print(f"  ratio 300/28: {best[300][0] / best[28][0]:.2f} (target <= 1.2); the same "
           f"courses 1-{LOW} in both walls: {best[300][4] / best[28][4]:.2f} (the higher "
           "courses of the larger walls take longer motions, not a larger scene)")
+
+
+LONG_PER_COURSE = (7, 19, 38, 75)  # bricks per course of the 4-course walls: 28 ... 300
+LONG_METRES = 16.0  # [m] the construction platform's length and the track's travel
+
+
+def _track_cell() -> Workcell:
+    cell = Workcell.load(PLANNING_DIR / "cells" / "irb4600_track_cell.yaml")
+    p = cell.construction_platform
+    return cell.model_copy(update={
+        "construction_platform": BoxSpec(
+            X_WC=PoseSpec(xyz=[LONG_METRES / 2 - 0.2, p.X_WC.xyz[1], p.X_WC.xyz[2]]),
+            size=[LONG_METRES, p.size[1], p.size[2]]),
+        "track": cell.track.model_copy(update={"travel": [-0.5, LONG_METRES - 0.6]})})
+
+
+@pytest.mark.benchmark
+def test_bench_per_brick_scaling_long_walls():
+    cell = _track_cell()
+    print(f"\n[bench_scaling] {time.strftime('%Y-%m-%d')} 2-core machine, IRB 4600 track cell "
+          f"(platform and track {LONG_METRES:g} m), 4 courses of running bond, one process, "
+          f"CPU s per buildable brick (plan_brick), best of {ROUNDS} rounds alternated")
+    walls = [running_bond(LOW, n, origin=(0.0, 0.0, cell.construction_platform.top_z),
+                          name=f"long_{LOW * n}") for n in LONG_PER_COURSE]
+    best: dict[int, tuple] = {}
+    for _ in range(ROUNDS):
+        for wall in walls:
+            cell.check_wall(wall)
+            planner = _TimedPlanner(wall, cell)
+            planner.plan(jobs=1)
+            ok = [(t, q) for good, t, q, _ in planner.per_brick if good]
+            per = sum(t for t, _ in ok) / len(ok)
+            n = len(wall.bricks)
+            if n not in best or per < best[n][0]:
+                best[n] = (per, len(ok), sum(q for _, q in ok) / len(ok))
+    for n, (per, n_ok, queries) in best.items():
+        print(f"  {n:4d} bricks: {per * 1e3:6.1f} ms per buildable brick ({n_ok} buildable), "
+              f"{queries:5.0f} queries per buildable brick")
+    first, last = best[LOW * LONG_PER_COURSE[0]][0], best[LOW * LONG_PER_COURSE[-1]][0]
+    print(f"  ratio 300/28: {last / first:.2f} (target <= 1.2)")
