@@ -12,8 +12,9 @@ Transit rule (deterministic and explainable): between two poses the TCP first tr
 direct joint-space move when the two poses are close (< ``LOCAL_TRANSIT`` apart); otherwise,
 or when that move is not free, it retreats straight up to the *safe plane* (the highest
 obstacle top + ``transit_clearance`` + the tool's extent below T), traverses there with a
-joint move, and descends straight down. If no such path exists the brick fails with the step
-and the reason.
+joint move (by way of the home configuration, two joint moves, where the one does not clear),
+and descends straight down. If no such path exists the brick fails with the step and the
+reason.
 
 The targets of a cycle are computed first, as one record of named frames
 (:func:`drake_masonry.planner.frames.cycle_frames`); the motions are then planned between
@@ -335,12 +336,31 @@ class Planner:
         X_above = at_z(X_WT_goal, max(z_goal, z_safe))
         q_above = q_goal if z_goal >= z_safe - 1e-9 else self.ik(att, f"{label}_above",
                                                                   X_above, req)
-        self.joint(att, f"{label}_traverse", q_above, req, out=out, zone="transit")
+        self._traverse(att, label, q_above, req, out)
         if z_goal < z_safe - 1e-9:
             self.linear(att, f"{label}_descend", X_WT_goal, req, ignore, out=out)
             if not np.allclose(att.q, q_goal, atol=1e-6):
                 # the line may end on a different joint representative: keep the line's end
                 q_goal = att.q
+
+    def _traverse(self, att: _Attempt, label: str, q_above: np.ndarray, req: float, out) -> None:
+        """The joint move at the safe plane to ``q_above``, or where it does not clear, two:
+        to the home configuration and on (``{label}_via_home``, ``{label}_traverse``), each
+        checked; the direct move's failure stands if those do not clear either."""
+        steps, q0 = att.steps if out is None else out, att.q.copy()
+        n, home = len(steps), self.cell.robot.q_home
+        try:
+            self.joint(att, f"{label}_traverse", q_above, req, out=out, zone="transit")
+        except _StepFailed as direct:
+            if np.array_equal(q0, home) or np.array_equal(q_above, home):
+                raise
+            try:
+                self.joint(att, f"{label}_via_home", home, req, out=out, zone="transit")
+                self.joint(att, f"{label}_traverse", q_above, req, out=out, zone="transit")
+            except _StepFailed:
+                del steps[n:]
+                att.q = q0
+                raise direct from None
 
     # ------------------------------------------------------------------------ the cycle
     def _scan_moves(self, att: _Attempt, label: str, passes_X_WS, as_built, target: str,

@@ -493,3 +493,40 @@ def test_a_brick_waits_for_its_lower_neighbours_not_only_its_supports():
             assert 0.0 <= gap <= mut.BESIDE + 1e-9
     full = [p for b, s, p in zip(bricks, sup, pre, strict=True) if b.course == 1 and len(s) == 2]
     assert any(len(p) >= 3 for p in full)  # a full brick over a head joint waits for 3 or 4
+
+
+def test_a_traverse_that_grazes_the_safety_zone_goes_by_way_of_home():
+    """At the track position 4.3 m, the approach traverse from the end of a course-top scan
+    (joint 1 at −0.89 rad) to above the pickup (+1.23 rad) passes link 5 4.88 mm from the
+    operator's safety zone, under the 5 mm margin: the planner goes by way of home instead,
+    both moves checked. Before, the brick failed, and so did every later brick of the station
+    (each starts where the last good one ended: 48 of a 152-brick wall)."""
+    from drake_masonry.planner.planner import Planner, _Attempt
+    from drake_masonry.spec.wall import running_bond
+    from drake_masonry.state import AsBuiltWall
+
+    cell = _track_cell()
+    wall = running_bond(4, 38, origin=(0.0, 0.0, cell.construction_platform.top_z))
+    planner = Planner(wall, cell)
+    planner.set_station(4.3)
+    planner.scene.set_holding(None)
+    planner.scene.set_as_built(AsBuiltWall([]), None)
+    q0 = np.array([-0.8868971225154514, 0.9659068480924242, -0.45091996257153877, 0.0,
+                   1.055809441274011, -2.4576934493103475])
+    q1 = np.array([1.2253205329512133, -0.05209909250180633, 1.0163364072089136, 0.0,
+                   0.6065590120877894, -0.34547579384368343])
+    req = cell.motion.clearance_margin
+    direct = planner.checker.check_polyline(np.vstack([q0, q1]), req)
+    assert not direct.ok and direct.pair == ("link_5", "safety_zone")
+    assert direct.min_clearance == pytest.approx(0.00488, abs=1e-4)
+    att = _Attempt(branch=planner.arm.branch_of(q0), flip=False, q=q0.copy())
+    planner._traverse(att, "approach", q1, req, None)
+    assert [s.label for s in att.steps] == ["approach_via_home", "approach_traverse"]
+    assert np.array_equal(att.steps[0].q_end, cell.robot.q_home)
+    assert np.array_equal(att.q, q1) and all(s.check.ok for s in att.steps)
+    assert min(s.check.min_clearance for s in att.steps) >= req
+    # where home does not clear either, the direct move's failure stands and nothing is kept
+    att = _Attempt(branch=planner.arm.branch_of(q0), flip=False, q=q0.copy())
+    with pytest.raises(Exception, match="link_5 and safety_zone"):
+        planner._traverse(att, "approach", q1, 0.009, None)  # link_2–link_4 8.7 mm on the way
+    assert att.steps == [] and np.array_equal(att.q, q0)
