@@ -175,15 +175,16 @@ class Planner:
 
     def set_station(self, s: float) -> None:
         """Plan the motions that follow with the track held at ``s`` [m]: the base pose, the
-        TCP and the scene follow the carriage; the path checker and the line cache (valid
-        for one base pose) start afresh."""
+        TCP and the scene follow the carriage; the path checker and the line and joint
+        move caches (valid for one base pose: a timing's TCP speeds are computed in W) start
+        afresh, so a station's plan does not depend on the stations planned before it."""
         self.station = float(s)
         self.X_WB = self.cell.X_WB(s)
         self.X_BW = self.X_WB.inverse()
         self.tcp = CellTcp(self.arm, self.X_WB, self.X_FT)
         self.scene.set_track(s)
         self.checker = PathChecker(self.scene, self.arm, step=self.checker.step, far=self.far)
-        self._line_cache = {}
+        self._line_cache, self._joint_cache = {}, {}
 
     # ----------------------------------------------------------------------- geometry
     def safe_z(self, as_built: AsBuiltWall) -> float:

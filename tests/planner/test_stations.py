@@ -530,3 +530,35 @@ def test_a_traverse_that_grazes_the_safety_zone_goes_by_way_of_home():
     with pytest.raises(Exception, match="link_5 and safety_zone"):
         planner._traverse(att, "approach", q1, 0.009, None)  # link_2–link_4 8.7 mm on the way
     assert att.steps == [] and np.array_equal(att.q, q0)
+
+
+def test_a_station_plans_the_same_whatever_was_planned_before_it():
+    """The same joint move (a pre-place of the facade, met at the 7.2 m and 1.7 m stations)
+    timed at 1.7 m after 7.2 m equals its timing by a fresh planner at 1.7 m, to the bit: the
+    timings are kept per station (their TCP speeds are computed in W, whose last bits move
+    with the base). Before, the second station reused the first's timing, and the facade's
+    JSON changed with the number of worker processes."""
+    from drake_masonry.planner.planner import Planner, _Attempt
+    from drake_masonry.spec.wall import running_bond
+    from drake_masonry.state import AsBuiltWall
+
+    cell = _track_cell()
+    wall = running_bond(2, 8, origin=(0.0, 0.0, cell.construction_platform.top_z))
+    q0 = np.array([-0.17162278924665833, -0.005182071642678254, 0.7194719962414413, 0.0,
+                   0.8565064021961339, -1.742419116041555])
+    q1 = np.array([-0.15658280138542863, 0.15337672595561047, 0.6347201817685697, 0.0,
+                   0.7826994190707166, -1.7273791281803252])
+
+    def timed(planner, s):
+        planner.set_station(s)
+        planner.scene.set_holding(None)
+        planner.scene.set_as_built(AsBuiltWall([]), None)
+        att = _Attempt(branch=planner.arm.branch_of(q0), flip=False, q=q0.copy())
+        move = planner.joint(att, "preplace", q1, cell.motion.clearance_margin)
+        return move.timing.duration, move.timing.max_tcp_speed
+
+    before = Planner(wall, cell)
+    timed(before, 7.2)
+    fresh = Planner(wall, cell)
+    assert timed(before, 1.7) == timed(fresh, 1.7)
+    assert timed(Planner(wall, cell), 7.2) != timed(fresh, 1.7)  # the bits do move
