@@ -249,6 +249,9 @@ class BuildPlan:
     q_home: np.ndarray | None = None
     provenance: Provenance | None = None
     trajectories: bool = True
+    #: what a build's station hook returned for each task, by its index in :attr:`tasks`
+    #: (:func:`~drake_masonry.planner.build.build`); not part of the plan or its JSON
+    station_results: dict = field(default_factory=dict, compare=False, repr=False)
 
     @property
     def ok(self) -> bool:
@@ -300,39 +303,48 @@ class BuildPlan:
         doc["digest"] = canonical_sha256(doc)
         return doc
 
-    def to_json(self, trajectories: bool = False, jobs: int = 1) -> str:
+    def to_json(self, trajectories: bool = False, jobs: int = 1,
+                texts: dict | None = None) -> str:
         """The plan as JSON text; ``trajectories`` adds every motion's checked path
         ``path_q`` and timed samples ``t, q, qd`` (what ``export PLAN.json`` needs). With
         ``jobs`` > 1 (and forked processes on this platform) the bricks are written in that
-        many worker processes and joined into the same bytes (:meth:`_to_json_parallel`)."""
+        many worker processes and joined into the same bytes (:meth:`_to_json_parallel`);
+        ``texts``: task index → that brick's :func:`brick_texts` made already (with the same
+        ``trajectories``), used as they are."""
         from drake_masonry.parallel import can_fork
 
-        if jobs <= 1 or len(self.tasks) < 2 * jobs or not can_fork():
+        if not texts and (jobs <= 1 or len(self.tasks) < 2 * jobs or not can_fork()):
             return dumps(self.to_json_dict(trajectories))
-        return self._to_json_parallel(trajectories, jobs)
+        return self._to_json_parallel(trajectories, jobs if can_fork() else 1, texts or {})
 
-    def _to_json_parallel(self, trajectories: bool, jobs: int) -> str:
+    def _to_json_parallel(self, trajectories: bool, jobs: int, texts: dict) -> str:
         """:meth:`to_json` with every brick's text — indented as :func:`dumps` writes it in
-        the list, and canonical for the digest — made in ``jobs`` forked processes: JSON is
-        compositional (an array's text is its elements' texts joined), so the document is
-        the one of :meth:`to_json_dict` with the bricks' texts put in place of a marker
-        value, and the digest the SHA-256 of the canonical text joined the same way."""
+        the list, and canonical for the digest — taken from ``texts`` or made in ``jobs``
+        forked processes: JSON is compositional (an array's text is its elements' texts
+        joined), so the document is the one of :meth:`to_json_dict` with the bricks' texts
+        put in place of a marker value, and the digest the SHA-256 of the canonical text
+        joined the same way."""
         from drake_masonry.parallel import pool_map
 
-        n = len(self.tasks)
-        bounds = np.linspace(0, n, 4 * jobs + 1).astype(int)
-        spans = [(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:], strict=True) if b > a]
-        pieces = list(pool_map(partial(_brick_texts, self, trajectories), spans,
-                               workers=jobs, chunksize=1))
-        pretty = [p for texts, _ in pieces for p in texts]
-        canon = [c for _, texts in pieces for c in texts]
-        marker = f"bricks-{hashlib.sha256(repr(spans).encode()).hexdigest()}"
+        todo = [i for i in range(len(self.tasks)) if i not in texts]
+        if todo and jobs > 1 and len(todo) >= 2 * jobs:
+            bounds = np.linspace(0, len(todo), 4 * jobs + 1).astype(int)
+            parts = [todo[a:b] for a, b in zip(bounds[:-1], bounds[1:], strict=True) if b > a]
+            made = pool_map(partial(_brick_texts, self, trajectories), parts, workers=jobs,
+                            chunksize=1)
+        else:
+            parts, made = [todo], [_brick_texts(self, trajectories, todo)]
+        texts = dict(texts)
+        for part, (pretty, canon) in zip(parts, made, strict=True):
+            texts.update(zip(part, zip(pretty, canon, strict=True), strict=True))
+        marker = f"bricks-{hashlib.sha256(repr(len(self.tasks)).encode()).hexdigest()}"
         doc = self.to_json_dict(trajectories, bricks=marker)
         body = {k: v for k, v in doc.items() if k != "digest"}
-        text = canonical_json(body).replace(f'"bricks":"{marker}"',
-                                           '"bricks":[' + ",".join(canon) + "]", 1)
+        order = range(len(self.tasks))
+        text = canonical_json(body).replace(
+            f'"bricks":"{marker}"', '"bricks":[' + ",".join(texts[i][1] for i in order) + "]", 1)
         doc["digest"] = hashlib.sha256(text.encode()).hexdigest()
-        listed = "[\n" + ",\n".join("  " + p for p in pretty) + "\n ]"
+        listed = "[\n" + ",\n".join("  " + texts[i][0] for i in order) + "\n ]"
         return dumps(doc).replace(f'"bricks": "{marker}"', f'"bricks": {listed}', 1)
 
     @classmethod
@@ -378,9 +390,15 @@ def load_plan(path: str | Path) -> BuildPlan:
     return BuildPlan.from_json(read_text(path), str(path))
 
 
-def _brick_texts(plan: BuildPlan, trajectories: bool, span: tuple[int, int]
-                 ) -> tuple[list[str], list[str]]:
-    """``(indented texts, canonical texts)`` of the bricks ``span = (first, end)`` of
-    ``plan`` (:meth:`BuildPlan._to_json_parallel`; a worker process's part)."""
-    docs = [t.to_json(trajectories) for t in plan.tasks[span[0]:span[1]]]
+def brick_texts(tasks: list[BrickTask], trajectories: bool) -> tuple[list[str], list[str]]:
+    """``(indented texts, canonical texts)`` of ``tasks`` as bricks of a plan's JSON
+    (:meth:`BuildPlan.to_json` joins them; ``trajectories`` as there)."""
+    docs = [t.to_json(trajectories) for t in tasks]
     return [dumps(d, 2) for d in docs], [canonical_json(d) for d in docs]
+
+
+def _brick_texts(plan: BuildPlan, trajectories: bool, indices: list[int]
+                 ) -> tuple[list[str], list[str]]:
+    """:func:`brick_texts` of the tasks ``indices`` of ``plan`` (a worker process's part of
+    :meth:`BuildPlan._to_json_parallel`)."""
+    return brick_texts([plan.tasks[i] for i in indices], trajectories)

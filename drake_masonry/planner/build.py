@@ -49,6 +49,7 @@ class StationRun:
 
     tasks: list[BrickTask]
     q_end: np.ndarray
+    extra: list | None = None  # the build's station hook's result for each task (build)
 
 
 def course_sections(station: Station) -> dict[int, list]:
@@ -144,14 +145,18 @@ def default_jobs(n_bricks: int) -> int:
 
 
 def build(planner, progress: bool = False, jobs: int | None = None,
-          keep_samples: bool = True) -> BuildPlan:
+          keep_samples: bool = True, hook=None) -> BuildPlan:
     """The build plan of ``planner``'s wall in its cell (a
     :class:`~drake_masonry.planner.planner.Planner`); ``progress`` shows a bar; ``jobs``
     worker processes (None: :func:`default_jobs`; 1, one station or no ``fork`` on this
     platform: this process only); ``keep_samples``: keep each motion's timed samples (for
     the JSON's trajectories, the export and the animation; not needed for the verdicts) and,
     in this process, its trajectory object (a plan from the workers has none:
-    :func:`drop_timing_objects`)."""
+    :func:`drop_timing_objects`). ``hook``: ``(tasks, q_arrival [rad]) -> list`` run in
+    the worker process that planned a station, on its tasks as they are sent back (the work
+    that follows each station, done while the other stations are planned); the items are
+    kept in :attr:`BuildPlan.station_results` by task index (none for a station planned in
+    this process)."""
     cell, wall = planner.cell, planner.wall
     plan = BuildPlan(wall=wall.name, cell=cell.name, robot=cell.robot.model,
                      q_home=cell.robot.q_home, settings=planner.settings(),
@@ -165,34 +170,40 @@ def build(planner, progress: bool = False, jobs: int | None = None,
         bar = tqdm(total=len(wall.bricks), desc=f"validate {wall.name}", unit="brick",
                    leave=False)
     if jobs > 1 and len(stations) > 1 and can_fork():
-        runs = parallel_runs(planner, stations, min(jobs, len(stations)), keep_samples, bar)
+        runs = parallel_runs(planner, stations, min(jobs, len(stations)), keep_samples, bar,
+                             hook)
     else:
         runs, q = [], cell.robot.q_home.copy()
         for k in range(len(stations)):
             runs.append(build_station(planner, stations, k, q, keep_samples, bar))
             q = runs[-1].q_end
     for run in runs:
+        if run.extra is not None:
+            plan.station_results.update(enumerate(run.extra, start=len(plan.tasks)))
         plan.tasks.extend(run.tasks)
     return plan
 
 
-def _station_worker(planner, stations: list[Station], keep_samples: bool, k: int
+def _station_worker(planner, stations: list[Station], keep_samples: bool, hook, k: int
                     ) -> StationRun:
-    """Station ``k`` planned in a worker process, the arm arriving at home."""
-    run = build_station(planner, stations, k, planner.cell.robot.q_home.copy(), keep_samples)
+    """Station ``k`` planned in a worker process, the arm arriving at home; then ``hook``."""
+    home = planner.cell.robot.q_home
+    run = build_station(planner, stations, k, home.copy(), keep_samples)
     drop_timing_objects(run.tasks, not keep_samples)  # a trajectory object cannot be sent
+    if hook is not None:
+        run.extra = hook(run.tasks, home)
     return run
 
 
 def parallel_runs(planner, stations: list[Station], jobs: int, keep_samples: bool = True,
-                  bar=None) -> list[StationRun]:
+                  bar=None, hook=None) -> list[StationRun]:
     """Every station planned in ``jobs`` forked worker processes
     (:func:`~drake_masonry.parallel.pool_map`), the largest first, each assuming the arm
     arrives at home; a station whose predecessor ended elsewhere is planned again here from
     there (module docstring). Runs in station order."""
     home = planner.cell.robot.q_home
     order = sorted(range(len(stations)), key=lambda k: -len(stations[k].bricks))
-    worker = partial(_station_worker, planner, stations, keep_samples)
+    worker = partial(_station_worker, planner, stations, keep_samples, hook)
     done = {}
     for k, run in zip(order, pool_map(worker, order, workers=jobs, chunksize=1), strict=True):
         done[k] = run

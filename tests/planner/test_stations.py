@@ -402,19 +402,19 @@ def test_cli_validate_refuses_a_wall_beyond_the_track_with_exit_2(tmp_path, caps
 
 def test_cli_validate_passes_jobs_and_keeps_samples_only_when_read(tmp_path, monkeypatch,
                                                                    capsys):
-    import drake_masonry.planner.planner as planner_mod
+    import drake_masonry.planner.build as build_mod
     from drake_masonry.cli.main import main
 
     _track_cell().save(tmp_path / "cell.yaml")
     _long_wall(1, 0.3).save(tmp_path / "w.yaml")
     calls = []
-    real = planner_mod.plan_build
+    real = build_mod.build
 
-    def spy(wall, cell, progress=False, jobs=None, keep_samples=True):
+    def spy(planner, progress=False, jobs=None, keep_samples=True, hook=None):
         calls.append((jobs, keep_samples))
-        return real(wall, cell, progress, jobs, keep_samples)
+        return real(planner, progress, jobs, keep_samples, hook)
 
-    monkeypatch.setattr(planner_mod, "plan_build", spy)
+    monkeypatch.setattr(build_mod, "build", spy)
     args = ["validate", str(tmp_path / "w.yaml"), "--cell", str(tmp_path / "cell.yaml"),
             "--quiet", "--json", str(tmp_path / "p.json")]
     assert main([*args, "--jobs", "2"]) == 0
@@ -562,3 +562,41 @@ def test_a_station_plans_the_same_whatever_was_planned_before_it():
     fresh = Planner(wall, cell)
     assert timed(before, 1.7) == timed(fresh, 1.7)
     assert timed(Planner(wall, cell), 7.2) != timed(fresh, 1.7)  # the bits do move
+
+
+def test_stations_judged_and_written_in_the_workers_give_the_serial_file(tmp_path, monkeypatch):
+    """``validate --jobs 2`` judges each station's bricks (export gate) and writes their JSON
+    texts in the worker that planned it: the file is the one of ``--jobs 1`` byte for byte,
+    the texts came from the workers, and a brick the gate refuses there is failed at
+    ``export_check`` as in the serial run."""
+    import drake_masonry.cli.commands.validate as validate_cmd
+    import drake_masonry.export.gate as gate
+    from drake_masonry.cli.main import main
+
+    cell, wall = _track_cell(), _long_wall(1)
+    cell.save(tmp_path / "cell.yaml")
+    wall.save(tmp_path / "w.yaml")
+    refused = mut.plan_stations(wall, cell)[1].bricks[2].id
+    real = gate.task_problems
+    monkeypatch.setattr(gate, "task_problems", lambda task, c, q: (
+        ["refused by the test"] if task.brick_id == refused else real(task, c, q)))
+    made = []
+    real_validated = validate_cmd.validated_plan
+
+    def spy(*args, **kwargs):
+        plan = real_validated(*args, **kwargs)
+        made.append(sum(t is not None for t in plan.station_results.values()))
+        return plan
+
+    monkeypatch.setattr(validate_cmd, "validated_plan", spy)
+    base = ["validate", str(tmp_path / "w.yaml"), "--cell", str(tmp_path / "cell.yaml"),
+            "--quiet", "--json"]
+    for jobs in ("1", "2"):
+        assert main([*base, str(tmp_path / f"p{jobs}.json"), "--jobs", jobs]) == 1
+    assert made == [0, len(wall.bricks)]
+    assert (tmp_path / "p1.json").read_bytes() == (tmp_path / "p2.json").read_bytes()
+    doc = json.loads((tmp_path / "p2.json").read_text())
+    assert doc["failed_bricks"] == [refused]
+    (brick,) = [b for b in doc["bricks"] if b["id"] == refused]
+    assert brick["failure"]["step"] == "export_check"
+    assert "refused by the test" in brick["failure"]["reason"]

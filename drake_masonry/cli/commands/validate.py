@@ -53,21 +53,21 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
-def apply_export_gate(plan: BuildPlan, cell, jobs: int = 1) -> None:
+def apply_export_gate(plan: BuildPlan, cell, jobs: int = 1, judged=()) -> None:
     """Mark failed every brick the export gate refuses although the planner built it, so
     ``validate`` and ``export`` name the same bricks (the one verdict). Each brick is judged
     from where the previous one's last motion ended, which the gate does not change; so with
     ``jobs`` > 1 (forked processes on this platform) the bricks are judged in that many
-    worker processes, the verdicts the same."""
+    worker processes, the verdicts the same. ``judged``: indices of tasks judged already
+    (:func:`station_verdicts`)."""
     from drake_masonry.parallel import can_fork, pool_map
-    from drake_masonry.plan import Failure
 
     q_prev, starts = None, []
     for task in plan.tasks:
         starts.append(q_prev)
         motions = task.motions()
         q_prev = motions[-1].q_end if motions else q_prev
-    todo = [i for i, task in enumerate(plan.tasks) if task.ok]
+    todo = [i for i, task in enumerate(plan.tasks) if task.ok and i not in judged]
     judge = partial(_gate_problems, plan, cell, starts)
     if jobs > 1 and len(todo) >= 2 * jobs and can_fork():
         spans = [todo[k::jobs * 4] for k in range(jobs * 4)]
@@ -76,8 +76,34 @@ def apply_export_gate(plan: BuildPlan, cell, jobs: int = 1) -> None:
     else:
         found = dict(judge(todo))
     for i in todo:
-        if found[i]:
-            plan.tasks[i].failure = Failure("export_check", "; ".join(found[i]))
+        _gate_verdict(plan.tasks[i], found[i])
+
+
+def _gate_verdict(task, problems: list) -> None:
+    from drake_masonry.plan import Failure
+
+    if problems:
+        task.failure = Failure("export_check", "; ".join(problems))
+
+
+def station_verdicts(cell, texts: bool | None, tasks: list, q_arrival) -> list:
+    """The export gate's verdict on a station's ``tasks`` (each from where the one before it
+    ended, the first from ``q_arrival`` [rad]) and then, unless ``texts`` is None, each
+    task's JSON texts (:func:`~drake_masonry.plan.brick_texts`, ``trajectories=texts``):
+    ``[texts or None]`` per task, the work that follows a station done where it is planned
+    (the hook of :func:`~drake_masonry.planner.build.build`)."""
+    from drake_masonry.export.gate import task_problems
+    from drake_masonry.plan import brick_texts
+
+    q_prev = q_arrival
+    for task in tasks:
+        motions = task.motions()
+        if task.ok:
+            _gate_verdict(task, task_problems(task, cell, q_prev))
+        q_prev = motions[-1].q_end if motions else q_prev
+    if texts is None:
+        return [None] * len(tasks)
+    return list(zip(*brick_texts(tasks, texts), strict=True))
 
 
 def _gate_problems(plan: BuildPlan, cell, starts: list, indices: list[int]) -> list[tuple]:
@@ -89,17 +115,22 @@ def _gate_problems(plan: BuildPlan, cell, starts: list, indices: list[int]) -> l
 
 
 def validated_plan(wall, cell, progress: bool = False, jobs: int | None = None,
-                   keep_samples: bool = True) -> BuildPlan:
+                   keep_samples: bool = True, texts: bool | None = None) -> BuildPlan:
     """The plan of ``wall`` in ``cell`` with its one verdict (planner + export gate);
     ``jobs`` worker processes, ``keep_samples`` each motion's timed samples
-    (:func:`~drake_masonry.planner.build.build`)."""
-    from drake_masonry.planner.build import default_jobs
-    from drake_masonry.planner.planner import plan_build
+    (:func:`~drake_masonry.planner.build.build`). A station planned in a worker is judged
+    there, and with ``texts`` (not None: with or without trajectories) its bricks' JSON texts
+    are made there too, kept in :attr:`BuildPlan.station_results` for
+    :meth:`BuildPlan.to_json`."""
+    from drake_masonry.planner.build import build, default_jobs
+    from drake_masonry.planner.planner import Planner
 
     gc.freeze()  # while planning, the collector's full passes skip what is alive now (modules)
     try:
-        plan = plan_build(wall, cell, progress=progress, jobs=jobs, keep_samples=keep_samples)
-        apply_export_gate(plan, cell, default_jobs(len(plan.tasks)) if jobs is None else jobs)
+        plan = build(Planner(wall, cell), progress=progress, jobs=jobs,
+                     keep_samples=keep_samples, hook=partial(station_verdicts, cell, texts))
+        apply_export_gate(plan, cell, default_jobs(len(plan.tasks)) if jobs is None else jobs,
+                          judged=plan.station_results)
     finally:
         gc.unfreeze()  # collectable again: nothing is kept beyond the call
     return plan
@@ -118,7 +149,8 @@ def run(args) -> int:
     progress = not args.quiet and sys.stderr.isatty()
     # the timed samples serve the JSON's trajectories and the animation only
     samples = bool(args.json and args.trajectories) or bool(args.html or args.report)
-    plan = validated_plan(wall, cell, progress=progress, jobs=args.jobs, keep_samples=samples)
+    plan = validated_plan(wall, cell, progress=progress, jobs=args.jobs, keep_samples=samples,
+                          texts=args.trajectories if args.json else None)
     risk = None if cfg is None else run_risk(args, wall, cell, cfg, progress)
     print(format_table(plan, risk))
     if risk is not None and args.risk_json:
@@ -129,8 +161,9 @@ def run(args) -> int:
         from drake_masonry.planner.build import default_jobs
 
         jobs = args.jobs if args.jobs is not None else default_jobs(len(plan.tasks))
-        atomic_write_text(args.json, plan.to_json(trajectories=args.trajectories, jobs=jobs)
-                          + "\n")
+        made = {i: t for i, t in plan.station_results.items() if t is not None}
+        atomic_write_text(args.json, plan.to_json(trajectories=args.trajectories, jobs=jobs,
+                                                  texts=made) + "\n")
         print(f"wrote {args.json}")
     if args.figure:
         plot_breakdown(plan, args.figure)
