@@ -27,6 +27,9 @@ a station planned by a worker carry no trajectory object, their samples stand in
 
 from __future__ import annotations
 
+import multiprocessing
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import partial
 
@@ -144,8 +147,55 @@ def default_jobs(n_bricks: int) -> int:
     return default_workers() if n_bricks >= PARALLEL_MIN_BRICKS else 1
 
 
+@contextmanager
+def stations_ahead(wall, cell, jobs: int) -> Iterator[Callable[[], list[Station]]]:
+    """A function that returns :func:`~drake_masonry.planner.stations.plan_stations` of
+    ``wall`` in ``cell``: for a track cell and ``jobs`` > 1 (forked processes on this
+    platform), computed in a process forked now, so that what the caller does meanwhile —
+    registering the wall in the planner's scene, one core — overlaps the station choice
+    (the function waits for it, and raises what the choice raised); else computed when
+    called."""
+    if jobs <= 1 or cell.track is None or not can_fork():
+        yield partial(plan_stations, wall, cell, wall.name)
+        return
+    ctx = multiprocessing.get_context("fork")
+    recv, send = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=_stations_child, args=(send, wall, cell), daemon=False)
+    proc.start()
+    send.close()
+    try:
+        yield partial(_stations_received, recv)
+    finally:
+        recv.close()
+        proc.join(timeout=5.0)
+        if proc.is_alive():
+            proc.terminate()
+            proc.join()
+
+
+def _stations_child(send, wall, cell) -> None:
+    """The forked process of :func:`stations_ahead`: the stations, or what was raised."""
+    try:
+        out = ("stations", plan_stations(wall, cell, wall.name))
+    except Exception as e:  # sent to the caller, raised there
+        out = ("error", e)
+    send.send(out)
+    send.close()
+
+
+def _stations_received(recv) -> list[Station]:
+    try:
+        kind, value = recv.recv()
+    except EOFError:
+        raise RuntimeError("the station choice's process ended without an answer") from None
+    if kind == "error":
+        raise value
+    return value
+
+
 def build(planner, progress: bool = False, jobs: int | None = None,
-          keep_samples: bool = True, hook=None) -> BuildPlan:
+          keep_samples: bool = True, hook=None,
+          stations: list[Station] | None = None) -> BuildPlan:
     """The build plan of ``planner``'s wall in its cell (a
     :class:`~drake_masonry.planner.planner.Planner`); ``progress`` shows a bar; ``jobs``
     worker processes (None: :func:`default_jobs`; 1, one station or no ``fork`` on this
@@ -156,12 +206,13 @@ def build(planner, progress: bool = False, jobs: int | None = None,
     the worker process that planned a station, on its tasks as they are sent back (the work
     that follows each station, done while the other stations are planned); the items are
     kept in :attr:`BuildPlan.station_results` by task index (none for a station planned in
-    this process)."""
+    this process). ``stations``: the wall's stations if chosen already
+    (:func:`stations_ahead`)."""
     cell, wall = planner.cell, planner.wall
     plan = BuildPlan(wall=wall.name, cell=cell.name, robot=cell.robot.model,
                      q_home=cell.robot.q_home, settings=planner.settings(),
                      provenance=Provenance.of(wall, cell))
-    stations = plan_stations(wall, cell, wall.name)
+    stations = plan_stations(wall, cell, wall.name) if stations is None else stations
     jobs = default_jobs(len(wall.bricks)) if jobs is None else jobs
     bar = None
     if progress:

@@ -410,9 +410,9 @@ def test_cli_validate_passes_jobs_and_keeps_samples_only_when_read(tmp_path, mon
     calls = []
     real = build_mod.build
 
-    def spy(planner, progress=False, jobs=None, keep_samples=True, hook=None):
+    def spy(planner, progress=False, jobs=None, keep_samples=True, hook=None, stations=None):
         calls.append((jobs, keep_samples))
-        return real(planner, progress, jobs, keep_samples, hook)
+        return real(planner, progress, jobs, keep_samples, hook, stations)
 
     monkeypatch.setattr(build_mod, "build", spy)
     args = ["validate", str(tmp_path / "w.yaml"), "--cell", str(tmp_path / "cell.yaml"),
@@ -600,3 +600,23 @@ def test_stations_judged_and_written_in_the_workers_give_the_serial_file(tmp_pat
     (brick,) = [b for b in doc["bricks"] if b["id"] == refused]
     assert brick["failure"]["step"] == "export_check"
     assert "refused by the test" in brick["failure"]["reason"]
+
+
+def test_stations_chosen_ahead_in_a_forked_process_are_the_same_and_errors_reach_the_caller():
+    """``stations_ahead`` (the choice in a process forked while the scene is built) gives
+    the stations of ``plan_stations``; an InputError of the choice is raised in the caller."""
+    from drake_masonry.planner.build import stations_ahead
+
+    cell, wall = _track_cell(), _long_wall(1)
+    with stations_ahead(wall, cell, 2) as chosen:
+        got = chosen()
+    want = mut.plan_stations(wall, cell, wall.name)
+    assert [(s.s, [b.id for b in s.bricks]) for s in got] == [
+        (s.s, [b.id for b in s.bricks]) for s in want]
+    assert len(want) >= 2
+    short = cell.model_copy(update={"track": cell.track.model_copy(
+        update={"travel": [-0.5, 1.0]})})
+    with stations_ahead(_long_wall(1, 8.0), short, 2) as chosen:
+        with pytest.raises(InputError, match=r"is out of reach \(no IK solution within the "
+                                             r"joint limits\) from every station"):
+            chosen()

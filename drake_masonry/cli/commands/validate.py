@@ -122,15 +122,18 @@ def validated_plan(wall, cell, progress: bool = False, jobs: int | None = None,
     there, and with ``texts`` (not None: with or without trajectories) its bricks' JSON texts
     are made there too, kept in :attr:`BuildPlan.station_results` for
     :meth:`BuildPlan.to_json`."""
-    from drake_masonry.planner.build import build, default_jobs
+    from drake_masonry.planner.build import build, default_jobs, stations_ahead
     from drake_masonry.planner.planner import Planner
 
+    workers = default_jobs(len(wall.bricks)) if jobs is None else jobs
     gc.freeze()  # while planning, the collector's full passes skip what is alive now (modules)
     try:
-        plan = build(Planner(wall, cell), progress=progress, jobs=jobs,
-                     keep_samples=keep_samples, hook=partial(station_verdicts, cell, texts))
-        apply_export_gate(plan, cell, default_jobs(len(plan.tasks)) if jobs is None else jobs,
-                          judged=plan.station_results)
+        with stations_ahead(wall, cell, workers) as stations:  # while the scene is built
+            planner = Planner(wall, cell)
+            chosen = stations()
+        plan = build(planner, progress=progress, jobs=jobs, keep_samples=keep_samples,
+                     hook=partial(station_verdicts, cell, texts), stations=chosen)
+        apply_export_gate(plan, cell, workers, judged=plan.station_results)
     finally:
         gc.unfreeze()  # collectable again: nothing is kept beyond the call
     return plan
