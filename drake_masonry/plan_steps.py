@@ -134,9 +134,9 @@ def json_leaf(o: Any) -> str:
     ``true``/``false``/``null``). orjson writes a string or an array of numbers and booleans;
     :mod:`json` writes the rest, and every text orjson's could differ in: a ``null`` (orjson
     writes NaN and infinity as null, json refuses them), a string inside an array, an escape
-    or a non-ASCII character (json writes ``\\uXXXX``), an integer beyond 64 bits. orjson's
-    compact ``,`` becomes json's ``, ``, and numbers below 1e-4 in magnitude are rewritten
-    with Python's ``repr``.
+    or a non-ASCII character (json writes a ``\\u`` escape of four hex digits), an integer
+    beyond 64 bits. orjson's compact ``,`` becomes json's ``, ``, and numbers below 1e-4 in
+    magnitude are rewritten with Python's ``repr``.
     """
     kind = type(o)
     if kind is float and math.isfinite(o):

@@ -62,11 +62,7 @@ def apply_export_gate(plan: BuildPlan, cell, jobs: int = 1, judged=()) -> None:
     (:func:`station_verdicts`)."""
     from drake_masonry.parallel import can_fork, pool_map
 
-    q_prev, starts = None, []
-    for task in plan.tasks:
-        starts.append(q_prev)
-        motions = task.motions()
-        q_prev = motions[-1].q_end if motions else q_prev
+    starts = _starts(plan.tasks, None)
     todo = [i for i, task in enumerate(plan.tasks) if task.ok and i not in judged]
     judge = partial(_gate_problems, plan, cell, starts)
     if jobs > 1 and len(todo) >= 2 * jobs and can_fork():
@@ -77,6 +73,17 @@ def apply_export_gate(plan: BuildPlan, cell, jobs: int = 1, judged=()) -> None:
         found = dict(judge(todo))
     for i in todo:
         _gate_verdict(plan.tasks[i], found[i])
+
+
+def _starts(tasks: list, q_first) -> list:
+    """Where each task starts [rad]: where the last motion before it ended (``q_first``
+    before any), as the export gate judges it."""
+    q_prev, starts = q_first, []
+    for task in tasks:
+        starts.append(q_prev)
+        motions = task.motions()
+        q_prev = motions[-1].q_end if motions else q_prev
+    return starts
 
 
 def _gate_verdict(task, problems: list) -> None:
@@ -95,12 +102,9 @@ def station_verdicts(cell, texts: bool | None, tasks: list, q_arrival) -> list:
     from drake_masonry.export.gate import task_problems
     from drake_masonry.plan import brick_texts
 
-    q_prev = q_arrival
-    for task in tasks:
-        motions = task.motions()
+    for task, q_start in zip(tasks, _starts(tasks, q_arrival), strict=True):
         if task.ok:
-            _gate_verdict(task, task_problems(task, cell, q_prev))
-        q_prev = motions[-1].q_end if motions else q_prev
+            _gate_verdict(task, task_problems(task, cell, q_start))
     if texts is None:
         return [None] * len(tasks)
     return list(zip(*brick_texts(tasks, texts), strict=True))
