@@ -1,7 +1,5 @@
 """``python -m drake_masonry.cli``: the same as the ``drake-masonry`` console script."""
 
-import sys
+from drake_masonry.cli.main import entry
 
-from drake_masonry.cli.main import main
-
-sys.exit(main())
+entry()

@@ -19,11 +19,13 @@ standard output, and every error line, has control characters escaped (``\\x1b``
 from __future__ import annotations
 
 import argparse
+import atexit
 import importlib
 import os
 import pkgutil
 import re
 import sys
+import threading
 
 from drake_masonry import __version__
 from drake_masonry.cli.inputs import check_inputs
@@ -114,5 +116,24 @@ def main(argv: list[str] | None = None) -> int:
         sys.stdout = stdout
 
 
+def entry() -> None:
+    """The ``drake-masonry`` console script: :func:`main`, then the process ends with its exit
+    code. When only the main thread is left and both streams flush, the ``atexit`` handlers
+    run (logging's, the process pools', the temporary files') and the process exits at once
+    (``os._exit``): the interpreter's teardown would only free memory. Otherwise (another
+    thread still running, a stream that cannot be flushed) the normal ``sys.exit``."""
+    code = main()
+    run_exitfuncs = getattr(atexit, "_run_exitfuncs", None)
+    if threading.active_count() == 1 and run_exitfuncs is not None:
+        try:
+            sys.stdout.flush()
+            sys.stderr.flush()
+        except (OSError, ValueError):  # a closed pipe, a closed stream: the normal exit
+            sys.exit(code)
+        run_exitfuncs()
+        os._exit(code)
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()
