@@ -58,7 +58,8 @@ from drake_masonry.plan import (
 )
 from drake_masonry.planner.build import build
 from drake_masonry.planner.frames import at_z, cycle_frames, grasp_target
-from drake_masonry.planner.projection_pose import projection_pose_candidates
+from drake_masonry.planner.projection_pose import iter_projection_pose_candidates
+from drake_masonry.planner.stopwatch import Stopwatch
 from drake_masonry.planner.stations import safe_plane_z, tool_extent_below_T
 from drake_masonry.planner.timing.joint_move import time_joint_move
 from drake_masonry.planner.timing.limits import JointLimits
@@ -94,27 +95,6 @@ PROJECTION_APPROACHES = (
 PROJECTION_ROLL_DITHER = 0.15  # [rad] ≈ 8.6°
 PROJECTION_ROLLS = (0.0, math.pi, PROJECTION_ROLL_DITHER, -PROJECTION_ROLL_DITHER,
                     math.pi + PROJECTION_ROLL_DITHER, math.pi - PROJECTION_ROLL_DITHER)  # [rad]
-
-
-class _Stopwatch:
-    """Accumulates wall-clock time [s] per phase (IK, collision checking, timing)."""
-
-    def __init__(self):
-        self.totals = {"ik": 0.0, "collision": 0.0, "timing": 0.0}
-
-    def __call__(self, phase: str):
-        import contextlib
-        import time
-
-        @contextlib.contextmanager
-        def run():
-            t0 = time.perf_counter()
-            try:
-                yield
-            finally:
-                self.totals[phase] += time.perf_counter() - t0
-
-        return run()
 
 
 class _StepFailed(Exception):
@@ -168,7 +148,7 @@ class Planner:
         self.projector = Projector.from_spec(cell.tool.projector)
         self.tcp = CellTcp(self.arm, self.X_WB, self.X_FT)
         self.below_T = tool_extent_below_T(cell, self.scene.brick_sizes)  # [m]
-        self.stopwatch = _Stopwatch()
+        self.stopwatch = Stopwatch()
         self._line_cache: dict = {}
         self._joint_cache: dict = {}  # (q_start, q_goal) bytes -> JointMove timing
         self.station = 0.0  # [m] track position of the motions being planned
@@ -248,15 +228,15 @@ class Planner:
                ignore=frozenset(), category: str = "traversal", laser_on: bool = False,
                speed: float | None = None, zone: str = "fine", out: list | None = None,
                ) -> LinearMove:
-        X_WT0 = self.tcp.X_WT(att.q)
         m = self.cell.motion
         v = min(speed or m.tcp_speed_target, m.tcp_speed_target)
-        # The dense IK and the timing of a line depend only on (start joints, goal pose,
-        # speed): memoised (the same brick scan recurs for every brick). The collision check
-        # depends on the wall at that moment and always runs.
+        # The dense IK, the timing and the start pose of a line depend only on (start joints,
+        # goal pose, speed): memoised (the same brick scan recurs for every brick). The
+        # collision check depends on the wall at that moment and always runs.
         key = (att.q.tobytes(), X_WT_goal.GetAsMatrix34().tobytes(), v)
         cached = self._line_cache.get(key)
         if cached is None:
+            X_WT0 = self.tcp.X_WT(att.q)
             try:
                 with self.stopwatch("ik"):
                     path = line_ik(self.arm, self._X_BF(X_WT0), self._X_BF(X_WT_goal), att.q)
@@ -264,7 +244,7 @@ class Planner:
                 raise _StepFailed(label, f"straight line not executable: {e}",
                                   n_steps=len(att.steps)) from None
         else:
-            path = cached[0]
+            path, _, X_WT0 = cached
         with self.stopwatch("collision"):
             chk = self.checker.check_polyline(path, required, ignore)
         if not chk.ok:
@@ -277,7 +257,7 @@ class Planner:
             except PlanningError as e:
                 raise _StepFailed(label, f"time parameterisation failed: {e}",
                                   n_steps=len(att.steps)) from None
-            self._line_cache[key] = (path, timing)
+            self._line_cache[key] = (path, timing, X_WT0)
         else:
             timing = cached[1]
         step = LinearMove(label=label, q_start=path[0], q_end=path[-1], X_WT_end=X_WT_goal,
@@ -389,7 +369,7 @@ class Planner:
         whose rays from the lens to the footprint's corners and edge midpoints are unblocked."""
         Q_W = frames.footprint_W
         rolls = [-yaw_of(frames.X_WOtarget.rotation()) + dr for dr in PROJECTION_ROLLS]
-        candidates = projection_pose_candidates(
+        candidates = iter_projection_pose_candidates(
             Q_W, self.projector, standoffs=(self._standoff(Q_W),),
             approach_dirs=PROJECTION_APPROACHES, rolls=rolls,
             margin=self.projector_spec.image_margin)

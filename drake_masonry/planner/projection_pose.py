@@ -6,7 +6,7 @@ Frames: W world, P projector optical frame, T TCP. Units: m, rad.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple, Sequence
+from typing import Iterator, NamedTuple, Sequence
 
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
@@ -77,26 +77,43 @@ def projection_pose_candidates(Q_W, projector: Projector, X_TP: RigidTransform |
                                n_roll: int = 8, margin: float = 0.0,
                                rolls: Sequence[float] | None = None
                                ) -> list[ProjectionCandidate]:
-    """Candidate projection poses for the footprint ``Q_W`` (n, 3) [m].
+    """Candidate projection poses for the footprint ``Q_W`` (n, 3) [m], as a list (see
+    :func:`iter_projection_pose_candidates`)."""
+    return list(iter_projection_pose_candidates(Q_W, projector, X_TP, standoffs, approach_dirs,
+                                                n_roll, margin, rolls))
+
+
+def iter_projection_pose_candidates(Q_W, projector: Projector,
+                                    X_TP: RigidTransform | None = None,
+                                    standoffs: Sequence = (0.35,),
+                                    approach_dirs: Sequence = ((0.0, 0.0, 1.0),),
+                                    n_roll: int = 8, margin: float = 0.0,
+                                    rolls: Sequence[float] | None = None
+                                    ) -> Iterator[ProjectionCandidate]:
+    """Candidate projection poses for the footprint ``Q_W`` (n, 3) [m], one at a time (a
+    caller that stops at the first usable one computes no more).
 
     Enumerates every standoff (distance [m] or (3,) offset [m]), approach direction and roll
     [rad] about P's +z, in that nesting order (roll fastest): the given ``rolls``, or
     ``n_roll`` rolls evenly spaced in [0, 2π). Each carries the TCP target
     ``X_WT = X_WP · X_TP⁻¹`` (``X_TP`` defaults to ``projector.X_TP``) and whether the
     footprint fits the image with ``margin`` [fraction]. The caller picks the first one IK
-    reaches (the planner does, with the rolls and approaches it names).
+    reaches (the planner does, with the rolls and approaches it names). Bad arguments raise
+    :class:`InputError` before the first candidate.
     """
     if rolls is None:
         if n_roll < 1:
             raise InputError(f"n_roll: must be >= 1, got {n_roll}")
         rolls = [2.0 * math.pi * k / n_roll for k in range(n_roll)]
     X_TP = projector.X_TP if X_TP is None else X_TP
-    X_PT = X_TP.inverse()
-    out = []
+    return _candidates(Q_W, projector, X_TP.inverse(), standoffs, approach_dirs, rolls, margin)
+
+
+def _candidates(Q_W, projector: Projector, X_PT: RigidTransform, standoffs, approach_dirs,
+                rolls, margin: float) -> Iterator[ProjectionCandidate]:
     for standoff in standoffs:
         for a in approach_dirs:
             for roll in rolls:
                 X_WP = projection_pose(Q_W, standoff, a, float(roll))
                 m = image_margin(projector, Q_W, X_WP)
-                out.append(ProjectionCandidate(X_WP, X_WP @ X_PT, float(roll), m >= margin, m))
-    return out
+                yield ProjectionCandidate(X_WP, X_WP @ X_PT, float(roll), m >= margin, m)
