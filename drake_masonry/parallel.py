@@ -9,7 +9,6 @@ from __future__ import annotations
 import multiprocessing
 import os
 from collections.abc import Callable, Iterator
-from concurrent.futures import ProcessPoolExecutor
 
 
 def default_workers() -> int:
@@ -27,7 +26,10 @@ def can_fork() -> bool:
 
 def pool_map(fn: Callable, *iterables, workers: int, chunksize: int) -> Iterator:
     """``fn`` over ``zip(*iterables)`` in ``workers`` processes (forked where the platform
-    allows, so ``fn`` and the state it holds are inherited, not pickled); results in order."""
+    allows, so ``fn`` and the state it holds are inherited, not pickled); results in order.
+    (The executor is imported here: a run on one core never loads it.)"""
+    from concurrent.futures import ProcessPoolExecutor
+
     ctx = multiprocessing.get_context(
         "fork" if can_fork() else None)
     with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
