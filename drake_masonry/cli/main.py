@@ -87,8 +87,14 @@ def _run(args: argparse.Namespace) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy loads (module docstring)
-    parser = build_parser()
+    if sys.stderr is None:  # started with standard error closed (`2>&-`): messages are lost,
+        sys.stderr = open(os.devnull, "w")  # noqa: SIM115 -- the exit codes still tell
     err = sys.stderr
+    if sys.stdout is None:  # started with standard output closed (`>&-`): before any work
+        print("error: standard output is closed; redirect it instead (e.g. >/dev/null)",
+              file=err)
+        return 2
+    parser = build_parser()
     try:
         args = parser.parse_args(argv)
     except UsageError as e:
@@ -126,8 +132,9 @@ def entry() -> None:
     run_exitfuncs = getattr(atexit, "_run_exitfuncs", None)
     if threading.active_count() == 1 and run_exitfuncs is not None:
         try:
-            sys.stdout.flush()
-            sys.stderr.flush()
+            for stream in (sys.stdout, sys.stderr):
+                if stream is not None:
+                    stream.flush()
         except (OSError, ValueError):  # a closed pipe, a closed stream: the normal exit
             sys.exit(code)
         run_exitfuncs()

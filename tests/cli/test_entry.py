@@ -49,3 +49,27 @@ def test_entry_runs_a_real_command(tmp_path):
                         str(tmp_path / "none.yaml")], capture_output=True, text=True, timeout=60)
     assert r.returncode == 2
     assert r.stderr == f"error: {tmp_path / 'none.yaml'}: file not found\n"
+
+
+def _shell(tmp_path, redirect: str, *argv: str) -> subprocess.CompletedProcess:
+    """``python -m drake_masonry.cli ARGV`` started by a shell with ``redirect`` applied."""
+    cmd = " ".join([sys.executable, "-m", "drake_masonry.cli", *argv, redirect])
+    return subprocess.run(["bash", "-c", cmd], capture_output=True, text=True, timeout=60,
+                          cwd=tmp_path)
+
+
+def test_a_closed_standard_output_is_refused_before_any_work(tmp_path):
+    from drake_masonry import PLANNING_DIR
+
+    wall = PLANNING_DIR / "walls" / "nonstandard_28.yaml"
+    r = _shell(tmp_path, ">&-", "validate", str(wall), "--json", "plan.json")
+    assert r.returncode == 2
+    assert r.stderr == ("error: standard output is closed; redirect it instead "
+                        "(e.g. >/dev/null)\n")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_closed_standard_error_keeps_the_exit_code(tmp_path):
+    r = _shell(tmp_path, "2>&-", "validate", "none.yaml")
+    assert r.returncode == 2
+    assert r.stdout == ""  # the error line is lost, not written to standard output
