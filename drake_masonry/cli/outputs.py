@@ -4,7 +4,10 @@ Every output argument is typed :class:`OutputFile` or :class:`OutputFolder`;
 :func:`check_outputs` refuses, with one :class:`~drake_masonry.spec.errors.InputError` line
 naming the option's path (exit code 2): an output that is one of the inputs, a folder where a
 file is expected (and the reverse), a read-only file, a parent path that is a file, and a
-folder the user cannot write into. Nothing is written by the check.
+folder the user cannot write into, ``-`` for an option that cannot write to standard output
+(only :class:`StdoutOrFile` options can: elsewhere it would silently be a file named ``-``),
+and a figure file whose suffix matplotlib cannot write (:class:`FigureFile`). Nothing is
+written by the check.
 """
 
 from __future__ import annotations
@@ -22,6 +25,15 @@ STDOUT = "-"
 
 class OutputFile(str):
     """A command-line value that names an output file (``-``: standard output)."""
+
+
+class StdoutOrFile(OutputFile):
+    """An :class:`OutputFile` that may be ``-``: standard output."""
+
+
+class FigureFile(OutputFile):
+    """An :class:`OutputFile` written by matplotlib, in the format its suffix names (PNG when
+    it has none)."""
 
 
 class OutputFolder(str):
@@ -73,10 +85,31 @@ def _same(a: Path, b: Path) -> bool:
         return False
 
 
+def check_figure_suffix(p: Path) -> None:
+    """``p``'s suffix is a format matplotlib writes here (or there is none: PNG)."""
+    fmt = p.suffix.lstrip(".").lower()
+    if not fmt:
+        return
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    formats = FigureCanvasBase.get_supported_filetypes()
+    if fmt not in formats:
+        raise InputError(f"{p}: cannot write a figure as '.{fmt}' (one of "
+                         f"{', '.join('.' + f for f in sorted(formats))})")
+
+
 def check_outputs(args: argparse.Namespace, inputs: list[Path]) -> None:
     """Check every output-typed value of ``args`` against the rules and the ``inputs``."""
-    outputs = [v for v in vars(args).values()
-               if isinstance(v, (OutputFile, OutputFolder)) and v != STDOUT]
+    outputs = []
+    for dest, v in vars(args).items():
+        if not isinstance(v, (OutputFile, OutputFolder)):
+            continue
+        if v == STDOUT:
+            if isinstance(v, StdoutOrFile):
+                continue
+            raise InputError(f"--{dest.replace('_', '-')} -: this output cannot go to standard "
+                             "output; name a file (./- for a file named '-')")
+        outputs.append(v)
     for v in outputs:
         p = Path(v)
         hit = next((i for i in inputs if _same(p, i)), None)
@@ -84,6 +117,8 @@ def check_outputs(args: argparse.Namespace, inputs: list[Path]) -> None:
             raise InputError(f"{p}: output would overwrite the input {hit}")
         if isinstance(v, OutputFile):
             check_output_file(p)
+            if isinstance(v, FigureFile):
+                check_figure_suffix(p)
         else:
             check_output_folder(p)
     seen: dict[Path, str] = {}

@@ -8,18 +8,15 @@ Frames: none. Units: scale factors [-]; the table in % and mm, the CSV SI (see
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from drake_masonry.cli.inputs import number
-from drake_masonry.cli.outputs import OutputFile
+from drake_masonry.cli.outputs import FigureFile, OutputFile
 from drake_masonry.spec.errors import InputError
 
 #: Options that only a sensitivity run uses, and those that only a study uses (dest names).
 SENSITIVITY_ONLY = ("method", "samples", "trials_per_eval", "factors", "scale_range", "figure",
                     "csv")
 STUDY_ONLY = ("trials", "json", "plots", "max_adaptive_collision_rate")
-
-FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 
 
 def scale_range(text: str) -> tuple[float, float]:
@@ -50,7 +47,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="comma-separated error sources (default: all; see docs/tolerance.md)")
     g.add_argument("--scale-range", type=scale_range, default=None, metavar="LO,HI",
                    help="range of every factor on its sources' sigma (default 0,2)")
-    g.add_argument("--figure", default=None, metavar="PNG", type=OutputFile,
+    g.add_argument("--figure", default=None, metavar="PNG", type=FigureFile,
                    help="write the bar figure (.png, .pdf or .svg)")
     g.add_argument("--csv", default=None, metavar="CSV", type=OutputFile,
                    help="write the ranked indices (SI units)")
@@ -64,8 +61,6 @@ def check_options(args: argparse.Namespace) -> None:
         hint = " (use --trials-per-eval)" if bad == "trials" and args.sensitivity else ""
         raise InputError(f"--{bad.replace('_', '-')} does not apply "
                          f"{'with' if args.sensitivity else 'without'} --sensitivity{hint}")
-    if args.figure and Path(args.figure).suffix.lower() not in FIGURE_SUFFIXES:
-        raise InputError(f"--figure: {args.figure}: the suffix must be .png, .pdf or .svg")
 
 
 def run(wall, cell, cfg, args: argparse.Namespace) -> int:

@@ -123,3 +123,41 @@ def test_validated_plan_freezes_the_collector_only_while_it_plans(monkeypatch):
     assert plan.ok and len(plan.tasks) == 2
     assert len(frozen) == 1 and frozen[0] > 10_000  # the modules' objects were frozen
     assert gc.get_freeze_count() == 0
+
+
+def test_outputs_that_could_not_be_written_are_refused_before_any_work(tmp_path, capsys,
+                                                                       monkeypatch):
+    """A figure suffix matplotlib cannot write, and ``-`` for an output that cannot go to
+    standard output (it would be a file named ``-``, written unchecked after the work)."""
+    from drake_masonry.cli.commands import validate as validate_cmd
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(validate_cmd, "validated_plan", lambda *a, **k: 1 / 0)  # no work
+    errs = []
+    for argv, line in (
+            (["--figure", "t.txt"], "error: t.txt: cannot write a figure as '.txt' (one of "),
+            (["--figure", "-"], "error: --figure -: this output cannot go to standard output; "
+                                "name a file (./- for a file named '-')"),
+            (["--json", "-"], "error: --json -: this output cannot go to standard output; "),
+            (["--report", "-", "--json", "p.json"], "error: --report -: ")):
+        assert main(["validate", str(WALL), "--quiet", *argv]) == 2
+        errs.append(capsys.readouterr().err)
+        assert errs[-1].startswith(line) and errs[-1].count("\n") == 1, errs[-1]
+    assert ".pdf, " in errs[0] and ".png, " in errs[0] and ".svg, " in errs[0]  # matplotlib's
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_figure_is_written_in_the_format_of_its_suffix(tmp_path):
+    wall = PLANNING_DIR / "walls" / "running_bond_21.yaml"
+    assert main(["validate", str(wall), "--quiet", "--figure", str(tmp_path / "b.SVG"),
+                 "--json", str(tmp_path / "p.json")]) == 0
+    assert (tmp_path / "b.SVG").read_text().lstrip().startswith("<?xml")
+
+
+def test_tolerance_json_goes_to_standard_output_without_a_path(capsys):
+    import json
+
+    wall = PLANNING_DIR / "walls" / "running_bond_21.yaml"
+    assert main(["tolerance", str(wall), "--trials", "1", "--seed", "0", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["open-loop"]["trials"] == 1 and doc["adaptive"]["trials"] == 1

@@ -179,7 +179,7 @@ def test_cli_writes_the_ranked_table_figure_and_csv(tmp_path, capsys):
     (["--scale-range", "0,inf"], "LO and HI must be finite"),
     (["--trials", "5"], "--trials does not apply with --sensitivity"),
     (["--json", "x.json"], "--json does not apply with --sensitivity"),
-    (["--figure", "s.txt"], "the suffix must be .png, .pdf or .svg"),
+    (["--figure", "s.txt"], "s.txt: cannot write a figure as '.txt' (one of .avif, .eps"),
     (["--samples", "0"], "'0' is not in"),
 ])
 def test_cli_rejects_bad_sensitivity_options(extra, message, tmp_path, capsys, monkeypatch):

@@ -14,7 +14,7 @@ import sys
 from typing import TYPE_CHECKING
 
 from drake_masonry.cli.inputs import InputFile, add_wall_cell_arguments, load_inputs, number
-from drake_masonry.cli.outputs import OutputFile, OutputFolder
+from drake_masonry.cli.outputs import OutputFolder, StdoutOrFile
 from drake_masonry.spec.errors import InputError
 
 if TYPE_CHECKING:
@@ -38,8 +38,8 @@ def register(subparsers) -> None:
                    help="measurement simulation (default: the config's)")
     p.add_argument("--recheck", choices=["descent", "full", "none"], default=None,
                    help="re-check of corrected cycles (full = validator, ~0.7 s per brick)")
-    p.add_argument("--json", nargs="?", const=OutputFile("-"), default=None, metavar="PATH",
-                   type=OutputFile,
+    p.add_argument("--json", nargs="?", const=StdoutOrFile("-"), default=None, metavar="PATH",
+                   type=StdoutOrFile,
                    help="write the summary JSON to PATH (stdout without PATH)")
     p.add_argument("--plots", default=None, metavar="DIR", type=OutputFolder,
                    help="write PNG plots into DIR")

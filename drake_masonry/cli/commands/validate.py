@@ -20,7 +20,7 @@ from functools import partial
 from typing import TYPE_CHECKING
 
 from drake_masonry.cli.inputs import add_wall_cell_arguments, load_inputs, number
-from drake_masonry.cli.outputs import OutputFile
+from drake_masonry.cli.outputs import FigureFile, OutputFile
 
 if TYPE_CHECKING:
     from drake_masonry.plan import BuildPlan
@@ -37,7 +37,7 @@ def register(subparsers) -> None:
                         "the JSON (needed by export PLAN.json)")
     p.add_argument("--html", metavar="FILE", type=OutputFile,
                    help="write a Meshcat animation of the build")
-    p.add_argument("--figure", metavar="FILE", type=OutputFile,
+    p.add_argument("--figure", metavar="FILE", type=FigureFile,
                    help="write the per-brick time breakdown (PNG)")
     p.add_argument("--report", metavar="FILE", type=OutputFile,
                    help="write one self-contained HTML report (table, failures, figures, 3D)")
