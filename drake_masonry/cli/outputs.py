@@ -4,7 +4,8 @@ Every output argument is typed :class:`OutputFile` or :class:`OutputFolder`;
 :func:`check_outputs` refuses, with one :class:`~drake_masonry.spec.errors.InputError` line
 naming the option's path (exit code 2): an output that is one of the inputs, a folder where a
 file is expected (and the reverse), a read-only file, a parent path that is a file, and a
-folder the user cannot write into, ``-`` for an option that cannot write to standard output
+folder the user cannot write into (for an output and for what is written beside it,
+:meth:`OutputFile.siblings`), ``-`` for an option that cannot write to standard output
 (only :class:`StdoutOrFile` options can: elsewhere it would silently be a file named ``-``),
 and a figure file whose suffix matplotlib cannot write (:class:`FigureFile`). Nothing is
 written by the check.
@@ -24,7 +25,13 @@ STDOUT = "-"
 
 
 class OutputFile(str):
-    """A command-line value that names an output file (``-``: standard output)."""
+    """A command-line value that names an output file (``-`` only for a
+    :class:`StdoutOrFile`)."""
+
+    def siblings(self) -> tuple[tuple[Path, bool], ...]:
+        """``(path, is_folder)`` of what the command writes beside this file (checked as
+        outputs too): none."""
+        return ()
 
 
 class StdoutOrFile(OutputFile):
@@ -110,6 +117,8 @@ def check_outputs(args: argparse.Namespace, inputs: list[Path]) -> None:
             raise InputError(f"--{dest.replace('_', '-')} -: this output cannot go to standard "
                              "output; name a file (./- for a file named '-')")
         outputs.append(v)
+        if isinstance(v, OutputFile):
+            outputs += [OutputFolder(p) if folder else OutputFile(p) for p, folder in v.siblings()]
     for v in outputs:
         p = Path(v)
         hit = next((i for i in inputs if _same(p, i)), None)

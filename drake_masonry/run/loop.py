@@ -42,6 +42,7 @@ from pydrake.math import RigidTransform
 
 from drake_masonry.export import ExportRefused, export_brick_task, render_brick_images
 from drake_masonry.run.backend import Backend, Measurement, Phase
+from drake_masonry.run.files import bricks_dir, state_path
 from drake_masonry.run.state import RunState
 from drake_masonry.spec.cell import Workcell
 from drake_masonry.spec.io import atomic_write_bytes, atomic_write_text
@@ -117,8 +118,8 @@ class OnlineRun:
         cell.require_fixed_base("the online run")
         self.wall, self.cell, self.backend = wall, cell, backend
         self.log_path = Path(log)
-        self.state_path = self.log_path.with_suffix(".state.json")
-        self.out_dir = self.log_path.parent / f"{self.log_path.stem}_bricks"
+        self.state_path = state_path(self.log_path)
+        self.out_dir = bricks_dir(self.log_path)
         self.seed = seed
         self.bricks = wall.in_build_order()
         self.fmt = PROGRAM_FORMAT[cell.robot.model]

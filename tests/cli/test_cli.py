@@ -3,6 +3,8 @@
 import subprocess
 import sys
 
+import pytest
+
 from drake_masonry import PLANNING_DIR
 from drake_masonry.cli.main import main
 from drake_masonry.spec.wall import running_bond
@@ -161,3 +163,43 @@ def test_tolerance_json_goes_to_standard_output_without_a_path(capsys):
     assert main(["tolerance", str(wall), "--trials", "1", "--seed", "0", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["open-loop"]["trials"] == 1 and doc["adaptive"]["trials"] == 1
+
+
+def test_run_checks_its_log_and_what_it_writes_beside_it_before_any_work(tmp_path, capsys,
+                                                                         monkeypatch):
+    """``run --log`` was not an output: ``--log WALL`` overwrote the wall with the event log."""
+    from drake_masonry.cli.commands import run as run_cmd
+
+    monkeypatch.setattr(run_cmd, "load_inputs", lambda *a: pytest.fail("the work started"))
+    wall = tmp_path / "w.yaml"
+    wall.write_bytes((PLANNING_DIR / "walls" / "running_bond_21.yaml").read_bytes())
+    before = wall.read_bytes()
+    (tmp_path / "x.state.json").mkdir()
+    (tmp_path / "y_bricks").write_text("a file where the bricks' folder goes")
+    for argv, line in (
+            (["--log", str(wall)], f"error: {wall}: output would overwrite the input {wall}"),
+            (["--log", str(tmp_path / "x.csv")],
+             f"error: {tmp_path / 'x.state.json'}: is a folder, expected a file"),
+            (["--log", str(tmp_path / "y.csv")],
+             f"error: {tmp_path / 'y_bricks'}: exists and is not a folder"),
+            (["--log", "-"], "error: --log -: this output cannot go to standard output"),
+            (["--log", str(tmp_path / "r.csv"), "--tolerance", str(tmp_path / "none.yaml")],
+             f"error: {tmp_path / 'none.yaml'}: file not found")):
+        assert main(["run", str(wall), *argv]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith(line) and err.count("\n") == 1, err
+    assert wall.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["w.yaml", "x.state.json", "y_bricks"]
+
+
+def test_sweep_checks_its_output_folder_before_any_work(tmp_path, capsys):
+    sweep = tmp_path / "s.yaml"
+    sweep.write_text("walls: [w.yaml]\ncells: [c.yaml]\nconfigs: [t.yaml]\n")
+    assert main(["sweep", str(sweep), "--out", str(sweep), "--serial"]) == 2
+    assert capsys.readouterr().err == f"error: {sweep}: output would overwrite the input {sweep}\n"
+    (tmp_path / "s_results").write_text("a file where the default folder goes")
+    assert main(["sweep", str(sweep), "--serial"]) == 2
+    out = tmp_path / "s_results"
+    assert capsys.readouterr().err == f"error: {out}: exists and is not a folder\n"
+    assert main(["sweep", str(tmp_path / "none.yaml")]) == 2
+    assert capsys.readouterr().err == f"error: {tmp_path / 'none.yaml'}: file not found\n"

@@ -13,10 +13,20 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from drake_masonry.cli.inputs import add_wall_cell_arguments, load_inputs
+from drake_masonry.cli.inputs import InputFile, add_wall_cell_arguments, load_inputs
+from drake_masonry.cli.outputs import OutputFile
+from drake_masonry.run.files import bricks_dir, state_path
 from drake_masonry.spec.errors import InputError
 
 BACKENDS = ("sim", "ur-rtde", "abb-rws")
+
+
+class RunLog(OutputFile):
+    """The run's event log; beside it the state file and the bricks' folder
+    (:mod:`drake_masonry.run.files`)."""
+
+    def siblings(self) -> tuple[tuple[Path, bool], ...]:
+        return (state_path(self), False), (bricks_dir(self), True)
 
 
 def register(subparsers) -> None:
@@ -25,11 +35,11 @@ def register(subparsers) -> None:
     add_wall_cell_arguments(p)
     p.add_argument("--backend", choices=BACKENDS, default="sim",
                    help="the cell: sim (default), ur-rtde or abb-rws (optional extras)")
-    p.add_argument("--log", default="build/run.csv", metavar="CSV",
+    p.add_argument("--log", default=RunLog("build/run.csv"), metavar="CSV", type=RunLog,
                    help="event log (default build/run.csv); state in <log>.state.json")
     p.add_argument("--seed", type=int, default=None,
                    help="seed of the simulated true world and measurements (default: the cell's)")
-    p.add_argument("--tolerance", default=None, metavar="YAML",
+    p.add_argument("--tolerance", default=None, metavar="YAML", type=InputFile,
                    help="sim: tolerance model of the true world (default planning/tolerance)")
     p.add_argument("--host", default=None, help="ur-rtde / abb-rws: the controller's address")
     p.add_argument("--restart", action="store_true", help="discard a saved state, start afresh")
@@ -58,7 +68,7 @@ def run(args) -> int:
     cell.require_fixed_base("the online run")
     seed = cell.seed if args.seed is None else args.seed
     log = Path(args.log)
-    state = log.with_suffix(".state.json")
+    state = state_path(log)
     if args.restart and state.exists():
         state.unlink()
     backend = make_backend(args, wall, cell, seed)

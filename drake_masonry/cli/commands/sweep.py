@@ -14,15 +14,17 @@ import contextlib
 import sys
 from pathlib import Path
 
-from drake_masonry.cli.inputs import number
+from drake_masonry.cli.inputs import InputFile, number
+from drake_masonry.cli.outputs import OutputFolder, check_output_folder
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "sweep", help="tolerance studies over walls x cells x configs (Dask, Parquet)",
         description=__doc__.splitlines()[0])
-    p.add_argument("sweep", metavar="SWEEP", help="sweep YAML (walls, cells, configs, seeds)")
-    p.add_argument("--out", default=None, metavar="DIR",
+    p.add_argument("sweep", metavar="SWEEP", type=InputFile,
+                   help="sweep YAML (walls, cells, configs, seeds)")
+    p.add_argument("--out", default=None, metavar="DIR", type=OutputFolder,
                    help="output directory (default: SWEEP without .yaml + '_results')")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="address of a running Dask scheduler (default: a LocalCluster)")
@@ -57,9 +59,11 @@ def run(args) -> int:
     from drake_masonry.spec.tolerance import SweepSpec
     from drake_masonry.tolerance.sweep import run_sweep, sweep_cases, unfinished
 
-    cases = sweep_cases(SweepSpec.load(args.sweep))
     path = Path(args.sweep)
     out = Path(args.out) if args.out else path.with_name(path.stem + "_results")
+    if not args.out:  # the default folder, checked like --out before any work
+        check_output_folder(out)
+    cases = sweep_cases(SweepSpec.load(args.sweep))
     with _client(args, needed=bool(unfinished(cases, out))) as client:
         report = run_sweep(cases, out, client,
                            progress=not args.no_progress and sys.stderr.isatty())
