@@ -59,6 +59,7 @@ from drake_masonry.spec.wall import (
 MIN_BAT = 0.04  # [m] shortest cut brick a mason would lay (and a gripper can hold)
 LINTEL_BEARING = 0.10  # [m] lintel bearing on each jamb
 MIN_PIER = 0.09  # [m] shortest pier (wall between two openings)
+MAX_BRICK = 2.0  # [m] largest brick dimension a design may have
 
 Bond = Literal["running", "stack", "english", "flemish"]
 
@@ -165,8 +166,8 @@ class WallSpec(Schema):
 
     @model_validator(mode="after")
     def _consistent(self) -> WallSpec:
-        if any(b <= 0 or b > 2 for b in self.brick):
-            raise ValueError(f"brick dimensions must be in (0, 2] m, got {self.brick}")
+        if any(b <= 0 or b > MAX_BRICK for b in self.brick):
+            raise ValueError(f"brick dimensions must be in (0, {MAX_BRICK:g}] m, got {self.brick}")
         if self.corner != "none" and self.corner_length <= 0:
             raise ValueError("corner_length must be > 0 for an L or T corner")
         if self.corner != "none" and self.bond in ("english", "flemish"):

@@ -47,6 +47,13 @@ def test_design_variants_write_valid_walls(extra, tmp_path):
      ["off the cell's construction platform", "size 1.4000 x 0.5000 m"]),
     (["spec"], ["give the SPEC.yaml"]),
     (["running-bond", "--courses", "0", "--per-course", "3"], ["field 'courses'"]),
+    # the options given in mm are refused in mm (the design's limits are in metres)
+    (["running-bond", "--courses", "3", "--per-course", "3", "--brick", "0", "0.1", "0.05"],
+     ["--brick: each size must be in (0, 2000] mm, got 0 0.1 0.05"]),
+    (["running-bond", "--courses", "3", "--per-course", "3", "--gap", "30.5"],
+     ["--gap: must be in [0, 30] mm, got 30.5"]),
+    (["running-bond", "--courses", "3", "--per-course", "3", "--adhesive", "-0.1"],
+     ["--adhesive: must be in [0, 30] mm, got -0.1"]),
 ])
 def test_design_errors(args, parts, tmp_path, capsys):
     out = tmp_path / "w.yaml"

@@ -65,7 +65,7 @@ def register(subparsers) -> None:
 
 
 def _spec_from_args(args):
-    from drake_masonry.spec.bonds import OpeningSpec, WallSpec
+    from drake_masonry.spec.bonds import MAX_BRICK, OpeningSpec, WallSpec
 
     for name in ("brick", "gap", "adhesive", "origin", "length", "corner_length", "corner_at",
                  "max_yaw"):
@@ -73,6 +73,15 @@ def _spec_from_args(args):
         values = v if isinstance(v, list) else [v]
         if any(x is not None and not math.isfinite(x) for x in values):
             raise InputError(f"--{name.replace('_', '-')}: must be finite, got {v}")
+    # the options given in mm, checked in mm against the design's limits (held in metres)
+    if not all(0.0 < x <= MAX_BRICK * 1e3 for x in args.brick):
+        raise InputError(f"--brick: each size must be in (0, {MAX_BRICK * 1e3:g}] mm, got "
+                         f"{' '.join(f'{x:g}' for x in args.brick)}")
+    for name in ("gap", "adhesive"):
+        hi = next(m.le for m in WallSpec.model_fields[name].metadata
+                  if getattr(m, "le", None) is not None) * 1e3
+        if not 0.0 <= getattr(args, name) <= hi:
+            raise InputError(f"--{name}: must be in [0, {hi:g}] mm, got {getattr(args, name):g}")
     brick = [x * 1e-3 for x in args.brick]
     gap = args.gap * 1e-3
     if args.per_course is not None:
