@@ -124,6 +124,12 @@ def _output_cases(v: dict[str, Path]) -> list[tuple[str, list[str], dict[str, st
         ("export-parent-is-file", ["export", W, "--format", "csv", "-o", "f/out"], {"f": "x"}),
         ("json-read-only", ["validate", W, "--json", "ro.json"], ro),
         ("two-outputs-one-path", ["validate", W, "--json", "o", "--html", "o"], {}),
+        ("run-log-is-input", ["run", W, "--log", W], {}),
+        ("run-state-is-folder", ["run", W, "--log", "r.csv"], {"r.state.json": None}),
+        ("run-bricks-is-file", ["run", W, "--log", "r.csv"], {"r_bricks": "x"}),
+        ("figure-suffix-unwritable", ["validate", W, "--figure", "f.txt"], {}),
+        ("json-is-stdout", ["validate", W, "--json", "-"], {}),
+        ("export-out-is-stdout", ["export", W, "--format", "csv", "-o", "-"], {}),
     ]
 
 
