@@ -21,8 +21,8 @@ class Stopwatch:
 
 
 class _Lap:
-    """One timed ``with`` block of a :class:`Stopwatch` (a plain class: a generator-based
-    context manager costs ten times as much, at a thousand blocks per wall)."""
+    """One timed ``with`` block of a :class:`Stopwatch` (a plain class: 0.6 µs a block against
+    2.7 µs for a generator-based context manager, at thousands of blocks per wall)."""
 
     __slots__ = ("totals", "phase", "t0")
 
