@@ -214,6 +214,10 @@ def read_3dm_wall(path: str | Path, name: str | None = None, layer: str | None =
     model = r.File3dm.Read(str(path))
     if model is None:
         raise InputError(f"{path}: not a Rhino .3dm file")
+    names = sorted({model.Layers[k].Name for k in range(len(model.Layers))})
+    if layer is not None and layer not in names:
+        raise InputError(f"{path}: no layer {layer!r} (its layers: "
+                         f"{', '.join(repr(n) for n in names) or 'none'})")
     bricks, skipped = [], []
     for i, obj in enumerate(model.Objects):
         attrs = obj.Attributes

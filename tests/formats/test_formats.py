@@ -137,6 +137,17 @@ def test_3dm_round_trip_layers_and_failures(name, tmp_path):
     assert model.Layers[failed[0].Attributes.LayerIndex].Color[:3] == cad.FAILED_COLOUR
 
 
+def test_3dm_layer_that_is_not_in_the_file_is_named(tmp_path):
+    w = load(WALLS[0])
+    cad.write_3dm(tmp_path / "w.3dm", cad.cad_bricks(w), np.zeros((0, 3)))
+    with pytest.raises(InputError) as e:
+        cad.read_3dm_wall(tmp_path / "w.3dm", layer="bricks")
+    layers = ", ".join(f"'course_{c:02d}'" for c in range(w.n_courses))
+    assert str(e.value) == f"{tmp_path / 'w.3dm'}: no layer 'bricks' (its layers: {layers})"
+    back, _ = cad.read_3dm_wall(tmp_path / "w.3dm", layer="course_00", **fields(w))
+    assert sorted(b.id for b in back.bricks) == sorted(b.id for b in w.bricks if b.course == 0)
+
+
 def test_3dm_block_instances_and_what_is_skipped(tmp_path):
     import rhino3dm as r
 
