@@ -108,8 +108,10 @@ def number(lo: float, hi: float, integer: bool = False):
             raise argparse.ArgumentTypeError(
                 f"{text!r} is not {'an integer' if integer else 'a number'}") from None
         if not math.isfinite(v) or not lo <= v <= hi:
-            raise argparse.ArgumentTypeError(f"{text!r} is not in [{lo:g}, {hi:g}]")
+            raise argparse.ArgumentTypeError(f"{text!r} is not in [{bounds}]")
         return v
+    # integer bounds exactly (a seed's 4294967295, not 4.29497e+09)
+    bounds = f"{int(lo)}, {int(hi)}" if integer else f"{lo:g}, {hi:g}"
     parse.__name__ = "integer" if integer else "number"
     return parse
 

@@ -203,3 +203,22 @@ def test_sweep_checks_its_output_folder_before_any_work(tmp_path, capsys):
     assert capsys.readouterr().err == f"error: {out}: exists and is not a folder\n"
     assert main(["sweep", str(tmp_path / "none.yaml")]) == 2
     assert capsys.readouterr().err == f"error: {tmp_path / 'none.yaml'}: file not found\n"
+
+
+def test_numeric_options_name_their_range_exactly(capsys):
+    """An integer option's bounds in full (a seed's range was printed as [0, 4.29497e+09])."""
+    import argparse
+
+    from drake_masonry.cli.inputs import number
+
+    for parse, text, message in (
+            (number(0, 2**32 - 1, integer=True), "-1", "'-1' is not in [0, 4294967295]"),
+            (number(0, 2**32 - 1, integer=True), "1.5", "'1.5' is not an integer"),
+            (number(0.0, 0.25), "0.3", "'0.3' is not in [0, 0.25]"),
+            (number(1.0, 1000.0), "nan", "'nan' is not in [1, 1000]")):
+        with pytest.raises(argparse.ArgumentTypeError) as e:
+            parse(text)
+        assert str(e.value) == message
+    assert number(0, 2**32 - 1, integer=True)("4294967295") == 2**32 - 1
+    assert main(["tolerance", str(WALL), "--seed", "4294967296"]) == 2
+    assert "argument --seed: '4294967296' is not in [0, 4294967295]" in capsys.readouterr().err
