@@ -101,6 +101,9 @@ def number(lo: float, hi: float, integer: bool = False):
 
     A NaN, an infinity or a value out of range is a usage error (exit 2, one line).
     """
+    # integer bounds exactly (a seed's 4294967295, not 4.29497e+09)
+    bounds = f"{int(lo)}, {int(hi)}" if integer else f"{lo:g}, {hi:g}"
+
     def parse(text: str) -> float | int:
         try:
             v = int(text) if integer else float(text)
@@ -110,8 +113,7 @@ def number(lo: float, hi: float, integer: bool = False):
         if not math.isfinite(v) or not lo <= v <= hi:
             raise argparse.ArgumentTypeError(f"{text!r} is not in [{bounds}]")
         return v
-    # integer bounds exactly (a seed's 4294967295, not 4.29497e+09)
-    bounds = f"{int(lo)}, {int(hi)}" if integer else f"{lo:g}, {hi:g}"
+
     parse.__name__ = "integer" if integer else "number"
     return parse
 
