@@ -238,24 +238,26 @@ def validate_wall(design: WallDesign, source: str = "wall") -> None:
     _check_alignment(design, source)
 
 
-def _candidates(placed: list[_Placed], reach: float) -> tuple[STRtree, np.ndarray]:
-    """An STRtree of the footprints and their bounds ``(n, 4)`` grown by ``reach`` [m]: the
-    footprints that can come within ``reach`` of footprint ``i`` are among
-    ``tree.query(box(*grown[i]))`` (bounds farther apart than ``reach`` keep the polygons
-    farther apart too)."""
-    polys = [p.poly for p in placed]
-    grown = shapely.bounds(np.array(polys, dtype=object)) + np.array([-reach, -reach,
-                                                                          reach, reach])
-    return STRtree(polys), grown
+def _neighbours(placed: list[_Placed], reach: float) -> list[np.ndarray]:
+    """For each footprint ``i``, the sorted indices of the footprints whose bounds come within
+    ``reach`` [m] of its own, ``i`` included (one STRtree query for all of them): every
+    footprint within ``reach`` of footprint ``i`` is among them (bounds farther apart than
+    ``reach`` keep the polygons farther apart too)."""
+    polys = np.array([p.poly for p in placed], dtype=object)
+    grown = shapely.bounds(polys) + np.array([-reach, -reach, reach, reach])
+    i, j = STRtree(polys).query(shapely.box(*grown.T))
+    order = np.lexsort((j, i))
+    i, j = i[order], j[order]
+    return np.split(j, np.searchsorted(i, np.arange(1, len(placed))))
 
 
 def _check_gaps(placed: list[_Placed], gap: float, source: str) -> None:
     """Bricks whose height ranges overlap must be at least ``gap`` [m] apart in plan; the
     first offending pair in design order (the one of a loop over every pair), found among
-    each brick's STRtree candidates: linear in the bricks for a wall's bounded neighbourhoods."""
-    tree, grown = _candidates(placed, gap)
+    each brick's STRtree neighbours: linear in the bricks for a wall's bounded neighbourhoods."""
+    neighbours = _neighbours(placed, gap)
     for i, a in enumerate(placed):
-        for j in np.sort(tree.query(shapely.box(*grown[i]))):
+        for j in neighbours[i]:
             if j <= i:
                 continue
             c = placed[j]
@@ -274,14 +276,14 @@ def _check_gaps(placed: list[_Placed], gap: float, source: str) -> None:
 def _check_support(placed: list[_Placed], design: WallDesign, source: str) -> None:
     """The bottom of every brick sits on the platform (+ adhesive) or on bricks below
     (+ adhesive) laid before it; the supports of a brick are found among its STRtree
-    candidates (a support's footprint overlaps its own)."""
+    neighbours (a support's footprint overlaps its own)."""
     tol_z = 1e-6
-    tree, grown = _candidates(placed, 0.0)
+    neighbours = _neighbours(placed, 0.0)
     for i, p in enumerate(placed):
         bed = p.z_bottom - design.adhesive
         if abs(bed - design.platform_z) <= tol_z:
             continue
-        near = [placed[j] for j in np.sort(tree.query(shapely.box(*grown[i]))) if j != i]
+        near = [placed[j] for j in neighbours[i] if j != i]
         supports = [q for q in near if abs(q.z_top - bed) <= tol_z
                     and p.poly.intersection(q.poly).area > 1e-8]
         if not supports:
