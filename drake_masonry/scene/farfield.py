@@ -144,6 +144,7 @@ class FarField:
 
     JIT_BATCH = 20000  # configurations from which certified_free runs compiled
     TABLE_RANGE = 1.0  # [m] ranges up to which the pairs of one joint are bounded per angle
+    GEOMETRY_KEPT = 64  # (held size, track position) states whose geometry is kept
 
     def __init__(self, sweep: SweepBound):
         scene, chain = sweep.scene, sweep.scene.chain
@@ -169,7 +170,8 @@ class FarField:
             body = plant.GetBodyFromFrameId(inspector.GetFrameId(g))
             self._X_CB.append(None if k == 6 else plant.CalcRelativeTransform(
                 ctx, chain.carriers[k].body_frame(), body.body_frame()))
-        self._geometry = (None, None, None)  # (holding, track position, (X_CG, terms))
+        #: (held size, track position) -> (X_CG, terms, ball radii, core vectors)
+        self._geometry: dict = {}
         self._contexts: dict = {}  # id of a query context -> its pairs (_pairs_of)
         self._boxes = PartnerBoxes(scene, self.static)
 
@@ -180,7 +182,10 @@ class FarField:
         track position); the held brick at the size the context gives it."""
         scene = self.scene
         key = (scene.holding, scene.s_track)
-        if self._geometry[:2] != key:
+        found = self._geometry.get(key)
+        if found is None:
+            if len(self._geometry) >= self.GEOMETRY_KEPT:  # measured sizes: each is new
+                self._geometry.clear()
             qo = scene.query_object()
             insp = qo.inspector()
             X, terms = [], []
@@ -190,9 +195,9 @@ class FarField:
                 X.append(X_CG.GetAsMatrix34())
                 terms.append(shape_terms(insp.GetShape(g), insp.GetName(g)))
             terms = np.array(terms)
-            self._geometry = (*key, (np.array(X), terms, ball_radius(terms),
-                                     core_vector(terms)))
-        return self._geometry[2]
+            found = self._geometry[key] = (np.array(X), terms, ball_radius(terms),
+                                           core_vector(terms))
+        return found
 
     def _pairs_of(self) -> tuple:
         """``(env mask (gm, s) bool, robot pairs (A, B), (least (p,) [m], joint (p,)))``

@@ -218,3 +218,27 @@ def test_far_field_backs_off_after_failing_and_keeps_the_results(cell):
     for c in (chk, eager):
         assert c.n_queries + c.n_far == plain.n_queries
     assert chk.n_queries <= plain.n_queries
+
+
+def test_geometry_kept_per_held_size_stays_that_size(rng):
+    """The far field keeps the robot's geometry per held size (and track position): bounds
+    taken while the gripper changes between two brick sizes and empty equal a fresh far
+    field's at each state, and the held brick's box is the size held at each state (a stale
+    size would show)."""
+    chk = _half_built("ur10e_cell", holding=True)
+    kept = FarField(chk.sweep)
+    home = chk.scene.cell.robot.q_home
+    Q = home + rng.uniform(-0.3, 0.3, (40, 6))
+    small, large = (0.2, 0.1, 0.05), (0.4, 0.2, 0.1)
+    seen = {}
+    for size in (small, None, large, small, large, None):
+        chk.scene.set_holding(size)
+        bricks = chk.scene.present_bricks()
+        np.testing.assert_array_equal(kept.lower_bounds(Q, bricks, np.inf),
+                                      FarField(chk.sweep).lower_bounds(Q, bricks, np.inf))
+        if size is not None:
+            terms = kept._geometry_now()[1]
+            np.testing.assert_allclose(terms[kept.held[0], :3], np.array(size) / 2, atol=1e-12)
+            seen[size] = terms
+    assert len(kept._geometry) == 3
+    assert seen[small] is kept._geometry[(small, chk.scene.s_track)][1]  # computed once
