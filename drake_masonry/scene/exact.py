@@ -86,9 +86,10 @@ def _add_shape(prog: MathematicalProgram, shape, X_WG: RigidTransform, name: str
     p = prog.NewContinuousVariables(3, name)
     R, c = X_WG.rotation().matrix(), X_WG.translation()
     A, b = R.T, -R.T @ c  # p_G = A p_W + b
+    # (linear constraints as expressions: the matrix overloads import scipy.sparse, 0.1 CPU s)
     if isinstance(shape, Box):
         half = 0.5 * np.array([shape.width(), shape.depth(), shape.height()])
-        prog.AddLinearConstraint(A, -half - b, half - b, p)
+        prog.AddLinearConstraint(A @ p, -half - b, half - b)
         return p
     if isinstance(shape, Sphere):
         prog.AddLorentzConeConstraint(np.vstack([np.zeros(3), A]),
@@ -96,7 +97,7 @@ def _add_shape(prog: MathematicalProgram, shape, X_WG: RigidTransform, name: str
         return p
     half = 0.5 * shape.length()
     if isinstance(shape, Cylinder):  # |z_G| ≤ L/2, ‖(x_G, y_G)‖ ≤ r
-        prog.AddLinearConstraint(A[2:], [-half - b[2]], [half - b[2]], p)
+        prog.AddLinearConstraint(A[2] @ p, -half - b[2], half - b[2])
         prog.AddLorentzConeConstraint(np.vstack([np.zeros(3), A[:2]]),
                                       np.concatenate([[shape.radius()], b[:2]]), p)
         return p

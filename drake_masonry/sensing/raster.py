@@ -12,7 +12,8 @@ from typing import Sequence
 
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
-from shapely.geometry import LineString, Polygon
+from shapely.geometry import LineString, MultiPoint, Polygon
+from shapely.geometry.polygon import orient
 
 from drake_masonry.sensing.course_top import footprint_polygon_of
 from drake_masonry.spec.cell import LaserSpec
@@ -128,7 +129,9 @@ def course_top_raster(course_footprints: Sequence, working_distance: float, n_pa
                       margin: float = 0.01, z_top: float | None = None,
                       R_WS: RotationMatrix | None = None
                       ) -> list[tuple[RigidTransform, RigidTransform]]:
-    """Passes along a course: straight lines along the long axis of its minimum-area rectangle.
+    """Passes along a course: straight lines along the long axis of its minimum-area rectangle
+    (:func:`oriented_bounds_2d`). The first pass runs towards −x of W (towards −y for a course
+    along y), from its start ``margin`` beyond the course's end; the passes alternate.
 
     Args:
       course_footprints: list of ``(X_WO, size (3,))`` per brick or shapely Polygons.
@@ -178,25 +181,30 @@ def course_top_raster(course_footprints: Sequence, working_distance: float, n_pa
 
 
 def oriented_bounds_2d(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The minimum-area rectangle around 2-D points, exactly as
-    ``trimesh.bounds.oriented_bounds_2D`` gives it (the same qhull hull, edge order and float
-    operations, so the same rectangle *and* the same direction along it), without importing
-    trimesh (0.65 CPU s at start-up, against 0.28 s for scipy's qhull).
+    """The minimum-area rectangle around 2-D points, as ``trimesh.bounds.oriented_bounds_2D``
+    finds it (every edge of the convex hull tried as a side; the first of the smallest area
+    kept), with the convex hull from shapely (GEOS: no scipy or trimesh at start-up) and the
+    direction of its long side fixed by a rule instead of by the hull's edge order: the
+    returned frame's +x points towards −x of the input (towards −y where the long side is
+    perpendicular to x, to 1e-9).
 
     Args:
-      points: ``(n, 2)`` float [m].
+      points: ``(n, 2)`` float [m], spanning an area.
 
     Returns:
       ``(T (3, 3), extents (2,))``: the homogeneous 2-D transform that moves the points so that
       their rectangle is axis-aligned and centred at the origin, longer side along +x, and
       the rectangle's side lengths [m] (longer first).
-    """
-    from scipy.spatial import ConvexHull
 
-    hull = ConvexHull(points, qhull_options="QbB")
-    edges = hull.points[hull.simplices]  # (k, 2, 2)
-    corners = hull.points[hull.vertices]
-    u = edges[:, 1] - edges[:, 0]
+    Raises:
+      InputError: the points are collinear or coincide (no rectangle of positive area).
+    """
+    hull = MultiPoint(np.asarray(points, float)).convex_hull
+    if not isinstance(hull, Polygon):
+        raise InputError(f"oriented bounds: the {len(points)} points span no area "
+                         f"(their hull is a {hull.geom_type})")
+    corners = np.asarray(orient(hull, 1.0).exterior.coords)[:-1]  # counter-clockwise
+    u = np.roll(corners, -1, axis=0) - corners  # the hull's edges
     norm = np.sqrt(np.dot(u**2, [1, 1]))
     keep = norm > 1e-10
     u = u[keep] / norm[keep].reshape((-1, 1))
@@ -207,7 +215,11 @@ def oriented_bounds_2d(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     ext = extents[k]
     T = _planar(-bounds[k][:2] - ext * 0.5, float(np.arctan2(*u[k][::-1])))
     if ext[1] > ext[0]:
-        return np.dot(_planar(np.zeros(2), np.pi / 2), T), ext[::-1]
+        T, ext = np.dot(_planar(np.zeros(2), np.pi / 2), T), ext[::-1]
+    # the long side's direction in the input, T⁻¹'s first column (= T's first row, a rotation)
+    along = T[0, :2]
+    if along[0] > 1e-9 or (abs(along[0]) <= 1e-9 and along[1] > 0.0):
+        T = np.dot(_planar(np.zeros(2), np.pi), T)  # turned half a turn: still centred
     return T, ext
 
 

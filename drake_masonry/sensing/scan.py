@@ -32,7 +32,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.math import RigidTransform
-from scipy.spatial.transform import Rotation
 
 from drake_masonry.spec.errors import InputError
 from drake_masonry.spec.io import CsvRow, atomic_output, read_csv
@@ -102,6 +101,8 @@ class ScanData:
             raise rows[back[0] + 1].error("t", "time goes backwards")
         q = a[:, 4:8] / np.linalg.norm(a[:, 4:8], axis=1, keepdims=True)
         X_WT = np.tile(np.eye(4), (len(a), 1, 1))
+        from scipy.spatial.transform import Rotation  # scipy.spatial: 0.3 CPU s to import
+
         X_WT[:, :3, :3] = Rotation.from_quat(q[:, [1, 2, 3, 0]]).as_matrix()
         X_WT[:, :3, 3] = a[:, 1:4]
         return cls.from_tcp_samples(a[:, 0], X_WT, a[:, 8], X_TS)
@@ -111,6 +112,8 @@ class ScanData:
         if self.X_WT is None:
             raise InputError(f"{path}: scan has no TCP poses (X_WT); "
                              "build it with X_TS to write CSV")
+        from scipy.spatial.transform import Rotation  # scipy.spatial: 0.3 CPU s to import
+
         q = Rotation.from_matrix(self.X_WT[:, :3, :3]).as_quat()  # x, y, z, w
         with atomic_output(path, "w") as f:
             w = csv.writer(f, lineterminator="\n")

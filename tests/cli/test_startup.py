@@ -2,7 +2,7 @@
 
 Every command's heavy imports (Drake, trimesh, matplotlib, ...) happen when that command runs,
 so ``drake-masonry --help`` and a usage error answer at once; ``validate`` never imports
-trimesh, and the CLI keeps OpenBLAS to one thread per process. Checked in a fresh interpreter
+trimesh or scipy, and the CLI keeps OpenBLAS to one thread per process. Checked in a fresh interpreter
 (``sys.modules`` of a subprocess), since this test process has imported everything already.
 """
 
@@ -58,15 +58,17 @@ def test_export_offers_the_exporters_formats():
     assert FORMATS is LIGHT and FORMATS == ("rapid", "urscript", "json", "csv")
 
 
-def test_validate_plans_without_trimesh(tmp_path):
+def test_validate_plans_without_trimesh_or_scipy(tmp_path):
     """A whole validate (course scans, projections, rays, export gate, table, JSON) imports
-    neither trimesh nor its graph, image and plotting dependencies."""
+    neither trimesh nor its graph, image and plotting dependencies, nor scipy (0.3 CPU s of
+    start-up for ``scipy.spatial``: the course-top rectangle takes shapely's hull, the cone
+    programs of the certified distances their linear constraints as expressions)."""
     wall = tmp_path / "w.yaml"
     running_bond(2, 2).save(wall)
     out = tmp_path / "p.json"
     code = ("from drake_masonry.cli.main import main\n"
             f"assert main(['validate', {str(wall)!r}, '--quiet', '--json', {str(out)!r}]) == 0\n")
-    heavy = ("trimesh", "networkx", "matplotlib", "PIL", "embreex", "pydrake")
+    heavy = ("trimesh", "networkx", "matplotlib", "PIL", "embreex", "scipy", "pydrake")
     assert _heavy_modules_after(code, heavy) == ["pydrake"]
     assert out.stat().st_size > 10_000  # it did plan
 
