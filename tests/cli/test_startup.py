@@ -2,8 +2,9 @@
 
 Every command's heavy imports (Drake, trimesh, matplotlib, ...) happen when that command runs,
 so ``drake-masonry --help`` and a usage error answer at once; ``validate`` never imports
-trimesh or scipy, and the CLI keeps OpenBLAS to one thread per process. Checked in a fresh interpreter
-(``sys.modules`` of a subprocess), since this test process has imported everything already.
+trimesh or scipy, and the CLI keeps OpenBLAS to one thread per process. Checked in a fresh
+interpreter (``sys.modules`` of a subprocess), since this test process has imported everything
+already.
 """
 
 import os
