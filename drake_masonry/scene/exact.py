@@ -86,10 +86,10 @@ def _add_shape(prog: MathematicalProgram, shape, X_WG: RigidTransform, name: str
     p = prog.NewContinuousVariables(3, name)
     R, c = X_WG.rotation().matrix(), X_WG.translation()
     A, b = R.T, -R.T @ c  # p_G = A p_W + b
-    # (linear constraints as expressions: the matrix overloads import scipy.sparse, 0.1 CPU s)
     if isinstance(shape, Box):
         half = 0.5 * np.array([shape.width(), shape.depth(), shape.height()])
-        prog.AddLinearConstraint(A @ p, -half - b, half - b)
+        for k in range(3):
+            prog.AddLinearConstraint(_row(A[k], p), -half[k] - b[k], half[k] - b[k])
         return p
     if isinstance(shape, Sphere):
         prog.AddLorentzConeConstraint(np.vstack([np.zeros(3), A]),
@@ -97,7 +97,7 @@ def _add_shape(prog: MathematicalProgram, shape, X_WG: RigidTransform, name: str
         return p
     half = 0.5 * shape.length()
     if isinstance(shape, Cylinder):  # |z_G| ≤ L/2, ‖(x_G, y_G)‖ ≤ r
-        prog.AddLinearConstraint(A[2] @ p, -half - b[2], half - b[2])
+        prog.AddLinearConstraint(_row(A[2], p), -half - b[2], half - b[2])
         prog.AddLorentzConeConstraint(np.vstack([np.zeros(3), A[:2]]),
                                       np.concatenate([[shape.radius()], b[:2]]), p)
         return p
@@ -109,6 +109,14 @@ def _add_shape(prog: MathematicalProgram, shape, X_WG: RigidTransform, name: str
     prog.AddLorentzConeConstraint(M, np.concatenate([[shape.radius()], -c]),
                                   np.concatenate([p, s]))
     return p
+
+
+def _row(a: np.ndarray, p: np.ndarray):
+    """The linear expression ``a · p`` of a row ``a`` (3,) and variables ``p`` (3,), built term
+    by term: a constraint given as an expression keeps pydrake from importing scipy.sparse
+    (0.1 CPU s) for the matrix overloads, and numpy's object-array product from reporting the
+    floating-point flags of Drake's symbolic code."""
+    return float(a[0]) * p[0] + float(a[1]) * p[1] + float(a[2]) * p[2]
 
 
 def exact_distance(shape_A, X_WA: RigidTransform, shape_B, X_WB: RigidTransform
