@@ -151,6 +151,7 @@ class Planner:
         self.stopwatch = Stopwatch()
         self._line_cache: dict = {}
         self._joint_cache: dict = {}  # (q_start, q_goal) bytes -> JointMove timing
+        self._rasters: dict = {}  # (pickup pose, size, sensor rotation) -> brick scan passes
         self.station = 0.0  # [m] track position of the motions being planned
 
     def set_station(self, s: float) -> None:
@@ -430,7 +431,7 @@ class Planner:
                               m.approach_distance, self.wall.adhesive)
         # 1. scan the brick on the pickup platform, sensor oriented like the grasp
         R_WS = frames.X_WTgrasp.rotation() @ self.X_TS.rotation()
-        passes = brick_scan_raster(X_WOpickup, brick.size, self.laser, R_WS=R_WS)
+        passes = self._brick_raster(X_WOpickup, brick.size, R_WS)
         self._scan_moves(att, "scan_brick", passes, as_built, "brick", brick.course)
         # 2. pre-grasp -> grasp -> grip -> lift
         self.ik(att, "grasp", frames.X_WTgrasp, m.clearance_margin)  # fail early
@@ -475,6 +476,14 @@ class Planner:
         z_safe = self.safe_z(placed)
         if X_end.translation()[2] < z_safe - 1e-9:
             self.linear(att, "depart", at_z(X_end, z_safe), m.clearance_margin, zone="transit")
+
+    def _brick_raster(self, X_WOpickup: RigidTransform, size, R_WS) -> list:
+        """:func:`brick_scan_raster` of a brick of ``size`` [m] waiting at ``X_WOpickup``,
+        the sensor at ``R_WS``: the same passes for every brick of a size, made once."""
+        key = (X_WOpickup.GetAsMatrix34().tobytes(), tuple(size), R_WS.matrix().tobytes())
+        if key not in self._rasters:
+            self._rasters[key] = brick_scan_raster(X_WOpickup, size, self.laser, R_WS=R_WS)
+        return list(self._rasters[key])
 
     def plan_brick(self, brick: BrickSpec, as_built: AsBuiltWall, q_start: np.ndarray,
                    X_WOpickup: RigidTransform, X_WOtarget: RigidTransform,

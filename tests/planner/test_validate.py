@@ -318,3 +318,32 @@ def test_export_gate_in_worker_processes_gives_the_serial_verdicts():
     assert verdicts[0] == verdicts[1]
     assert [v[0] for v in verdicts[0]] == [planned.tasks[3].brick_id, planned.tasks[17].brick_id]
     assert {v[1] for v in verdicts[0]} == {"export_check"}
+
+
+def test_brick_scan_rasters_made_once_per_size_and_equal_a_fresh_raster():
+    """running_bond_halves (full and half bricks): one brick-scan raster per brick size, each
+    equal to brick_scan_raster of its pickup pose, size and sensor rotation (1e-12 m), and the
+    scan passes of every brick are those of its size's raster."""
+    from drake_masonry.sensing.raster import brick_scan_raster
+
+    planner, plan = shipped_plan("running_bond_halves", "ur10e_cell")
+    sizes = {tuple(b.size) for b in planner.wall.bricks}
+    assert len(sizes) == 2 and len(planner._rasters) == 2
+    for (pose, size, rot), passes in planner._rasters.items():
+        X_WO = RigidTransform(np.frombuffer(pose).reshape(3, 4))
+        R_WS = RotationMatrix(np.frombuffer(rot).reshape(3, 3))
+        fresh = brick_scan_raster(X_WO, size, planner.laser, R_WS=R_WS)
+        assert len(fresh) == len(passes) >= 2
+        for (a, b), (c, d) in zip(passes, fresh, strict=True):
+            assert np.allclose(a.GetAsMatrix4(), c.GetAsMatrix4(), rtol=0, atol=1e-12)
+            assert np.allclose(b.GetAsMatrix4(), d.GetAsMatrix4(), rtol=0, atol=1e-12)
+    X_ST = planner.X_TS.inverse()
+    ends = {size: [b @ X_ST for _, b in passes]
+            for (_, size, _), passes in planner._rasters.items()}
+    for task in plan.tasks:
+        scan = next(s for s in task.steps if isinstance(s, Scan) and s.target == "brick")
+        got = [m.X_WT_end for m in scan.moves if m.laser_on]
+        want = ends[tuple(planner.wall.brick(task.brick_id).size)]
+        assert len(got) == len(want)
+        for g, w in zip(got, want, strict=True):
+            assert np.allclose(g.GetAsMatrix4(), w.GetAsMatrix4(), rtol=0, atol=1e-12)
